@@ -22,10 +22,18 @@
 //! Indices are 0-based everywhere; 1-based file formats are converted at the door.
 
 mod error;
+pub mod gt;
+mod io;
 mod mesh;
 pub mod primitives;
+mod report;
 mod surface_point;
 
 pub use error::{MeshError, Result};
+pub use io::{
+    Format, PlyEncoding, RawMesh, read_mesh, read_mesh_bytes, read_raw, read_raw_bytes,
+    write_atomic, write_mesh, write_ply,
+};
 pub use mesh::{Aabb, Normalization, Topology, TriMesh, vec3};
+pub use report::{DEGENERATE_AREA, Finding, MAX_EXAMPLES, MeshReport, RepairOptions, Repaired, repair};
 pub use surface_point::{BARY_TOLERANCE, Correspondence, SurfacePoint};

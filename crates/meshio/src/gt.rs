@@ -1,0 +1,267 @@
+//! Ground-truth correspondences and map files, converted at the door to 0-based
+//! [`Correspondence`]s of [`SurfacePoint`]s.
+//!
+//! | format | meaning | function |
+//! |---|---|---|
+//! | same vertex ids (TOSCA, SCAPE) | vertex i ↔ vertex i | [`identity`] |
+//! | `.vts` / `.sym.vts` (TOSCA_r, FAUST_r) | one **1-based** vertex per line; `A.vts[k] ↔ B.vts[k]` | [`read_vts`], [`from_vts`] |
+//! | SHREC'19 `i_j.txt` | line v: **1-based** vertex of j matching vertex v of i | [`read_vertex_list_map`] |
+//! | SHREC'16 `baryc_gt` | line v: **1-based** triangle and three weights | [`read_bary_map`] |
+//! | our `map.txt` | line i: **0-based** target vertex of source vertex i | [`read_vertex_list_map`], [`write_vertex_map`] |
+//! | our `map.bary` | line i: **0-based** face and three weights | [`read_bary_map`], [`write_bary_map`] |
+
+use std::path::Path;
+
+use crate::error::{MeshError, Result};
+use crate::surface_point::{Correspondence, SurfacePoint};
+
+fn corr_err(path: &Path, line: usize, message: impl Into<String>) -> MeshError {
+    MeshError::Correspondence {
+        path: path.to_path_buf(),
+        line,
+        message: message.into(),
+    }
+}
+
+fn read_text(path: &Path) -> Result<String> {
+    let bytes = std::fs::read(path).map_err(|e| MeshError::io(path, e))?;
+    String::from_utf8(bytes).map_err(|e| {
+        let line = 1 + e.as_bytes()[..e.utf8_error().valid_up_to()]
+            .iter()
+            .filter(|&&b| b == b'\n')
+            .count();
+        corr_err(path, line, "binary data in a text file")
+    })
+}
+
+/// Non-empty, non-comment lines with their 1-based numbers.
+fn records(text: &str) -> impl Iterator<Item = (usize, &str)> {
+    text.lines()
+        .enumerate()
+        .map(|(i, l)| (i + 1, l.split('#').next().unwrap_or("").trim()))
+        .filter(|(_, l)| !l.is_empty())
+}
+
+/// Whether the integers of a map file are 0- or 1-based.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum Base {
+    /// 0-based (our own files, numpy tools).
+    Zero,
+    /// 1-based (MATLAB-era files: `.vts`, SHREC'19, SHREC'16).
+    One,
+}
+
+impl Base {
+    fn offset(self) -> i64 {
+        match self {
+            Base::Zero => 0,
+            Base::One => 1,
+        }
+    }
+}
+
+/// Same vertex ids: vertex i of the source ↔ vertex i of the target, for every i.
+///
+/// # Errors
+/// [`MeshError::Correspondence`] when the vertex counts differ.
+pub fn identity(n_source: usize, n_target: usize) -> Result<Correspondence> {
+    if n_source != n_target {
+        return Err(corr_err(
+            Path::new("<same-id ground truth>"),
+            0,
+            format!("same-id ground truth needs equal vertex counts, got {n_source} and {n_target}"),
+        ));
+    }
+    let pts: Vec<SurfacePoint> = (0..n_source as u32).map(SurfacePoint::Vertex).collect();
+    Ok(Correspondence {
+        source: pts.clone(),
+        target: pts,
+    })
+}
+
+/// Reads a list of vertex indices, one per line (`.vts` files are [`Base::One`]), checked against
+/// `n_vertices`, returned 0-based.
+///
+/// # Errors
+/// I/O, a non-integer line, an index below the base or ≥ `n_vertices` (with file and line).
+pub fn read_vertex_list(path: impl AsRef<Path>, base: Base, n_vertices: usize) -> Result<Vec<u32>> {
+    let path = path.as_ref();
+    let text = read_text(path)?;
+    let mut out = Vec::new();
+    for (line, rec) in records(&text) {
+        let tok = rec.split_whitespace().next().unwrap_or("");
+        let v: i64 = tok
+            .parse()
+            .map_err(|_| corr_err(path, line, format!("expected a vertex index, found `{tok}`")))?;
+        let v0 = v - base.offset();
+        if v0 < 0 || v0 as u64 >= n_vertices as u64 {
+            return Err(corr_err(
+                path,
+                line,
+                format!(
+                    "vertex index {v} out of range for a mesh of {n_vertices} vertices ({}-based)",
+                    base.offset()
+                ),
+            ));
+        }
+        out.push(v0 as u32);
+    }
+    Ok(out)
+}
+
+/// Reads a `.vts` / `.sym.vts` file (1-based) for a mesh of `n_vertices` vertices.
+///
+/// # Errors
+/// As [`read_vertex_list`].
+pub fn read_vts(path: impl AsRef<Path>, n_vertices: usize) -> Result<Vec<u32>> {
+    read_vertex_list(path, Base::One, n_vertices)
+}
+
+/// Template ground truth: `a[k] ↔ b[k]` (both already 0-based, from [`read_vts`]).
+///
+/// # Errors
+/// [`MeshError::Correspondence`] when the lists have different lengths.
+pub fn from_vts(a: &[u32], b: &[u32]) -> Result<Correspondence> {
+    if a.len() != b.len() {
+        return Err(corr_err(
+            Path::new("<vts>"),
+            0,
+            format!("the two .vts lists have {} and {} entries", a.len(), b.len()),
+        ));
+    }
+    Ok(Correspondence {
+        source: a.iter().map(|&v| SurfacePoint::Vertex(v)).collect(),
+        target: b.iter().map(|&v| SurfacePoint::Vertex(v)).collect(),
+    })
+}
+
+/// A dense vertex map: line i holds the target vertex of source vertex i (SHREC'19 `i_j.txt`
+/// is [`Base::One`], our `map.txt` is [`Base::Zero`]). Checks one line per source vertex.
+///
+/// # Errors
+/// As [`read_vertex_list`], plus a line-count mismatch.
+pub fn read_vertex_list_map(
+    path: impl AsRef<Path>,
+    base: Base,
+    n_source: usize,
+    n_target: usize,
+) -> Result<Correspondence> {
+    let path = path.as_ref();
+    let tgt = read_vertex_list(path, base, n_target)?;
+    if tgt.len() != n_source {
+        return Err(corr_err(
+            path,
+            0,
+            format!("{} lines for a source mesh of {n_source} vertices", tgt.len()),
+        ));
+    }
+    Ok(Correspondence {
+        source: (0..n_source as u32).map(SurfacePoint::Vertex).collect(),
+        target: tgt.into_iter().map(SurfacePoint::Vertex).collect(),
+    })
+}
+
+/// A barycentric map: line i holds `face w0 w1 w2` for source vertex i (SHREC'16 `baryc_gt` is
+/// [`Base::One`] for the face, our `map.bary` is [`Base::Zero`]). Weights must be a convex
+/// combination (to [`crate::BARY_TOLERANCE`]); they are renormalised to sum to one.
+///
+/// # Errors
+/// I/O, malformed lines, out-of-range faces, bad weights, line-count mismatch.
+pub fn read_bary_map(
+    path: impl AsRef<Path>,
+    base: Base,
+    n_source: usize,
+    n_target_faces: usize,
+) -> Result<Correspondence> {
+    let path = path.as_ref();
+    let text = read_text(path)?;
+    let mut target = Vec::new();
+    for (line, rec) in records(&text) {
+        let t: Vec<&str> = rec.split_whitespace().collect();
+        if t.len() < 4 {
+            return Err(corr_err(path, line, "expected `face w0 w1 w2`"));
+        }
+        let f: f64 = t[0]
+            .parse()
+            .map_err(|_| corr_err(path, line, format!("cannot read a face from `{}`", t[0])))?;
+        if f.fract() != 0.0 || !f.is_finite() {
+            return Err(corr_err(path, line, format!("face index `{}` is not an integer", t[0])));
+        }
+        let f0 = f as i64 - base.offset();
+        let mut w = [0.0; 3];
+        for k in 0..3 {
+            w[k] = t[k + 1].parse().map_err(|_| {
+                corr_err(path, line, format!("cannot read a weight from `{}`", t[k + 1]))
+            })?;
+        }
+        if f0 < 0 {
+            return Err(corr_err(path, line, format!("face index {f} below the base")));
+        }
+        let face = f0.min(u32::MAX as i64) as u32;
+        SurfacePoint::Face { face, bary: w }
+            .check(usize::MAX, n_target_faces)
+            .map_err(|m| corr_err(path, line, m))?;
+        let s: f64 = w.iter().sum(); // ≈ 1 after the check
+        let p = SurfacePoint::Face {
+            face,
+            bary: w.map(|x| x / s),
+        };
+        target.push(p);
+    }
+    if target.len() != n_source {
+        return Err(corr_err(
+            path,
+            0,
+            format!("{} lines for a source mesh of {n_source} vertices", target.len()),
+        ));
+    }
+    Ok(Correspondence {
+        source: (0..n_source as u32).map(SurfacePoint::Vertex).collect(),
+        target,
+    })
+}
+
+/// Writes a vertex map, line i = the 0-based target vertex of source vertex i (atomically).
+///
+/// # Errors
+/// I/O errors.
+pub fn write_vertex_map(path: impl AsRef<Path>, map: &[u32]) -> Result<()> {
+    use std::fmt::Write;
+    let mut s = String::with_capacity(8 * map.len());
+    for v in map {
+        let _ = writeln!(s, "{v}");
+    }
+    crate::io::write_atomic(path.as_ref(), s.as_bytes())
+}
+
+/// Writes a barycentric map, line i = `face w0 w1 w2` (0-based face) for source vertex i; a
+/// vertex point is written as a face containing it with a unit weight. `faces` are the target's.
+///
+/// # Errors
+/// I/O errors; [`MeshError::Correspondence`] for a vertex point in no face.
+pub fn write_bary_map(
+    path: impl AsRef<Path>,
+    points: &[SurfacePoint],
+    target_faces: &[[u32; 3]],
+    vertex_faces: impl Fn(u32) -> Option<u32>,
+) -> Result<()> {
+    use std::fmt::Write;
+    let path = path.as_ref();
+    let mut s = String::with_capacity(48 * points.len());
+    for (i, p) in points.iter().enumerate() {
+        let (f, w) = match *p {
+            SurfacePoint::Face { face, bary } => (face, bary),
+            SurfacePoint::Vertex(v) => {
+                let f = vertex_faces(v).ok_or_else(|| {
+                    corr_err(path, i + 1, format!("target vertex {v} is in no face"))
+                })?;
+                let t = target_faces[f as usize];
+                let mut w = [0.0; 3];
+                w[t.iter().position(|&x| x == v).unwrap_or(0)] = 1.0;
+                (f, w)
+            }
+        };
+        let _ = writeln!(s, "{f} {:?} {:?} {:?}", w[0], w[1], w[2]);
+    }
+    crate::io::write_atomic(path, s.as_bytes())
+}
