@@ -1,0 +1,83 @@
+//! One transport-polytope projection on random banded patterns with nnz ≈ 5k × 30 and
+//! 50k × 30, cold (zero duals) and warm (duals of a nearby point, as inside FISTA).
+//! Run: `cargo bench -p optim --bench transport`.
+
+use std::hint::black_box;
+use std::sync::Arc;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use optim::{Projection, SparsePattern, TransportOptions, TransportProjection};
+
+/// splitmix64: deterministic uniform numbers in [0, 1).
+struct Rng(u64);
+impl Rng {
+    fn next(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+/// n × n pattern, column j holding the 30 rows nearest to j; random areas summing to 1 and
+/// random positive values of the feasible magnitude (~ n / 30).
+fn problem(n: usize, seed: u64) -> (Arc<SparsePattern>, Vec<f64>, Vec<f64>, Vec<f64>) {
+    let band = 30usize;
+    let mut rng = Rng(seed);
+    let mut col_ptr = vec![0usize];
+    let mut row_idx = Vec::new();
+    for j in 0..n {
+        let lo = j.saturating_sub(band / 2).min(n - band);
+        row_idx.extend((lo..lo + band).map(|i| i as u32));
+        col_ptr.push(row_idx.len());
+    }
+    let p = SparsePattern::new(n, n, col_ptr, row_idx).unwrap();
+    let mut area = |rng: &mut Rng| {
+        let mut s: Vec<f64> = (0..n).map(|_| 0.5 + rng.next()).collect();
+        let t: f64 = s.iter().sum();
+        s.iter_mut().for_each(|x| *x /= t);
+        s
+    };
+    let s_n = area(&mut rng);
+    let s_m = area(&mut rng);
+    let scale = n as f64 / band as f64;
+    let v = (0..p.nnz()).map(|_| scale * (2.0 * rng.next() - 0.5)).collect();
+    (Arc::new(p), s_n, s_m, v)
+}
+
+fn bench(c: &mut Criterion) {
+    let mut group = c.benchmark_group("transport_projection");
+    group.sample_size(10);
+    for n in [5_000usize, 50_000] {
+        let (p, s_n, s_m, v) = problem(n, 7);
+        let nnz = p.nnz();
+        let mut proj =
+            TransportProjection::new(p.clone(), s_n, s_m, TransportOptions::default()).unwrap();
+        let mut out = vec![0.0; nnz];
+        let info = proj.project(&v, &mut out).unwrap();
+        eprintln!("n = {n}, nnz = {nnz}: cold solve {info:?}");
+        // Warm: a point at relative distance ~1e-3 from v, as between FISTA iterations.
+        let mut rng = Rng(11);
+        let v2: Vec<f64> = v.iter().map(|x| x * (1.0 + 1e-3 * (rng.next() - 0.5))).collect();
+        let warm = proj.clone();
+        let info = warm.clone().project(&v2, &mut out).unwrap();
+        eprintln!("n = {n}, nnz = {nnz}: warm solve {info:?}");
+        group.bench_function(format!("cold/nnz={nnz}"), |bch| {
+            bch.iter(|| {
+                proj.reset_duals();
+                black_box(proj.project(black_box(&v), &mut out).unwrap())
+            })
+        });
+        group.bench_function(format!("warm/nnz={nnz}"), |bch| {
+            bch.iter(|| {
+                let mut w = warm.clone();
+                black_box(w.project(black_box(&v2), &mut out).unwrap())
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
