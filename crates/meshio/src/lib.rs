@@ -24,6 +24,7 @@
 mod error;
 pub mod gt;
 mod io;
+pub mod locate;
 mod mesh;
 pub mod primitives;
 mod report;
@@ -34,6 +35,7 @@ pub use io::{
     Format, PlyEncoding, RawMesh, read_mesh, read_mesh_bytes, read_raw, read_raw_bytes,
     write_atomic, write_mesh, write_ply,
 };
+pub use locate::SurfaceLocator;
 pub use mesh::{Aabb, Normalization, Topology, TriMesh, vec3};
 pub use report::{DEGENERATE_AREA, Finding, MAX_EXAMPLES, MeshReport, RepairOptions, Repaired, repair};
 pub use surface_point::{BARY_TOLERANCE, Correspondence, SurfacePoint};

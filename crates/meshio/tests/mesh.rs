@@ -275,3 +275,38 @@ fn map_files_round_trip() {
     assert_eq!(b.target[0], pts[0]);
     assert_eq!(g.point_position(&b.target[1]), g.positions()[3]);
 }
+
+mod locate {
+    use meshio::{SurfaceLocator, SurfacePoint, locate::closest_point_on_triangle, primitives, vec3};
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 200, ..ProptestConfig::default() })]
+        #[test]
+        fn locator_agrees_with_brute_force(x in -2.0f64..2.0, y in -2.0f64..2.0, z in -2.0f64..2.0) {
+            let m = primitives::torus(1.0, 0.4, 12, 7);
+            let loc = SurfaceLocator::new(&m);
+            let (p, d) = loc.closest([x, y, z]).unwrap();
+            let brute = (0..m.n_faces()).map(|f| {
+                let [a, b, c] = m.face_corners(f);
+                let w = closest_point_on_triangle([x, y, z], a, b, c);
+                vec3::dist(m.point_position(&SurfacePoint::Face { face: f as u32, bary: w }), [x, y, z])
+            }).fold(f64::INFINITY, f64::min);
+            prop_assert!((d - brute).abs() < 1e-12, "{d} vs {brute}");
+            prop_assert!((vec3::dist(m.point_position(&p), [x, y, z]) - d).abs() < 1e-12);
+            prop_assert!(p.check(m.n_vertices(), m.n_faces()).is_ok());
+        }
+    }
+
+    #[test]
+    fn points_on_the_surface_are_found_exactly() {
+        let m = primitives::icosphere(2);
+        let loc = SurfaceLocator::new(&m);
+        for f in (0..m.n_faces()).step_by(17) {
+            let q = m.point_position(&SurfacePoint::Face { face: f as u32, bary: [0.2, 0.5, 0.3] });
+            let (p, d) = loc.closest(q).unwrap();
+            assert!(d < 1e-14);
+            assert!(vec3::dist(m.point_position(&p), q) < 1e-14);
+        }
+    }
+}
