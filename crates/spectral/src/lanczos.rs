@@ -1,0 +1,564 @@
+//! Shift-invert operator on faer's sparse Cholesky, and the thick-restart block Lanczos
+//! (Krylov–Schur) iteration on it.
+//!
+//! The symmetric operator is `T = M^{1/2} (L − σM)^{-1} M^{1/2}` (σ < 0, so `L − σM` is
+//! positive definite for a positive mass). Its eigenpairs `(θ, y)` give the generalized pairs of
+//! `L φ = λ M φ` by `λ = σ + 1/θ`, `φ = M^{-1/2} y`; the largest θ are the smallest λ.
+
+use std::sync::Arc;
+
+use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
+use faer::linalg::cholesky::llt::factor::LltRegularization;
+use faer::linalg::matmul::matmul;
+use faer::reborrow::{Reborrow, ReborrowMut};
+use faer::sparse::linalg::cholesky::{
+    CholeskySymbolicParams, LltRef, SymbolicCholesky, SymmetricOrdering,
+    factorize_symbolic_cholesky,
+};
+use faer::sparse::{SparseColMat, Triplet};
+use faer::{Accum, Conj, Mat, MatMut, MatRef, Par, Side};
+
+use crate::error::{Result, SpectralError};
+use crate::laplacian::Laplacian;
+use crate::rng::SplitMix64;
+
+/// The symbolic Cholesky analysis (fill-reducing AMD ordering, elimination tree, supernodes) of
+/// `L − σM`. It depends only on the sparsity pattern of `L`, so it can be computed once and reused
+/// for every mesh with the same connectivity (e.g. the poses of one TOSCA class) and every shift.
+/// Cheap to clone (reference counted).
+#[derive(Clone, Debug)]
+pub struct SymbolicAnalysis {
+    inner: Arc<SymbolicCholesky<usize>>,
+    col_ptr: Arc<Vec<usize>>,
+    row_idx: Arc<Vec<usize>>,
+}
+
+impl SymbolicAnalysis {
+    /// Analyses the pattern of `lap.stiffness` (plus its diagonal).
+    ///
+    /// # Errors
+    /// [`SpectralError::Factorization`] when faer cannot allocate the analysis.
+    pub fn new(lap: &Laplacian) -> Result<Self> {
+        let a = shifted(lap, 0.0);
+        let inner = factorize_symbolic_cholesky(
+            a.symbolic(),
+            Side::Lower,
+            SymmetricOrdering::Amd,
+            CholeskySymbolicParams::default(),
+        )
+        .map_err(|e| SpectralError::Factorization {
+            sigma: 0.0,
+            message: format!("symbolic analysis: {e:?}"),
+        })?;
+        Ok(SymbolicAnalysis {
+            inner: Arc::new(inner),
+            col_ptr: Arc::new(a.symbolic().col_ptr().to_vec()),
+            row_idx: Arc::new(a.symbolic().row_idx().to_vec()),
+        })
+    }
+
+    /// Whether `a` has exactly the pattern this analysis was computed for.
+    fn matches(&self, a: &SparseColMat<usize, f64>) -> bool {
+        a.symbolic().col_ptr() == self.col_ptr.as_slice()
+            && a.symbolic().row_idx() == self.row_idx.as_slice()
+    }
+
+    /// Whether `lap` has the sparsity pattern this analysis was computed for.
+    pub fn is_compatible(&self, lap: &Laplacian) -> bool {
+        self.matches(&shifted(lap, 0.0))
+    }
+
+    /// Number of stored entries of the Cholesky factor (a measure of fill-in and of the cost of
+    /// one solve: about `4·nnz(factor)` flops per right-hand side).
+    pub fn factor_nnz(&self) -> usize {
+        self.inner.len_val()
+    }
+}
+
+/// `L − σM` with the diagonal always present in the pattern.
+fn shifted(lap: &Laplacian, sigma: f64) -> SparseColMat<usize, f64> {
+    let l = lap.stiffness.as_ref();
+    let n = l.nrows();
+    let mut trip = Vec::with_capacity(l.compute_nnz() + n);
+    for j in 0..l.ncols() {
+        for (&i, &v) in l.row_idx_of_col_raw(j).iter().zip(l.val_of_col(j)) {
+            trip.push(Triplet::new(i, j, v));
+        }
+    }
+    for (i, &m) in lap.mass.iter().enumerate() {
+        trip.push(Triplet::new(i, i, -sigma * m));
+    }
+    SparseColMat::try_new_from_triplets(n, n, &trip).expect("indices in range by construction")
+}
+
+/// The factored shift-invert operator `T = M^{1/2} (L − σM)^{-1} M^{1/2}`.
+#[derive(Clone, Debug)]
+pub struct ShiftInvert {
+    symbolic: SymbolicAnalysis,
+    values: Vec<f64>,
+    sqrt_mass: Vec<f64>,
+    sigma: f64,
+    par: Par,
+}
+
+impl ShiftInvert {
+    /// Factors `L − σM` (σ in the mesh's own units, 1/length²), reusing `symbolic` when given and
+    /// compatible (otherwise a fresh analysis is made).
+    ///
+    /// # Errors
+    /// [`SpectralError::ZeroMass`] for a non-positive mass, [`SpectralError::Factorization`] when
+    /// `L − σM` is not numerically positive definite (σ ≥ 0 on a mesh with a null space, or a
+    /// stiffness matrix that is not PSD).
+    pub fn new(
+        lap: &Laplacian,
+        sigma: f64,
+        par: Par,
+        symbolic: Option<&SymbolicAnalysis>,
+    ) -> Result<Self> {
+        check_mass(&lap.mass)?;
+        let a = shifted(lap, sigma);
+        let symbolic = match symbolic {
+            Some(s) if s.matches(&a) => s.clone(),
+            _ => SymbolicAnalysis::new(lap)?,
+        };
+        let sym = &*symbolic.inner;
+        let mut values = vec![0.0; sym.len_val()];
+        let req = sym.factorize_numeric_llt_scratch::<f64>(par, Default::default());
+        let mut buf = MemBuffer::new(req);
+        sym.factorize_numeric_llt(
+            &mut values,
+            a.as_ref(),
+            Side::Lower,
+            LltRegularization::default(),
+            par,
+            MemStack::new(&mut buf),
+            Default::default(),
+        )
+        .map_err(|e| SpectralError::Factorization {
+            sigma,
+            message: format!("{e:?}"),
+        })?;
+        Ok(ShiftInvert {
+            symbolic,
+            values,
+            sqrt_mass: lap.mass.iter().map(|m| m.sqrt()).collect(),
+            sigma,
+            par,
+        })
+    }
+
+    /// Dimension n.
+    pub fn n(&self) -> usize {
+        self.sqrt_mass.len()
+    }
+
+    /// The shift σ (mesh units).
+    pub fn sigma(&self) -> f64 {
+        self.sigma
+    }
+
+    /// The symbolic analysis used (to reuse for another mesh of the same pattern).
+    pub fn symbolic(&self) -> &SymbolicAnalysis {
+        &self.symbolic
+    }
+
+    /// Scratch needed by [`ShiftInvert::apply_in_place`] for `ncols` right-hand sides.
+    pub fn apply_scratch(&self, ncols: usize) -> StackReq {
+        self.symbolic
+            .inner
+            .solve_in_place_scratch::<f64>(ncols, self.par)
+    }
+
+    /// `x ← T x` for a block of columns (one sparse forward/backward solve pair for all of them).
+    pub fn apply_in_place(&self, mut x: MatMut<'_, f64>, stack: &mut MemStack) {
+        scale_rows(x.rb_mut(), &self.sqrt_mass);
+        LltRef::new(&self.symbolic.inner, &self.values).solve_in_place_with_conj(
+            Conj::No,
+            x.rb_mut(),
+            self.par,
+            stack,
+        );
+        scale_rows(x, &self.sqrt_mass);
+    }
+}
+
+pub(crate) fn check_mass(mass: &[f64]) -> Result<()> {
+    let bad: Vec<usize> = (0..mass.len())
+        .filter(|&i| mass[i].is_nan() || mass[i] <= 0.0 || mass[i].is_infinite())
+        .collect();
+    if let Some(&vertex) = bad.first() {
+        return Err(SpectralError::ZeroMass {
+            vertex,
+            mass: mass[vertex],
+            count: bad.len(),
+        });
+    }
+    Ok(())
+}
+
+fn scale_rows(mut x: MatMut<'_, f64>, s: &[f64]) {
+    for j in 0..x.ncols() {
+        let mut col = x.rb_mut().col_mut(j);
+        for (i, si) in s.iter().enumerate() {
+            col[i] *= si;
+        }
+    }
+}
+
+/// Parameters of one Krylov–Schur run (already validated by the caller).
+pub(crate) struct KsParams {
+    pub k: usize,
+    pub block: usize,
+    pub basis: usize,
+    pub keep: usize,
+    pub tol: f64,
+    pub max_restarts: usize,
+    pub seed: u64,
+    pub par: Par,
+}
+
+/// Ritz pairs of T (θ descending), with their verified residuals.
+pub(crate) struct KsOutput {
+    pub theta: Vec<f64>,
+    pub y: Mat<f64>,
+    pub residuals: Vec<f64>,
+    pub restarts: usize,
+}
+
+/// A run that stopped at `max_restarts`: the leading pairs that passed verification, and the
+/// numbers for the error.
+pub(crate) struct KsFailure {
+    pub partial: KsOutput,
+    pub max_residual: f64,
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
+    for (yi, xi) in y.iter_mut().zip(x) {
+        *yi += alpha * xi;
+    }
+}
+
+fn norm(a: &[f64]) -> f64 {
+    dot(a, a).sqrt()
+}
+
+/// Column `j` of a contiguous n × b column-major buffer, and the columns before it.
+fn split_col(w: &mut [f64], n: usize, j: usize) -> (&[f64], &mut [f64]) {
+    let (left, right) = w.split_at_mut(j * n);
+    (left, &mut right[..n])
+}
+
+/// Orthonormalizes the columns of `w` (n × b, contiguous) among themselves after they were made
+/// orthogonal to `prior` (MGS, two passes), writing the triangular factor into `r`. A column
+/// that is numerically dependent (norm ≤ 1e-13 of its norm before any orthogonalization) is
+/// replaced by a random vector orthogonal to `prior` and the previous columns, with a zero
+/// diagonal entry in `r`: the Krylov–Schur relation stays exact to that level.
+fn block_orthonormalize(
+    prior: MatRef<'_, f64>,
+    w: &mut [f64],
+    n: usize,
+    b: usize,
+    orig_norms: &[f64],
+    r: &mut Mat<f64>,
+    rng: &mut SplitMix64,
+    par: Par,
+) {
+    r.fill(0.0);
+    for j in 0..b {
+        for _pass in 0..2 {
+            let (left, wj) = split_col(w, n, j);
+            for i in 0..j {
+                let qi = &left[i * n..(i + 1) * n];
+                let c = dot(qi, wj);
+                axpy(-c, qi, wj);
+                r[(i, j)] += c;
+            }
+        }
+        let (_, wj) = split_col(w, n, j);
+        let nrm = norm(wj);
+        if nrm > 1e-13 * orig_norms[j] && nrm > f64::MIN_POSITIVE {
+            wj.iter_mut().for_each(|x| *x /= nrm);
+            r[(j, j)] = nrm;
+            continue;
+        }
+        // Numerically dependent: refill with a random direction.
+        loop {
+            {
+                let (_, wj) = split_col(w, n, j);
+                wj.iter_mut().for_each(|x| *x = rng.next_signed());
+            }
+            for _pass in 0..2 {
+                let (left, wj) = split_col(w, n, j);
+                if prior.ncols() > 0 {
+                    let mut c = Mat::<f64>::zeros(prior.ncols(), 1);
+                    matmul(
+                        c.as_mut(),
+                        Accum::Replace,
+                        prior.transpose(),
+                        MatRef::from_column_major_slice(&*wj, n, 1),
+                        1.0,
+                        par,
+                    );
+                    matmul(
+                        MatMut::from_column_major_slice_mut(&mut *wj, n, 1),
+                        Accum::Add,
+                        prior,
+                        c.as_ref(),
+                        -1.0,
+                        par,
+                    );
+                }
+                for i in 0..j {
+                    let qi = &left[i * n..(i + 1) * n];
+                    let c = dot(qi, wj);
+                    axpy(-c, qi, wj);
+                }
+            }
+            let (_, wj) = split_col(w, n, j);
+            let nrm = norm(wj);
+            if nrm > 1e-8 * (n as f64).sqrt() {
+                wj.iter_mut().for_each(|x| *x /= nrm);
+                break;
+            }
+        }
+    }
+}
+
+/// Symmetric eigendecomposition of a small dense matrix (lower triangle read), ascending.
+pub(crate) fn sym_eig(a: MatRef<'_, f64>, par: Par) -> Result<(Vec<f64>, Mat<f64>)> {
+    use faer::linalg::evd::{ComputeEigenvectors, self_adjoint_evd, self_adjoint_evd_scratch};
+    let n = a.nrows();
+    let mut s = faer::diag::Diag::<f64>::zeros(n);
+    let mut u = Mat::<f64>::zeros(n, n);
+    let req = self_adjoint_evd_scratch::<f64>(n, ComputeEigenvectors::Yes, par, Default::default());
+    let mut buf = MemBuffer::new(req);
+    self_adjoint_evd(
+        a,
+        s.as_mut(),
+        Some(u.as_mut()),
+        par,
+        MemStack::new(&mut buf),
+        Default::default(),
+    )
+    .map_err(|e| SpectralError::DenseEigen(format!("{e:?}")))?;
+    let vals = (0..n).map(|i| s[i]).collect();
+    Ok((vals, u))
+}
+
+/// Thick-restart block Lanczos in Krylov–Schur form on `op`, for the `k` largest eigenvalues.
+///
+/// `verify(theta, y)` returns the residual (as defined by the caller) of each candidate Ritz pair;
+/// the iteration ends when the `k` leading Ritz pairs all have residual ≤ `prm.tol`. The cheap
+/// Krylov estimate `‖E s_i‖ ≤ ktol·θ_i` decides when to verify; `ktol` starts at `prm.tol` and is
+/// tightened ×0.01 (down to 1e-15) whenever verification fails.
+pub(crate) fn krylov_schur(
+    op: &ShiftInvert,
+    prm: &KsParams,
+    mut verify: impl FnMut(&[f64], MatRef<'_, f64>) -> Vec<f64>,
+) -> Result<std::result::Result<KsOutput, KsFailure>> {
+    let n = op.n();
+    let (b, m, k, par) = (prm.block, prm.basis, prm.k, prm.par);
+    debug_assert!(
+        m.is_multiple_of(b)
+            && prm.keep.is_multiple_of(b)
+            && prm.keep >= k
+            && prm.keep < m
+            && m + b <= n
+    );
+    let mut rng = SplitMix64::new(prm.seed);
+    let mut v = Mat::<f64>::zeros(n, m + b);
+    let mut h = Mat::<f64>::zeros(m, m);
+    let mut e = Mat::<f64>::zeros(b, m);
+    let mut w = vec![0.0; n * b];
+    let mut c = Mat::<f64>::zeros(m + b, b);
+    let mut c2 = Mat::<f64>::zeros(m + b, b);
+    let mut r = Mat::<f64>::zeros(b, b);
+    let mut buf = MemBuffer::new(op.apply_scratch(b));
+
+    // Start block: random, orthonormalized.
+    w.iter_mut().for_each(|x| *x = rng.next_signed());
+    let ones = vec![1.0; b];
+    block_orthonormalize(
+        v.as_ref().subcols(0, 0),
+        &mut w,
+        n,
+        b,
+        &ones,
+        &mut r,
+        &mut rng,
+        par,
+    );
+    v.as_mut()
+        .subcols_mut(0, b)
+        .copy_from(MatRef::from_column_major_slice(&w, n, b));
+
+    let mut active = 0usize;
+    let mut ktol = prm.tol;
+    let mut restarts = 0usize;
+    loop {
+        // Expansion: T V_front, CGS2 against the basis, block QR.
+        while active < m {
+            let cur = active + b;
+            {
+                let mut wm = MatMut::from_column_major_slice_mut(&mut w, n, b);
+                wm.copy_from(v.as_ref().subcols(active, b));
+                op.apply_in_place(wm, MemStack::new(&mut buf));
+            }
+            let orig: Vec<f64> = w.chunks_exact(n).map(norm).collect();
+            let vb = v.as_ref().subcols(0, cur);
+            {
+                let mut wm = MatMut::from_column_major_slice_mut(&mut w, n, b);
+                let mut cc = c.as_mut().subrows_mut(0, cur);
+                matmul(
+                    cc.rb_mut(),
+                    Accum::Replace,
+                    vb.transpose(),
+                    wm.rb(),
+                    1.0,
+                    par,
+                );
+                matmul(wm.rb_mut(), Accum::Add, vb, cc.rb(), -1.0, par);
+                let mut cc2 = c2.as_mut().subrows_mut(0, cur);
+                matmul(
+                    cc2.rb_mut(),
+                    Accum::Replace,
+                    vb.transpose(),
+                    wm.rb(),
+                    1.0,
+                    par,
+                );
+                matmul(wm.rb_mut(), Accum::Add, vb, cc2.rb(), -1.0, par);
+            }
+            for j in 0..b {
+                for i in 0..cur {
+                    let x = c[(i, j)] + c2[(i, j)];
+                    h[(i, active + j)] = x;
+                    if i < active {
+                        h[(active + j, i)] = x;
+                    }
+                }
+            }
+            for j in 0..b {
+                for i in 0..j {
+                    let x = 0.5 * (h[(active + i, active + j)] + h[(active + j, active + i)]);
+                    h[(active + i, active + j)] = x;
+                    h[(active + j, active + i)] = x;
+                }
+            }
+            block_orthonormalize(vb, &mut w, n, b, &orig, &mut r, &mut rng, par);
+            v.as_mut()
+                .subcols_mut(cur, b)
+                .copy_from(MatRef::from_column_major_slice(&w, n, b));
+            e.fill(0.0);
+            e.as_mut().subcols_mut(active, b).copy_from(r.as_ref());
+            active = cur;
+        }
+
+        // Rayleigh–Ritz on the projected matrix; θ descending.
+        let (asc, s_asc) = sym_eig(h.as_ref(), par)?;
+        let theta: Vec<f64> = asc.iter().rev().copied().collect();
+        let mut s = Mat::<f64>::zeros(m, m);
+        for j in 0..m {
+            s.as_mut()
+                .col_mut(j)
+                .copy_from(s_asc.as_ref().col(m - 1 - j));
+        }
+        let mut es = Mat::<f64>::zeros(b, m);
+        matmul(
+            es.as_mut(),
+            Accum::Replace,
+            e.as_ref(),
+            s.as_ref(),
+            1.0,
+            par,
+        );
+        let est: Vec<f64> = (0..m).map(|j| es.as_ref().col(j).norm_l2()).collect();
+        let nconv = (0..k)
+            .take_while(|&i| est[i] <= ktol * theta[i].abs())
+            .count();
+        let last = restarts >= prm.max_restarts;
+        if nconv == k || (last && nconv > 0) {
+            let mut y = Mat::<f64>::zeros(n, nconv);
+            matmul(
+                y.as_mut(),
+                Accum::Replace,
+                v.as_ref().subcols(0, m),
+                s.as_ref().subcols(0, nconv),
+                1.0,
+                par,
+            );
+            let res = verify(&theta[..nconv], y.as_ref());
+            let good = res.iter().take_while(|&&x| x <= prm.tol).count();
+            if good == k {
+                return Ok(Ok(KsOutput {
+                    theta: theta[..k].to_vec(),
+                    y,
+                    residuals: res,
+                    restarts,
+                }));
+            }
+            if last {
+                let max_residual = res.iter().copied().fold(0.0f64, f64::max).max(
+                    (nconv..k)
+                        .map(|i| est[i] / theta[i].abs())
+                        .fold(0.0f64, f64::max),
+                );
+                let y = y.as_ref().subcols(0, good).to_owned();
+                return Ok(Err(KsFailure {
+                    partial: KsOutput {
+                        theta: theta[..good].to_vec(),
+                        y,
+                        residuals: res[..good].to_vec(),
+                        restarts,
+                    },
+                    max_residual,
+                }));
+            }
+            if nconv == k {
+                ktol = (ktol * 1e-2).max(1e-15);
+            }
+        } else if last {
+            let max_residual = (0..k)
+                .map(|i| est[i] / theta[i].abs())
+                .fold(0.0f64, f64::max);
+            return Ok(Err(KsFailure {
+                partial: KsOutput {
+                    theta: Vec::new(),
+                    y: Mat::zeros(n, 0),
+                    residuals: Vec::new(),
+                    restarts,
+                },
+                max_residual,
+            }));
+        }
+
+        // Thick restart: keep the `keep` leading Ritz vectors and the frontier block.
+        restarts += 1;
+        let p = prm.keep;
+        let mut kept = Mat::<f64>::zeros(n, p);
+        matmul(
+            kept.as_mut(),
+            Accum::Replace,
+            v.as_ref().subcols(0, m),
+            s.as_ref().subcols(0, p),
+            1.0,
+            par,
+        );
+        v.as_mut().subcols_mut(0, p).copy_from(kept.as_ref());
+        let front = v.as_ref().subcols(m, b).to_owned();
+        v.as_mut().subcols_mut(p, b).copy_from(front.as_ref());
+        h.fill(0.0);
+        for i in 0..p {
+            h[(i, i)] = theta[i];
+        }
+        e.fill(0.0);
+        e.as_mut()
+            .subcols_mut(0, p)
+            .copy_from(es.as_ref().subcols(0, p));
+        active = p;
+    }
+}
