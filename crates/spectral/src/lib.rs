@@ -9,6 +9,8 @@
 //!   shift-invert thick-restart block Lanczos (Krylov–Schur) on faer's sparse Cholesky; the result
 //!   [`Basis`] is M-orthonormal (`Φᵀ M Φ = I`), ascending, with a backward error per pair, and
 //!   deterministic for a given seed.
+//! * [`descriptors`]: heat and wave kernel signatures ([`hks`], [`wks`]) and their
+//!   landmark-conditioned versions, mass-normalized, n × q.
 //!
 //! ```
 //! use spectral::{basis, EigOptions};
@@ -26,6 +28,7 @@
 //! Units: everything is in the mesh's own units (λ in 1/length²); the shift is specified in
 //! area-normalized units and scaled internally.
 
+pub mod descriptors;
 mod eigs;
 mod error;
 pub mod intrinsic;
@@ -33,6 +36,7 @@ mod lanczos;
 mod laplacian;
 mod rng;
 
+pub use descriptors::{HksOptions, WksOptions, hks, hks_landmarks, wks, wks_landmarks};
 pub use eigs::{Basis, EigMethod, EigOptions, EigSolver, basis, eigs, residuals};
 pub use error::{Result, SpectralError};
 pub use intrinsic::{RobustOptions, RobustReport};
