@@ -33,7 +33,7 @@ fn problem(n: usize, seed: u64) -> (Arc<SparsePattern>, Vec<f64>, Vec<f64>, Vec<
         col_ptr.push(row_idx.len());
     }
     let p = SparsePattern::new(n, n, col_ptr, row_idx).unwrap();
-    let mut area = |rng: &mut Rng| {
+    let area = |rng: &mut Rng| {
         let mut s: Vec<f64> = (0..n).map(|_| 0.5 + rng.next()).collect();
         let t: f64 = s.iter().sum();
         s.iter_mut().for_each(|x| *x /= t);
@@ -42,7 +42,9 @@ fn problem(n: usize, seed: u64) -> (Arc<SparsePattern>, Vec<f64>, Vec<f64>, Vec<
     let s_n = area(&mut rng);
     let s_m = area(&mut rng);
     let scale = n as f64 / band as f64;
-    let v = (0..p.nnz()).map(|_| scale * (2.0 * rng.next() - 0.5)).collect();
+    let v = (0..p.nnz())
+        .map(|_| scale * (2.0 * rng.next() - 0.5))
+        .collect();
     (Arc::new(p), s_n, s_m, v)
 }
 
@@ -59,7 +61,10 @@ fn bench(c: &mut Criterion) {
         eprintln!("n = {n}, nnz = {nnz}: cold solve {info:?}");
         // Warm: a point at relative distance ~1e-3 from v, as between FISTA iterations.
         let mut rng = Rng(11);
-        let v2: Vec<f64> = v.iter().map(|x| x * (1.0 + 1e-3 * (rng.next() - 0.5))).collect();
+        let v2: Vec<f64> = v
+            .iter()
+            .map(|x| x * (1.0 + 1e-3 * (rng.next() - 0.5)))
+            .collect();
         let warm = proj.clone();
         let info = warm.clone().project(&v2, &mut out).unwrap();
         eprintln!("n = {n}, nnz = {nnz}: warm solve {info:?}");

@@ -14,7 +14,9 @@ pub enum PatternError {
         got: usize,
     },
     /// `col_ptr` must start at 0, be non-decreasing and end at `row_idx.len()`.
-    #[error("col_ptr is not a valid prefix sum at column {col} (must start at 0, be non-decreasing and end at nnz = {nnz})")]
+    #[error(
+        "col_ptr is not a valid prefix sum at column {col} (must start at 0, be non-decreasing and end at nnz = {nnz})"
+    )]
     ColPtrInvalid {
         /// First column where the invariant breaks.
         col: usize,
@@ -110,7 +112,9 @@ pub enum ProjectionError {
         index: usize,
     },
     /// The row and column constraints are inconsistent: Σ s_m ≠ Σ s_n.
-    #[error("total target mass Σ s_m = {target_mass} differs from total source mass Σ s_n = {source_mass}")]
+    #[error(
+        "total target mass Σ s_m = {target_mass} differs from total source mass Σ s_n = {source_mass}"
+    )]
     MassMismatch {
         /// Σ_i s_m\[i\].
         target_mass: f64,
@@ -119,7 +123,9 @@ pub enum ProjectionError {
     },
     /// A connected component of the support (as a bipartite row/column graph) carries different
     /// target and source mass, so no coupling on the support can exist.
-    #[error("support component containing row {row} has target mass {target_mass} but source mass {source_mass}")]
+    #[error(
+        "support component containing row {row} has target mass {target_mass} but source mass {source_mass}"
+    )]
     ComponentMassMismatch {
         /// Smallest row index of the component.
         row: usize,
@@ -130,7 +136,9 @@ pub enum ProjectionError {
     },
     /// The constraint violation stalled: the support admits no feasible coupling (a Hall-type
     /// obstruction), so the dual is unbounded.
-    #[error("projection stalled at constraint violation {violation:e} after {iterations} iterations: the support admits no feasible coupling")]
+    #[error(
+        "projection stalled at constraint violation {violation:e} after {iterations} iterations: the support admits no feasible coupling"
+    )]
     Infeasible {
         /// Max constraint violation when stopping.
         violation: f64,

@@ -141,7 +141,11 @@ pub struct FistaResult {
 }
 
 /// Relative slack of the sufficient-decrease test, absorbing rounding in `F`.
-const DESCENT_SLACK: f64 = 1e-12;
+const DESCENT_SLACK: f64 = 1e-14;
+/// Relative energy difference below which `F(x_{k+1})` and `F(y_k)` are treated as equal up to
+/// rounding, and backtracking switches to the curvature test
+/// `⟨∇F(x_{k+1}) − ∇F(y_k), x_{k+1} − y_k⟩ ≤ L ‖x_{k+1} − y_k‖²` (as TFOCS does).
+const ENERGY_NOISE: f64 = 1e-10;
 /// Relative size of the probe step used to estimate `L₀`.
 const PROBE: f64 = 1e-6;
 
@@ -150,7 +154,11 @@ fn norm2(a: &[f64]) -> f64 {
 }
 
 fn dist2(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f64>().sqrt()
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y) * (x - y))
+        .sum::<f64>()
+        .sqrt()
 }
 
 fn finite(f: f64, g: &[f64]) -> bool {
@@ -175,10 +183,10 @@ fn validate(opts: &FistaOptions) -> Result<(), OptimError> {
     if !(opts.tol_f >= 0.0 && opts.tol_g >= 0.0) {
         return bad("tol_f/tol_g", "must be >= 0");
     }
-    if let Some(l) = opts.initial_lipschitz {
-        if !(l > 0.0 && l.is_finite()) {
-            return bad("initial_lipschitz", "must be finite and > 0");
-        }
+    if let Some(l) = opts.initial_lipschitz
+        && !(l > 0.0 && l.is_finite())
+    {
+        return bad("initial_lipschitz", "must be finite and > 0");
     }
     Ok(())
 }
@@ -190,7 +198,9 @@ fn validate(opts: &FistaOptions) -> Result<(), OptimError> {
 /// `y_{k+1} = x_{k+1} + (t_k − 1)/t_{k+1} (x_{k+1} − x_k)`,
 ///
 /// with backtracking (`L ← ηL` until `F(x_{k+1}) ≤ F(y_k) + ⟨∇F(y_k), x_{k+1} − y_k⟩ +
-/// L/2 ‖x_{k+1} − y_k‖²`, then `L ← shrink · L`), adaptive momentum restart (O'Donoghue &
+/// L/2 ‖x_{k+1} − y_k‖²`, or, once the two energies agree to 1e-10 relative and the value test
+/// drowns in rounding, until `⟨∇F(x_{k+1}) − ∇F(y_k), x_{k+1} − y_k⟩ ≤ L ‖x_{k+1} − y_k‖²`;
+/// then `L ← shrink · L`), adaptive momentum restart (O'Donoghue &
 /// Candès 2015, [`RestartScheme`]), and a monotone safeguard: the best feasible iterate is
 /// returned, so the result never has a higher energy than the projected start `P(x₀)` — also
 /// for non-convex objectives, where FISTA converges to a stationary point only in practice.
@@ -292,15 +302,22 @@ pub fn fista<O: Objective, P: Projection>(
             proj_iters += pi.iterations;
             fp = obj.eval(&p, &mut gp);
             if finite(fp, &gp) {
-                let mut lin = 0.0;
-                let mut sq = 0.0;
+                let (mut lin, mut sq, mut curv) = (0.0, 0.0, 0.0);
                 for i in 0..n {
                     let d = p[i] - y[i];
                     lin += gy[i] * d;
                     sq += d * d;
+                    curv += (gp[i] - gy[i]) * d;
                 }
-                let bound = fy + lin + 0.5 * lip * sq;
-                if fp <= bound + DESCENT_SLACK * fy.abs().max(fp.abs()) {
+                let scale = fy.abs().max(fp.abs());
+                let ok = if (fp - fy).abs() <= ENERGY_NOISE * scale {
+                    // Energies equal up to rounding: the value test is meaningless, use the
+                    // curvature along the step instead (exact for quadratics).
+                    curv <= lip * sq
+                } else {
+                    fp <= fy + lin + 0.5 * lip * sq + DESCENT_SLACK * scale
+                };
+                if ok {
                     accepted = true;
                     break;
                 }

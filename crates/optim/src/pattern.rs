@@ -373,7 +373,11 @@ impl SparsePattern {
     }
 }
 
-pub(crate) fn check_len(what: &'static str, expected: usize, got: usize) -> Result<(), PatternError> {
+pub(crate) fn check_len(
+    what: &'static str,
+    expected: usize,
+    got: usize,
+) -> Result<(), PatternError> {
     if expected == got {
         Ok(())
     } else {
@@ -391,8 +395,9 @@ mod tests {
 
     #[test]
     fn csr_view_is_the_transpose() {
-        let p = SparsePattern::from_entries(3, 4, &[(2, 0), (0, 0), (1, 1), (0, 3), (2, 3), (1, 2)])
-            .unwrap();
+        let p =
+            SparsePattern::from_entries(3, 4, &[(2, 0), (0, 0), (1, 1), (0, 3), (2, 3), (1, 2)])
+                .unwrap();
         assert_eq!(p.col_ptr(), &[0, 2, 3, 4, 6]);
         assert_eq!(p.row_idx(), &[0, 2, 1, 1, 0, 2]);
         assert_eq!(p.row_ptr(), &[0, 2, 4, 6]);

@@ -4,7 +4,9 @@ use std::sync::Arc;
 
 use crate::error::ProjectionError;
 use crate::pattern::{SparsePattern, check_len};
-use crate::projection::{Breakpoint, Projection, ProjectionInfo, check_finite, map_segments, simplex_tau};
+use crate::projection::{
+    Breakpoint, Projection, ProjectionInfo, check_finite, map_segments, simplex_tau,
+};
 
 /// Validates weights for the multi-simplex: finite, `≥ 0`, every column with an entry of
 /// positive weight.
@@ -158,7 +160,7 @@ impl Projection for MultiSimplexProjection {
         project_columns(&self.pattern, &self.weights, v, out, &mut self.tau);
         Ok(ProjectionInfo {
             iterations: 1,
-        inner_iterations: 0,
+            inner_iterations: 0,
             violation: multisimplex_violation(&self.pattern, &self.weights, out),
         })
     }

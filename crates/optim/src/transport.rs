@@ -7,7 +7,9 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::ProjectionError;
 use crate::pattern::{SparsePattern, check_len};
-use crate::projection::{Breakpoint, Projection, ProjectionInfo, check_finite, map_segments, simplex_tau};
+use crate::projection::{
+    Breakpoint, Projection, ProjectionInfo, check_finite, map_segments, simplex_tau,
+};
 
 /// How the dual of the transport projection is maximized.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -342,7 +344,11 @@ impl Solver<'_> {
         let gnorm = dot(&w.g, &w.g).sqrt();
         let prec = |res: &[f64], diag: &[f64], z: &mut [f64]| {
             for ((zk, &rk), &dk) in z.iter_mut().zip(res).zip(diag) {
-                *zk = if dk > 0.0 { rk / (dk * (1.0 + mu)) } else { 0.0 };
+                *zk = if dk > 0.0 {
+                    rk / (dk * (1.0 + mu))
+                } else {
+                    0.0
+                };
             }
         };
         prec(&w.res, &w.diag, &mut w.z);
@@ -353,7 +359,7 @@ impl Solver<'_> {
             cg += 1;
             self.hess_vec(&w.r, &w.diag, mu, &w.dir, &mut w.q);
             let pq = dot(&w.dir, &w.q);
-            if !(pq > 0.0) {
+            if pq.is_nan() || pq <= 0.0 {
                 break;
             }
             let alpha = rz / pq;
@@ -422,7 +428,7 @@ impl Solver<'_> {
         let mut history = vec![viol];
         let mut inner = 0;
         let mut iterations = 0;
-        while !(viol <= self.opts.tol) {
+        while viol.is_nan() || viol > self.opts.tol {
             if iterations >= self.opts.max_iter {
                 return Err(ProjectionError::NotConverged {
                     violation: viol,

@@ -34,7 +34,13 @@ fn brute_force_simplex(v: &[f64], w: &[f64]) -> Vec<f64> {
         }
         let tau = (s1 - 1.0) / s2;
         let u: Vec<f64> = (0..k)
-            .map(|i| if mask >> i & 1 == 1 { v[i] - tau * w[i] } else { 0.0 })
+            .map(|i| {
+                if mask >> i & 1 == 1 {
+                    v[i] - tau * w[i]
+                } else {
+                    0.0
+                }
+            })
             .collect();
         if u.iter().any(|&x| x < -1e-12) {
             continue;
@@ -197,12 +203,18 @@ fn warm_start_needs_fewer_iterations() {
     let mut proj = transport(&p, &s_n, &s_m);
     let mut u = vec![0.0; p.nnz()];
     let cold = proj.project(&v, &mut u).unwrap();
-    let v2: Vec<f64> = v.iter().map(|x| x * (1.0 + 1e-4 * rng.range(-1.0, 1.0))).collect();
+    let v2: Vec<f64> = v
+        .iter()
+        .map(|x| x * (1.0 + 1e-4 * rng.range(-1.0, 1.0)))
+        .collect();
     let warm = proj.project(&v2, &mut u).unwrap();
     let again = proj.project(&v2, &mut u).unwrap();
     assert!(warm.iterations <= cold.iterations, "{warm:?} vs {cold:?}");
     assert!(warm.violation <= 1e-10);
-    assert_eq!(again.iterations, 0, "re-projecting the same point must be free");
+    assert_eq!(
+        again.iterations, 0,
+        "re-projecting the same point must be free"
+    );
 }
 
 #[test]
@@ -234,7 +246,10 @@ fn zero_weights_and_mass_mismatch_are_rejected() {
         &TransportOptions::default(),
     )
     .unwrap_err();
-    assert!(matches!(err, ProjectionError::MassMismatch { .. }), "{err:?}");
+    assert!(
+        matches!(err, ProjectionError::MassMismatch { .. }),
+        "{err:?}"
+    );
 }
 
 #[test]
@@ -270,8 +285,8 @@ fn hall_obstruction_gives_infeasible_without_hanging() {
         };
         let mut out = vec![0.0; 3];
         let t0 = Instant::now();
-        let err = project_transport_polytope(&p, &s_n, &s_m, &[1.0; 3], &mut out, &opts)
-            .unwrap_err();
+        let err =
+            project_transport_polytope(&p, &s_n, &s_m, &[1.0; 3], &mut out, &opts).unwrap_err();
         assert!(t0.elapsed() < Duration::from_secs(5));
         match err {
             ProjectionError::Infeasible {
@@ -296,7 +311,16 @@ fn hall_obstruction_gives_infeasible_without_hanging() {
         },
     )
     .unwrap_err();
-    assert!(matches!(err, ProjectionError::NotConverged { iterations: 500, .. }), "{err:?}");
+    assert!(
+        matches!(
+            err,
+            ProjectionError::NotConverged {
+                iterations: 500,
+                ..
+            }
+        ),
+        "{err:?}"
+    );
 }
 
 #[test]
@@ -305,7 +329,13 @@ fn non_finite_input_is_rejected() {
     let mut out = vec![0.0; 4];
     let err = project_weighted_multisimplex(&p, &[1.0, 1.0], &[1.0, f64::NAN, 0.0, 0.0], &mut out)
         .unwrap_err();
-    assert_eq!(err, ProjectionError::NonFinite { what: "v", index: 1 });
+    assert_eq!(
+        err,
+        ProjectionError::NonFinite {
+            what: "v",
+            index: 1
+        }
+    );
     let err = project_transport_polytope(
         &p,
         &[0.5, 0.5],
@@ -315,7 +345,10 @@ fn non_finite_input_is_rejected() {
         &TransportOptions::default(),
     )
     .unwrap_err();
-    assert!(matches!(err, ProjectionError::Pattern(PatternError::LengthMismatch { .. })));
+    assert!(matches!(
+        err,
+        ProjectionError::Pattern(PatternError::LengthMismatch { .. })
+    ));
 }
 
 #[test]
@@ -328,7 +361,9 @@ fn uniform_dense_transport_projection_matches_closed_form() {
     let s = vec![1.0 / n as f64; n];
     let mut v = vec![7.0; n * n];
     // Perturbation with zero row and column sums (stays interior).
-    let d = [0.5, -0.5, 0.0, 0.0, -0.5, 0.5, 0.0, 0.0, 0.0, 0.0, 0.3, -0.3, 0.0, 0.0, -0.3, 0.3];
+    let d = [
+        0.5, -0.5, 0.0, 0.0, -0.5, 0.5, 0.0, 0.0, 0.0, 0.0, 0.3, -0.3, 0.0, 0.0, -0.3, 0.3,
+    ];
     for k in 0..n * n {
         v[k] += d[k];
     }
