@@ -1,1 +1,51 @@
-fn main() {}
+//! `cargo xtask …`: dataset preparation and benchmarks for spatialmaps.
+//!
+//! Every task reads the benchmark data from `../shared/data` by default (override with `--data`)
+//! and says what to download and where to put it when the folder is absent.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::Result;
+use clap::{Parser, Subcommand};
+
+mod resample;
+
+#[derive(Parser)]
+#[command(name = "cargo xtask", about = "spatialmaps project tasks")]
+struct Cli {
+    #[command(subcommand)]
+    task: Task,
+}
+
+#[derive(Subcommand)]
+enum Task {
+    /// Simplify every TOSCA and SCAPE mesh independently to ≈N vertices (the paper's non-coherent
+    /// resampling, §5) and build sub-vertex ground truth through the full-resolution correspondence.
+    Resample(resample::Args),
+}
+
+/// The default data folder, `../shared/data` relative to the workspace root.
+pub fn default_data() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/data")
+}
+
+/// Fails with a message saying what to download when `dir` is not a data folder.
+pub fn require_data(dir: &Path, what: &str) -> Result<()> {
+    if dir.join(what).exists() {
+        return Ok(());
+    }
+    anyhow::bail!(
+        "{} not found. This task needs the shape-matching benchmark data ({what}) in {}: \
+         TOSCA high-resolution (tosca.cs.technion.ac.il), SCAPE (the BIM benchmark copy), and the \
+         remeshed TOSCA_r / FAUST_r of Ren et al. 2018, laid out as described in \
+         ../shared/data/README.md; or pass --data DIR.",
+        dir.join(what).display(),
+        dir.display()
+    )
+}
+
+fn main() -> Result<()> {
+    match Cli::parse().task {
+        Task::Resample(a) => resample::run(a),
+    }
+}
