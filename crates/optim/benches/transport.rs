@@ -1,5 +1,11 @@
-//! One transport-polytope projection on random banded patterns with nnz ≈ 5k × 30 and
-//! 50k × 30, cold (zero duals) and warm (duals of a nearby point, as inside FISTA).
+//! One transport-polytope projection on random mesh-like local supports with nnz ≈ 5k × 30
+//! and 50k × 30, cold (zero duals) and warm (duals of a nearby point, as inside FISTA).
+//!
+//! The support is "banded" the way a coupling on a surface is: source and target vertices are
+//! the points of a g × g grid (row-major, so the matrix is block-banded with bandwidth ≈ 4g),
+//! and column j holds the 30 target points nearest to source point j. Areas are random in
+//! [0.5, 1.5] (normalized to sum 1), values random of the feasible magnitude with a third of
+//! them negative (a far-from-feasible input, harder than FISTA's near-feasible ones).
 //! Run: `cargo bench -p optim --bench transport`.
 
 use std::hint::black_box;
@@ -20,16 +26,30 @@ impl Rng {
     }
 }
 
-/// n × n pattern, column j holding the 30 rows nearest to j; random areas summing to 1 and
-/// random positive values of the feasible magnitude (~ n / 30).
-fn problem(n: usize, seed: u64) -> (Arc<SparsePattern>, Vec<f64>, Vec<f64>, Vec<f64>) {
-    let band = 30usize;
+const SUPPORT: usize = 30;
+
+type Problem = (Arc<SparsePattern>, Vec<f64>, Vec<f64>, Vec<f64>);
+
+fn problem(g: usize, seed: u64) -> Problem {
+    let n = g * g;
     let mut rng = Rng(seed);
     let mut col_ptr = vec![0usize];
     let mut row_idx = Vec::new();
     for j in 0..n {
-        let lo = j.saturating_sub(band / 2).min(n - band);
-        row_idx.extend((lo..lo + band).map(|i| i as u32));
+        let (x, y) = ((j % g) as i64, (j / g) as i64);
+        let mut cand: Vec<(i64, usize)> = Vec::new();
+        for dy in -4i64..=4 {
+            for dx in -4i64..=4 {
+                let (xx, yy) = (x + dx, y + dy);
+                if xx >= 0 && yy >= 0 && xx < g as i64 && yy < g as i64 {
+                    cand.push((dx * dx + dy * dy, yy as usize * g + xx as usize));
+                }
+            }
+        }
+        cand.sort();
+        let mut rows: Vec<u32> = cand.iter().take(SUPPORT).map(|c| c.1 as u32).collect();
+        rows.sort();
+        row_idx.extend(rows);
         col_ptr.push(row_idx.len());
     }
     let p = SparsePattern::new(n, n, col_ptr, row_idx).unwrap();
@@ -41,7 +61,7 @@ fn problem(n: usize, seed: u64) -> (Arc<SparsePattern>, Vec<f64>, Vec<f64>, Vec<
     };
     let s_n = area(&mut rng);
     let s_m = area(&mut rng);
-    let scale = n as f64 / band as f64;
+    let scale = n as f64 / SUPPORT as f64;
     let v = (0..p.nnz())
         .map(|_| scale * (2.0 * rng.next() - 0.5))
         .collect();
@@ -51,23 +71,23 @@ fn problem(n: usize, seed: u64) -> (Arc<SparsePattern>, Vec<f64>, Vec<f64>, Vec<
 fn bench(c: &mut Criterion) {
     let mut group = c.benchmark_group("transport_projection");
     group.sample_size(10);
-    for n in [5_000usize, 50_000] {
-        let (p, s_n, s_m, v) = problem(n, 7);
+    for g in [71usize, 224] {
+        let (p, s_n, s_m, v) = problem(g, 7);
         let nnz = p.nnz();
         let mut proj =
             TransportProjection::new(p.clone(), s_n, s_m, TransportOptions::default()).unwrap();
         let mut out = vec![0.0; nnz];
         let info = proj.project(&v, &mut out).unwrap();
-        eprintln!("n = {n}, nnz = {nnz}: cold solve {info:?}");
-        // Warm: a point at relative distance ~1e-3 from v, as between FISTA iterations.
+        eprintln!("n = {}, nnz = {nnz}: cold solve {info:?}", g * g);
+        // Warm: the projected point moved by a gradient-like step of relative size 1e-3.
         let mut rng = Rng(11);
-        let v2: Vec<f64> = v
+        let v2: Vec<f64> = out
             .iter()
-            .map(|x| x * (1.0 + 1e-3 * (rng.next() - 0.5)))
+            .map(|x| x + 1e-3 * (x.abs() + 1.0) * (rng.next() - 0.5))
             .collect();
         let warm = proj.clone();
         let info = warm.clone().project(&v2, &mut out).unwrap();
-        eprintln!("n = {n}, nnz = {nnz}: warm solve {info:?}");
+        eprintln!("n = {}, nnz = {nnz}: warm solve {info:?}", g * g);
         group.bench_function(format!("cold/nnz={nnz}"), |bch| {
             bch.iter(|| {
                 proj.reset_duals();

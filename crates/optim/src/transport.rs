@@ -37,9 +37,10 @@ pub struct TransportOptions {
     pub max_cg_iter: usize,
     /// Stall test: after `stall_window` outer iterations the violation must have dropped below
     /// `stall_factor` × its value `stall_window` iterations earlier, else
-    /// [`ProjectionError::Infeasible`]. Default `40`.
+    /// [`ProjectionError::Infeasible`] (on an infeasible support the violation converges to a
+    /// positive constant while the duals diverge). `0` disables the test. Default `100`.
     pub stall_window: usize,
-    /// See `stall_window`. Default `0.9`.
+    /// See `stall_window`. Default `0.99`.
     pub stall_factor: f64,
     /// Relative tolerance of the mass consistency checks `Σ s_M = Σ s_N` (whole support and
     /// each connected component). Default `1e-11`.
@@ -53,8 +54,8 @@ impl Default for TransportOptions {
             max_iter: 2000,
             method: TransportMethod::Newton,
             max_cg_iter: 300,
-            stall_window: 40,
-            stall_factor: 0.9,
+            stall_window: 100,
+            stall_factor: 0.99,
             mass_tol: 1e-11,
         }
     }
