@@ -127,7 +127,11 @@ fn list_meshes(data: &Path, dataset: &str) -> Result<Vec<(String, String, PathBu
                     .collect();
                 files.sort();
                 for f in files {
-                    let name = f.file_stem().unwrap_or_default().to_string_lossy().into_owned();
+                    let name = f
+                        .file_stem()
+                        .unwrap_or_default()
+                        .to_string_lossy()
+                        .into_owned();
                     out.push((name, c.clone(), f));
                 }
             }
@@ -140,7 +144,11 @@ fn list_meshes(data: &Path, dataset: &str) -> Result<Vec<(String, String, PathBu
                 .collect();
             files.sort();
             for f in files {
-                let name = f.file_stem().unwrap_or_default().to_string_lossy().into_owned();
+                let name = f
+                    .file_stem()
+                    .unwrap_or_default()
+                    .to_string_lossy()
+                    .into_owned();
                 out.push((name, "scape".to_string(), f));
             }
         }
@@ -163,7 +171,11 @@ fn write_lines(path: &Path, lines: impl Iterator<Item = String>) -> Result<()> {
 pub fn run(a: Args) -> Result<()> {
     let data = a.data.clone().unwrap_or_else(crate::default_data);
     for ds in &a.datasets {
-        let what = if ds == "SCAPE" { "SCAPE/off" } else { ds.as_str() };
+        let what = if ds == "SCAPE" {
+            "SCAPE/off"
+        } else {
+            ds.as_str()
+        };
         crate::require_data(&data, what)?;
         let out = a.out.join(ds);
         std::fs::create_dir_all(&out)?;
@@ -189,7 +201,10 @@ pub fn run(a: Args) -> Result<()> {
                 pts.push(sp);
             }
             meshio::write_mesh(&s, out.join(format!("{name}.off")))?;
-            write_lines(&out.join(format!("{name}.orig")), orig.iter().map(|v| v.to_string()))?;
+            write_lines(
+                &out.join(format!("{name}.orig")),
+                orig.iter().map(|v| v.to_string()),
+            )?;
             write_lines(
                 &out.join(format!("{name}.loc")),
                 pts.iter().map(|p| match p {
@@ -235,7 +250,11 @@ pub fn run(a: Args) -> Result<()> {
                     continue;
                 }
                 if full[i].n_vertices() != full[j].n_vertices() {
-                    bail!("{} and {} have different full-resolution vertex counts", meshes[i].0, meshes[j].0);
+                    bail!(
+                        "{} and {} have different full-resolution vertex counts",
+                        meshes[i].0,
+                        meshes[j].0
+                    );
                 }
                 let tgt = &simp[j];
                 let tree = kiddo::ImmutableKdTree::<f64, 3>::new_from_slice(tgt.positions())

@@ -49,7 +49,10 @@ pub fn run(a: Args, quiet: bool) -> Result<()> {
     let raw = meshio::read_raw(&a.mesh)?;
     let r = MeshReport::of_raw(&raw);
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&report_json(&a.mesh, &r))?);
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&report_json(&a.mesh, &r))?
+        );
         return Ok(());
     }
     if quiet {
@@ -62,7 +65,11 @@ pub fn run(a: Args, quiet: bool) -> Result<()> {
     );
     println!(
         "  {} component(s) {:?}, {} boundary edge(s) in {} loop(s), min angle {:.2}°",
-        r.components, r.component_sizes, r.boundary_edges.count, r.boundary_loops, r.min_angle_degrees
+        r.components,
+        r.component_sizes,
+        r.boundary_edges.count,
+        r.boundary_loops,
+        r.min_angle_degrees
     );
     let problems = r.problems();
     if problems.is_empty() {

@@ -23,7 +23,9 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Validate a mesh and print its report (counts of every problem, with examples).
-    #[command(after_help = "Examples:\n  spatialmaps info shape.off\n  spatialmaps info scan.ply --json > report.json")]
+    #[command(
+        after_help = "Examples:\n  spatialmaps info shape.off\n  spatialmaps info scan.ply --json > report.json"
+    )]
     Info(info::Args),
 }
 

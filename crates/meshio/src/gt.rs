@@ -69,7 +69,9 @@ pub fn identity(n_source: usize, n_target: usize) -> Result<Correspondence> {
         return Err(corr_err(
             Path::new("<same-id ground truth>"),
             0,
-            format!("same-id ground truth needs equal vertex counts, got {n_source} and {n_target}"),
+            format!(
+                "same-id ground truth needs equal vertex counts, got {n_source} and {n_target}"
+            ),
         ));
     }
     let pts: Vec<SurfacePoint> = (0..n_source as u32).map(SurfacePoint::Vertex).collect();
@@ -90,9 +92,13 @@ pub fn read_vertex_list(path: impl AsRef<Path>, base: Base, n_vertices: usize) -
     let mut out = Vec::new();
     for (line, rec) in records(&text) {
         let tok = rec.split_whitespace().next().unwrap_or("");
-        let v: i64 = tok
-            .parse()
-            .map_err(|_| corr_err(path, line, format!("expected a vertex index, found `{tok}`")))?;
+        let v: i64 = tok.parse().map_err(|_| {
+            corr_err(
+                path,
+                line,
+                format!("expected a vertex index, found `{tok}`"),
+            )
+        })?;
         let v0 = v - base.offset();
         if v0 < 0 || v0 as u64 >= n_vertices as u64 {
             return Err(corr_err(
@@ -126,7 +132,11 @@ pub fn from_vts(a: &[u32], b: &[u32]) -> Result<Correspondence> {
         return Err(corr_err(
             Path::new("<vts>"),
             0,
-            format!("the two .vts lists have {} and {} entries", a.len(), b.len()),
+            format!(
+                "the two .vts lists have {} and {} entries",
+                a.len(),
+                b.len()
+            ),
         ));
     }
     Ok(Correspondence {
@@ -152,7 +162,10 @@ pub fn read_vertex_list_map(
         return Err(corr_err(
             path,
             0,
-            format!("{} lines for a source mesh of {n_source} vertices", tgt.len()),
+            format!(
+                "{} lines for a source mesh of {n_source} vertices",
+                tgt.len()
+            ),
         ));
     }
     Ok(Correspondence {
@@ -185,17 +198,29 @@ pub fn read_bary_map(
             .parse()
             .map_err(|_| corr_err(path, line, format!("cannot read a face from `{}`", t[0])))?;
         if f.fract() != 0.0 || !f.is_finite() {
-            return Err(corr_err(path, line, format!("face index `{}` is not an integer", t[0])));
+            return Err(corr_err(
+                path,
+                line,
+                format!("face index `{}` is not an integer", t[0]),
+            ));
         }
         let f0 = f as i64 - base.offset();
         let mut w = [0.0; 3];
         for k in 0..3 {
             w[k] = t[k + 1].parse().map_err(|_| {
-                corr_err(path, line, format!("cannot read a weight from `{}`", t[k + 1]))
+                corr_err(
+                    path,
+                    line,
+                    format!("cannot read a weight from `{}`", t[k + 1]),
+                )
             })?;
         }
         if f0 < 0 {
-            return Err(corr_err(path, line, format!("face index {f} below the base")));
+            return Err(corr_err(
+                path,
+                line,
+                format!("face index {f} below the base"),
+            ));
         }
         let face = f0.min(u32::MAX as i64) as u32;
         SurfacePoint::Face { face, bary: w }
@@ -212,7 +237,10 @@ pub fn read_bary_map(
         return Err(corr_err(
             path,
             0,
-            format!("{} lines for a source mesh of {n_source} vertices", target.len()),
+            format!(
+                "{} lines for a source mesh of {n_source} vertices",
+                target.len()
+            ),
         ));
     }
     Ok(Correspondence {

@@ -37,5 +37,7 @@ pub use io::{
 };
 pub use locate::SurfaceLocator;
 pub use mesh::{Aabb, Normalization, Topology, TriMesh, vec3};
-pub use report::{DEGENERATE_AREA, Finding, MAX_EXAMPLES, MeshReport, RepairOptions, Repaired, repair};
+pub use report::{
+    DEGENERATE_AREA, Finding, MAX_EXAMPLES, MeshReport, RepairOptions, Repaired, repair,
+};
 pub use surface_point::{BARY_TOLERANCE, Correspondence, SurfacePoint};

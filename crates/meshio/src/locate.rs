@@ -68,9 +68,7 @@ pub fn closest_point_on_triangle(p: [f64; 3], a: [f64; 3], b: [f64; 3], c: [f64;
                 [1.0 - t, 0.0, t]
             },
         ];
-        let pos = |w: [f64; 3]| {
-            [0, 1, 2].map(|k| w[0] * a[k] + w[1] * b[k] + w[2] * c[k])
-        };
+        let pos = |w: [f64; 3]| [0, 1, 2].map(|k| w[0] * a[k] + w[1] * b[k] + w[2] * c[k]);
         return *cands
             .iter()
             .min_by(|x, y| vec3::dist(pos(**x), p).total_cmp(&vec3::dist(pos(**y), p)))
@@ -105,7 +103,8 @@ const LEAF: usize = 4;
 impl SurfaceLocator {
     /// Builds the tree over the mesh's faces (degenerate faces included).
     pub fn new(mesh: &TriMesh) -> SurfaceLocator {
-        let corners: Vec<[[f64; 3]; 3]> = (0..mesh.n_faces()).map(|f| mesh.face_corners(f)).collect();
+        let corners: Vec<[[f64; 3]; 3]> =
+            (0..mesh.n_faces()).map(|f| mesh.face_corners(f)).collect();
         let centroids: Vec<[f64; 3]> = corners
             .iter()
             .map(|c| [0, 1, 2].map(|k| (c[0][k] + c[1][k] + c[2][k]) / 3.0))

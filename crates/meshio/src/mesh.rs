@@ -96,7 +96,9 @@ impl TriMesh {
     /// for a NaN or infinite coordinate, [`MeshError::Empty`] without vertices. Cost O(n + f).
     pub fn new(positions: Vec<[f64; 3]>, faces: Vec<[u32; 3]>) -> Result<Self> {
         if positions.is_empty() {
-            return Err(MeshError::Empty { what: "no vertices" });
+            return Err(MeshError::Empty {
+                what: "no vertices",
+            });
         }
         if positions.len() > u32::MAX as usize {
             return Err(MeshError::Empty {
@@ -469,7 +471,8 @@ impl Topology {
 
     /// Vertices joined to `v` by an edge, sorted.
     pub fn neighbors(&self, v: usize) -> &[u32] {
-        &self.neighbor_list[self.neighbor_offsets[v] as usize..self.neighbor_offsets[v + 1] as usize]
+        &self.neighbor_list
+            [self.neighbor_offsets[v] as usize..self.neighbor_offsets[v + 1] as usize]
     }
 
     /// Whether edge `e` has exactly one incident face.

@@ -132,7 +132,11 @@ pub fn disjoint_union(meshes: &[&TriMesh]) -> TriMesh {
     for m in meshes {
         let off = pos.len() as u32;
         pos.extend_from_slice(m.positions());
-        faces.extend(m.faces().iter().map(|t| [t[0] + off, t[1] + off, t[2] + off]));
+        faces.extend(
+            m.faces()
+                .iter()
+                .map(|t| [t[0] + off, t[1] + off, t[2] + off]),
+        );
     }
     TriMesh::new(pos, faces).expect("union of valid meshes is valid")
 }

@@ -156,7 +156,10 @@ impl MeshReport {
                 out.push(format!("{} {name} (e.g. {:?})", f.count, f.examples));
             }
         };
-        add("vertices with non-finite coordinates", &self.non_finite_vertices);
+        add(
+            "vertices with non-finite coordinates",
+            &self.non_finite_vertices,
+        );
         add("faces with out-of-range indices", &self.out_of_range_faces);
         add("non-manifold edges", &self.non_manifold_edges);
         add("non-manifold vertices", &self.non_manifold_vertices);

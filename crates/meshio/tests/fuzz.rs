@@ -3,7 +3,7 @@
 
 use std::path::Path;
 
-use meshio::{MeshReport, PlyEncoding, primitives, read_mesh_bytes, read_raw_bytes, Format};
+use meshio::{Format, MeshReport, PlyEncoding, primitives, read_mesh_bytes, read_raw_bytes};
 use proptest::prelude::*;
 
 fn valid_files() -> Vec<(&'static str, Vec<u8>)> {
@@ -38,7 +38,12 @@ fn check(bytes: &[u8], name: &str) {
     match read_mesh_bytes(bytes, Path::new(name)) {
         Ok(m) => {
             assert!(m.positions().iter().flatten().all(|c| c.is_finite()));
-            assert!(m.faces().iter().flatten().all(|&v| (v as usize) < m.n_vertices()));
+            assert!(
+                m.faces()
+                    .iter()
+                    .flatten()
+                    .all(|&v| (v as usize) < m.n_vertices())
+            );
         }
         Err(e) => assert!(!e.to_string().is_empty()),
     }

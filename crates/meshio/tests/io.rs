@@ -15,7 +15,11 @@ fn tmpdir(name: &str) -> PathBuf {
 
 fn assert_same(a: &TriMesh, b: &TriMesh) {
     assert_eq!(a.faces(), b.faces());
-    assert_eq!(a.positions(), b.positions(), "positions must round-trip bit-exactly");
+    assert_eq!(
+        a.positions(),
+        b.positions(),
+        "positions must round-trip bit-exactly"
+    );
 }
 
 fn awkward_mesh() -> TriMesh {
@@ -72,7 +76,11 @@ fn obj_matches_tobj_geometry() {
     let p = tmpdir("tobj").join("t.obj");
     std::fs::write(&p, text).unwrap();
     let ours = read_mesh(&p).unwrap();
-    assert_eq!(ours.n_vertices(), 5, "unreferenced vertices are kept in file order");
+    assert_eq!(
+        ours.n_vertices(),
+        5,
+        "unreferenced vertices are kept in file order"
+    );
     let (models, _) = tobj::load_obj(
         &p,
         &tobj::LoadOptions {
@@ -117,14 +125,35 @@ fn off_err(text: &str) -> String {
 #[test]
 fn bad_off_files_are_named_errors() {
     let cases = [
-        ("OFF\n3 1 0\n0 0 0\n1 0 0\n# a comment long enough that the counts fit the file\n", "file ends after 2 of the 3 vertices"),
-        ("OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n", "file ends after 0 of the 1 faces"),
-        ("OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 7\n", "refers to vertex 7"),
-        ("OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 -1 2\n", "negative vertex index"),
-        ("OFF\n3 1 0\n0 0 0\n1 nan 0\n0 1 0\n3 0 1 2\n", "non-finite coordinate"),
+        (
+            "OFF\n3 1 0\n0 0 0\n1 0 0\n# a comment long enough that the counts fit the file\n",
+            "file ends after 2 of the 3 vertices",
+        ),
+        (
+            "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n",
+            "file ends after 0 of the 1 faces",
+        ),
+        (
+            "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 7\n",
+            "refers to vertex 7",
+        ),
+        (
+            "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 -1 2\n",
+            "negative vertex index",
+        ),
+        (
+            "OFF\n3 1 0\n0 0 0\n1 nan 0\n0 1 0\n3 0 1 2\n",
+            "non-finite coordinate",
+        ),
         ("OFF\n1000000000000 1 0\n0 0 0\n", "more than a"),
-        ("OFF\n3 1 0\n0 0 0\n1 0 0\n0 1\n3 0 1 2\n", "has 2 coordinates"),
-        ("OFF\n3 1 0\n0 0 0\n1 0 x\n0 1 0\n3 0 1 2\n", "cannot read a coordinate"),
+        (
+            "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1\n3 0 1 2\n",
+            "has 2 coordinates",
+        ),
+        (
+            "OFF\n3 1 0\n0 0 0\n1 0 x\n0 1 0\n3 0 1 2\n",
+            "cannot read a coordinate",
+        ),
         ("OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n2 0 1\n", "at least 3"),
         ("OFF BINARY\n", "binary OFF"),
         ("4OFF\n", "unsupported OFF variant"),

@@ -224,9 +224,16 @@ fn ground_truth_formats_are_converted_to_zero_based() {
     assert!(e.to_string().contains("out of range"), "{e}");
     let c = gt::from_vts(&a, &[2, 1, 0]).unwrap();
     assert_eq!(c.target[0], SurfacePoint::Vertex(2));
-    let m = gt::read_vertex_list_map(write_tmp("1_2.txt", "2\n2\n1\n"), gt::Base::One, 3, 2)
-        .unwrap();
-    assert_eq!(m.target, vec![SurfacePoint::Vertex(1), SurfacePoint::Vertex(1), SurfacePoint::Vertex(0)]);
+    let m =
+        gt::read_vertex_list_map(write_tmp("1_2.txt", "2\n2\n1\n"), gt::Base::One, 3, 2).unwrap();
+    assert_eq!(
+        m.target,
+        vec![
+            SurfacePoint::Vertex(1),
+            SurfacePoint::Vertex(1),
+            SurfacePoint::Vertex(0)
+        ]
+    );
     let b = gt::read_bary_map(
         write_tmp("baryc_gt", "1 0.2 0.3 0.5\n2 1 0 0\n"),
         gt::Base::One,
@@ -256,7 +263,9 @@ fn map_files_round_trip() {
     let back = gt::read_vertex_list_map(d.join("map.txt"), gt::Base::Zero, 5, 4).unwrap();
     assert_eq!(
         back.target,
-        map.iter().map(|&v| SurfacePoint::Vertex(v)).collect::<Vec<_>>()
+        map.iter()
+            .map(|&v| SurfacePoint::Vertex(v))
+            .collect::<Vec<_>>()
     );
     let g = primitives::grid(1, 1, 1.0);
     let pts = vec![
@@ -277,7 +286,9 @@ fn map_files_round_trip() {
 }
 
 mod locate {
-    use meshio::{SurfaceLocator, SurfacePoint, locate::closest_point_on_triangle, primitives, vec3};
+    use meshio::{
+        SurfaceLocator, SurfacePoint, locate::closest_point_on_triangle, primitives, vec3,
+    };
     use proptest::prelude::*;
 
     proptest! {
@@ -303,7 +314,10 @@ mod locate {
         let m = primitives::icosphere(2);
         let loc = SurfaceLocator::new(&m);
         for f in (0..m.n_faces()).step_by(17) {
-            let q = m.point_position(&SurfacePoint::Face { face: f as u32, bary: [0.2, 0.5, 0.3] });
+            let q = m.point_position(&SurfacePoint::Face {
+                face: f as u32,
+                bary: [0.2, 0.5, 0.3],
+            });
             let (p, d) = loc.closest(q).unwrap();
             assert!(d < 1e-14);
             assert!(vec3::dist(m.point_position(&p), q) < 1e-14);

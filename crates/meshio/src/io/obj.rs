@@ -49,9 +49,8 @@ pub(super) fn read(bytes: &[u8], path: &Path) -> Result<RawMesh> {
                         i => positions.len() as i64 + i, // relative: -1 is the last vertex
                     };
                     if v < 0 {
-                        return Err(lines.error(format!(
-                            "relative index {i} points before the first vertex"
-                        )));
+                        return Err(lines
+                            .error(format!("relative index {i} points before the first vertex")));
                     }
                     corners.push(v);
                 }

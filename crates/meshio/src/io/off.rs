@@ -117,9 +117,9 @@ pub(super) fn read(bytes: &[u8], path: &Path) -> Result<RawMesh> {
         }
         corners.clear();
         for k in 0..count {
-            let tok = t.next().ok_or_else(|| {
-                lines.error(format!("face {f} lists {k} of its {count} corners"))
-            })?;
+            let tok = t
+                .next()
+                .ok_or_else(|| lines.error(format!("face {f} lists {k} of its {count} corners")))?;
             let v = parse_i64(tok, &lines, "a vertex index")?;
             if v < 0 {
                 return Err(lines.error(format!("face {f} has a negative vertex index {v}")));

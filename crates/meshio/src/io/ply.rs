@@ -115,9 +115,10 @@ pub(super) fn read(bytes: &[u8], path: &Path) -> Result<RawMesh> {
             ),
         ));
     }
-    let vdef = header.elements.get("vertex").ok_or_else(|| {
-        MeshError::parse(path, 0, "PLY header has no `vertex` element")
-    })?;
+    let vdef = header
+        .elements
+        .get("vertex")
+        .ok_or_else(|| MeshError::parse(path, 0, "PLY header has no `vertex` element"))?;
     for axis in ["x", "y", "z"] {
         if !vdef.properties.contains_key(axis) {
             return Err(MeshError::parse(
@@ -202,11 +203,7 @@ pub(super) fn write(
     {
         return Err(MeshError::Write {
             path: path.to_path_buf(),
-            message: format!(
-                "{} colours for {} vertices",
-                c.len(),
-                mesh.n_vertices()
-            ),
+            message: format!("{} colours for {} vertices", c.len(), mesh.n_vertices()),
         });
     }
     let mut ply = Ply::<DefaultElement>::new();
@@ -214,7 +211,9 @@ pub(super) fn write(
         PlyEncoding::Ascii => Encoding::Ascii,
         PlyEncoding::BinaryLittleEndian => Encoding::BinaryLittleEndian,
     };
-    ply.header.comments.push("written by spatialmaps/meshio".to_string());
+    ply.header
+        .comments
+        .push("written by spatialmaps/meshio".to_string());
     let mut vdef = ElementDef::new("vertex".to_string());
     for axis in ["x", "y", "z"] {
         vdef.properties.add(PropertyDef::new(
