@@ -7,7 +7,7 @@ use faer::{Accum, Mat, MatRef, Par};
 use meshio::TriMesh;
 
 use crate::error::{Result, SpectralError};
-use crate::lanczos::{KsParams, ShiftInvert, SymbolicAnalysis, check_mass, krylov_schur, sym_eig};
+use crate::lanczos::{EigStats, KsParams, ShiftInvert, SymbolicAnalysis, check_mass, krylov_schur, sym_eig};
 use crate::laplacian::{Laplacian, LaplacianKind};
 
 /// Which algorithm [`eigs`] uses.
@@ -231,6 +231,7 @@ fn fix_signs(v: &mut Mat<f64>) {
 pub struct EigSolver {
     opts: EigOptions,
     symbolic: Option<SymbolicAnalysis>,
+    stats: Option<EigStats>,
 }
 
 impl EigSolver {
@@ -239,6 +240,7 @@ impl EigSolver {
         EigSolver {
             opts,
             symbolic: None,
+            stats: None,
         }
     }
 
@@ -247,12 +249,18 @@ impl EigSolver {
         EigSolver {
             opts,
             symbolic: Some(symbolic),
+            stats: None,
         }
     }
 
     /// The options.
     pub fn options(&self) -> &EigOptions {
         &self.opts
+    }
+
+    /// Statistics of the last Lanczos solve (`None` after a dense solve or before any).
+    pub fn last_stats(&self) -> Option<&EigStats> {
+        self.stats.as_ref()
     }
 
     /// The cached symbolic analysis, if any.
@@ -315,7 +323,10 @@ impl EigSolver {
         let keep = m - nexp * b;
         let area = lap.total_mass();
         let sigma = o.sigma / area;
+        self.stats = None;
+        let t_factor = std::time::Instant::now();
         let op = ShiftInvert::new(lap, sigma, o.par, self.symbolic.as_ref())?;
+        let factor_s = t_factor.elapsed().as_secs_f64();
         self.symbolic = Some(op.symbolic().clone());
         let inv_sqrt: Vec<f64> = lap.mass.iter().map(|x| 1.0 / x.sqrt()).collect();
         let to_phi = |y: MatRef<'_, f64>| -> Mat<f64> {
@@ -343,7 +354,11 @@ impl EigSolver {
             residuals(lap, &lam, to_phi(y).as_ref(), par)
         })?;
         let ks = match out {
-            Ok(ks) => ks,
+            Ok(mut ks) => {
+                ks.stats.factor_s = factor_s;
+                self.stats = Some(ks.stats.clone());
+                ks
+            }
             Err(f) => {
                 if !o.allow_partial || f.partial.theta.is_empty() {
                     return Err(SpectralError::NotConverged {

@@ -6,6 +6,7 @@
 //! `L φ = λ M φ` by `λ = σ + 1/θ`, `φ = M^{-1/2} y`; the largest θ are the smallest λ.
 
 use std::sync::Arc;
+use std::time::Instant;
 
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::cholesky::llt::factor::LltRegularization;
@@ -205,6 +206,31 @@ fn scale_rows(mut x: MatMut<'_, f64>, s: &[f64]) {
     }
 }
 
+/// Work and wall-clock time spent in the phases of one Lanczos run (for tuning and reports).
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct EigStats {
+    /// Thick restarts performed.
+    pub restarts: usize,
+    /// Applications of the operator to a block (one sparse solve pair each).
+    pub block_solves: usize,
+    /// Krylov basis size m.
+    pub basis_size: usize,
+    /// Block size b.
+    pub block_size: usize,
+    /// Numeric Cholesky factorization (and symbolic analysis when not reused), seconds.
+    pub factor_s: f64,
+    /// Sparse triangular solves, seconds.
+    pub solve_s: f64,
+    /// Block Gram–Schmidt (CGS2) and in-block orthonormalization, seconds.
+    pub orth_s: f64,
+    /// Dense eigen-decompositions of the projected matrix, seconds.
+    pub rayleigh_ritz_s: f64,
+    /// Basis compression at restarts and Ritz vector formation, seconds.
+    pub restart_s: f64,
+    /// Residual verification, seconds.
+    pub verify_s: f64,
+}
+
 /// Parameters of one Krylov–Schur run (already validated by the caller).
 pub(crate) struct KsParams {
     pub k: usize,
@@ -223,6 +249,7 @@ pub(crate) struct KsOutput {
     pub y: Mat<f64>,
     pub residuals: Vec<f64>,
     pub restarts: usize,
+    pub stats: EigStats,
 }
 
 /// A run that stopped at `max_restarts`: the leading pairs that passed verification, and the
@@ -328,6 +355,47 @@ fn block_orthonormalize(
     }
 }
 
+/// Rows per chunk of the fused update/projection in [`cgs2`] (the chunk of V stays in cache).
+const CGS_CHUNK: usize = 128;
+
+/// Block classical Gram–Schmidt with one reorthogonalization, `W ← (I − V Vᵀ)² W`, as GEMMs.
+/// `c1`, `c2` receive the two coefficient blocks (their sum is `Vᵀ W_original`). The update
+/// of the first pass and the projection of the second are fused per row chunk, so V is streamed
+/// three times instead of four (the kernel is memory-bound for narrow blocks).
+fn cgs2(
+    v: MatRef<'_, f64>,
+    mut w: MatMut<'_, f64>,
+    mut c1: MatMut<'_, f64>,
+    mut c2: MatMut<'_, f64>,
+    par: Par,
+) {
+    let n = v.nrows();
+    matmul(c1.rb_mut(), Accum::Replace, v.transpose(), w.rb(), 1.0, par);
+    c2.fill(0.0);
+    let mut r0 = 0;
+    while r0 < n {
+        let r = CGS_CHUNK.min(n - r0);
+        let vc = v.subrows(0, n).subrows(r0, r);
+        let mut wc = w.rb_mut().subrows_mut(r0, r);
+        matmul(wc.rb_mut(), Accum::Add, vc, c1.rb(), -1.0, Par::Seq);
+        matmul(c2.rb_mut(), Accum::Add, vc.transpose(), wc.rb(), 1.0, Par::Seq);
+        r0 += r;
+    }
+    let mut r0 = 0;
+    while r0 < n {
+        let r = CGS_CHUNK.min(n - r0);
+        matmul(
+            w.rb_mut().subrows_mut(r0, r),
+            Accum::Add,
+            v.subrows(r0, r),
+            c2.rb(),
+            -1.0,
+            Par::Seq,
+        );
+        r0 += r;
+    }
+}
+
 /// Symmetric eigendecomposition of a small dense matrix (lower triangle read), ascending.
 pub(crate) fn sym_eig(a: MatRef<'_, f64>, par: Par) -> Result<(Vec<f64>, Mat<f64>)> {
     use faer::linalg::evd::{ComputeEigenvectors, self_adjoint_evd, self_adjoint_evd_scratch};
@@ -396,6 +464,11 @@ pub(crate) fn krylov_schur(
         .subcols_mut(0, b)
         .copy_from(MatRef::from_column_major_slice(&w, n, b));
 
+    let mut stats = EigStats {
+        basis_size: m,
+        block_size: b,
+        ..Default::default()
+    };
     let mut active = 0usize;
     let mut ktol = prm.tol;
     let mut restarts = 0usize;
@@ -406,32 +479,23 @@ pub(crate) fn krylov_schur(
             {
                 let mut wm = MatMut::from_column_major_slice_mut(&mut w, n, b);
                 wm.copy_from(v.as_ref().subcols(active, b));
+                let t = Instant::now();
                 op.apply_in_place(wm, MemStack::new(&mut buf));
+                stats.solve_s += t.elapsed().as_secs_f64();
+                stats.block_solves += 1;
             }
+            let t_orth = Instant::now();
             let orig: Vec<f64> = w.chunks_exact(n).map(norm).collect();
             let vb = v.as_ref().subcols(0, cur);
             {
-                let mut wm = MatMut::from_column_major_slice_mut(&mut w, n, b);
-                let mut cc = c.as_mut().subrows_mut(0, cur);
-                matmul(
-                    cc.rb_mut(),
-                    Accum::Replace,
-                    vb.transpose(),
-                    wm.rb(),
-                    1.0,
+                let wm = MatMut::from_column_major_slice_mut(&mut w, n, b);
+                cgs2(
+                    vb,
+                    wm,
+                    c.as_mut().subrows_mut(0, cur),
+                    c2.as_mut().subrows_mut(0, cur),
                     par,
                 );
-                matmul(wm.rb_mut(), Accum::Add, vb, cc.rb(), -1.0, par);
-                let mut cc2 = c2.as_mut().subrows_mut(0, cur);
-                matmul(
-                    cc2.rb_mut(),
-                    Accum::Replace,
-                    vb.transpose(),
-                    wm.rb(),
-                    1.0,
-                    par,
-                );
-                matmul(wm.rb_mut(), Accum::Add, vb, cc2.rb(), -1.0, par);
             }
             for j in 0..b {
                 for i in 0..cur {
@@ -456,9 +520,11 @@ pub(crate) fn krylov_schur(
             e.fill(0.0);
             e.as_mut().subcols_mut(active, b).copy_from(r.as_ref());
             active = cur;
+            stats.orth_s += t_orth.elapsed().as_secs_f64();
         }
 
         // Rayleigh–Ritz on the projected matrix; θ descending.
+        let t_rr = Instant::now();
         let (asc, s_asc) = sym_eig(h.as_ref(), par)?;
         let theta: Vec<f64> = asc.iter().rev().copied().collect();
         let mut s = Mat::<f64>::zeros(m, m);
@@ -480,8 +546,10 @@ pub(crate) fn krylov_schur(
         let nconv = (0..k)
             .take_while(|&i| est[i] <= ktol * theta[i].abs())
             .count();
+        stats.rayleigh_ritz_s += t_rr.elapsed().as_secs_f64();
         let last = restarts >= prm.max_restarts;
         if nconv == k || (last && nconv > 0) {
+            let t_y = Instant::now();
             let mut y = Mat::<f64>::zeros(n, nconv);
             matmul(
                 y.as_mut(),
@@ -491,7 +559,10 @@ pub(crate) fn krylov_schur(
                 1.0,
                 par,
             );
+            stats.restart_s += t_y.elapsed().as_secs_f64();
+            let t_v = Instant::now();
             let res = verify(&theta[..nconv], y.as_ref());
+            stats.verify_s += t_v.elapsed().as_secs_f64();
             let good = res.iter().take_while(|&&x| x <= prm.tol).count();
             if good == k {
                 return Ok(Ok(KsOutput {
@@ -499,6 +570,7 @@ pub(crate) fn krylov_schur(
                     y,
                     residuals: res,
                     restarts,
+                    stats,
                 }));
             }
             if last {
@@ -514,6 +586,7 @@ pub(crate) fn krylov_schur(
                         y,
                         residuals: res[..good].to_vec(),
                         restarts,
+                        stats,
                     },
                     max_residual,
                 }));
@@ -531,6 +604,7 @@ pub(crate) fn krylov_schur(
                     y: Mat::zeros(n, 0),
                     residuals: Vec::new(),
                     restarts,
+                    stats,
                 },
                 max_residual,
             }));
@@ -538,6 +612,8 @@ pub(crate) fn krylov_schur(
 
         // Thick restart: keep the `keep` leading Ritz vectors and the frontier block.
         restarts += 1;
+        stats.restarts = restarts;
+        let t_rs = Instant::now();
         let p = prm.keep;
         let mut kept = Mat::<f64>::zeros(n, p);
         matmul(
@@ -560,5 +636,6 @@ pub(crate) fn krylov_schur(
             .subcols_mut(0, p)
             .copy_from(es.as_ref().subcols(0, p));
         active = p;
+        stats.restart_s += t_rs.elapsed().as_secs_f64();
     }
 }

@@ -40,7 +40,7 @@ pub use descriptors::{HksOptions, WksOptions, hks, hks_landmarks, wks, wks_landm
 pub use eigs::{Basis, EigMethod, EigOptions, EigSolver, basis, eigs, residuals};
 pub use error::{Result, SpectralError};
 pub use intrinsic::{RobustOptions, RobustReport};
-pub use lanczos::{ShiftInvert, SymbolicAnalysis};
+pub use lanczos::{EigStats, ShiftInvert, SymbolicAnalysis};
 pub use laplacian::{
     DEGENERATE_FACE_RATIO, Laplacian, LaplacianDiagnostics, LaplacianKind, diagnose, needs_robust,
 };
