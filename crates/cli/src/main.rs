@@ -7,6 +7,8 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+mod eigs;
+mod geodesics_cmd;
 mod info;
 
 /// Dense correspondence between deformable 3-D shapes (spatial maps, functional maps).
@@ -27,6 +29,36 @@ enum Command {
         after_help = "Examples:\n  spatialmaps info shape.off\n  spatialmaps info scan.ply --json > report.json"
     )]
     Info(info::Args),
+    /// The smallest eigenpairs of the Laplace–Beltrami operator (L φ = λ M φ).
+    #[command(
+        after_help = "Examples:\n  spatialmaps eigs shape.off --k 100 --json eigs.json\n  spatialmaps eigs noisy_scan.ply --k 50 --robust --json -"
+    )]
+    Eigs(eigs::Args),
+    /// Geodesic distances from source vertices by fast marching.
+    #[command(
+        after_help = "Examples:\n  spatialmaps geodesics shape.off --source 0 --out d.txt\n  spatialmaps geodesics shape.off --source 0 --source 17 --radius 5.0 --out near.txt"
+    )]
+    Geodesics(geodesics_cmd::Args),
+}
+
+/// faer parallelism for a thread count (1 = sequential).
+pub fn par(threads: usize) -> faer::Par {
+    if threads <= 1 {
+        faer::Par::Seq
+    } else {
+        faer::Par::rayon(threads)
+    }
+}
+
+/// Writes pretty JSON to a file (atomically) or to standard output for `-`.
+pub fn write_json(path: &std::path::Path, value: &serde_json::Value) -> anyhow::Result<()> {
+    let text = serde_json::to_string_pretty(value)? + "\n";
+    if path.as_os_str() == "-" {
+        print!("{text}");
+    } else {
+        meshio::write_atomic(path, text.as_bytes())?;
+    }
+    Ok(())
 }
 
 fn main() -> ExitCode {
@@ -48,6 +80,8 @@ fn main() -> ExitCode {
     };
     let result = match cli.command {
         Command::Info(a) => info::run(a, cli.quiet),
+        Command::Eigs(a) => eigs::run(a, cli.quiet),
+        Command::Geodesics(a) => geodesics_cmd::run(a, cli.quiet),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

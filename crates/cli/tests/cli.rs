@@ -1,0 +1,140 @@
+//! The command line as a user runs it: as a process, on generated meshes and shared data.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_spatialmaps"))
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("spatialmaps-cli-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn sphere_file(dir: &Path) -> PathBuf {
+    let p = dir.join("sphere.off");
+    meshio::write_mesh(&meshio::primitives::icosphere(2), &p).unwrap();
+    p
+}
+
+#[test]
+fn info_json_has_the_documented_fields() {
+    let d = tmp("info");
+    let p = sphere_file(&d);
+    let out = bin()
+        .args(["info", p.to_str().unwrap(), "--json"])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["vertices"], 162);
+    assert_eq!(v["faces"], 320);
+    assert_eq!(v["boundary_edges"], 0);
+    assert_eq!(v["components"], 1);
+    assert_eq!(v["non_manifold_edges"], 0);
+    assert_eq!(v["degenerate_faces"], 0);
+    assert!(v["area"].as_f64().unwrap() > 12.0);
+}
+
+#[test]
+fn unreadable_files_exit_1_with_one_line() {
+    let d = tmp("bad");
+    let p = d.join("bad.off");
+    std::fs::write(&p, "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 5\n").unwrap();
+    let t = d.join("truncated.ply");
+    std::fs::write(&t, "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nend_header\n0 0 0\n").unwrap();
+    // info reports a bad index (it is what info is for) but cannot read a truncated file
+    let out = bin()
+        .args(["info", p.to_str().unwrap(), "--json"])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["out_of_range_faces"], 1);
+    for args in [
+        vec!["info", t.to_str().unwrap()],
+        vec!["info", "/nonexistent/x.off"],
+        vec!["eigs", p.to_str().unwrap(), "--k", "5", "--json", "-"],
+    ] {
+        let out = bin().args(&args).output().unwrap();
+        assert_eq!(out.status.code(), Some(1), "{args:?}");
+        let err = String::from_utf8(out.stderr).unwrap();
+        assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+        assert!(err.starts_with("spatialmaps: error: "), "{err}");
+        assert!(!err.contains("panicked"));
+    }
+    let out = bin().args(["info"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(2), "usage errors exit 2");
+}
+
+#[test]
+fn eigs_of_the_unit_sphere_are_near_l_l_plus_1() {
+    let d = tmp("eigs");
+    let p = d.join("s.off");
+    meshio::write_mesh(&meshio::primitives::icosphere(3), &p).unwrap();
+    let j = d.join("e.json");
+    let st = bin()
+        .args([
+            "--quiet",
+            "eigs",
+            p.to_str().unwrap(),
+            "--k",
+            "9",
+            "--json",
+            j.to_str().unwrap(),
+        ])
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&j).unwrap()).unwrap();
+    let ev: Vec<f64> = v["eigenvalues"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    assert_eq!(ev.len(), 9);
+    assert!(ev[0].abs() < 1e-8);
+    for &l in &ev[1..4] {
+        assert!((l - 2.0).abs() < 0.05, "{l}");
+    }
+    for &l in &ev[4..9] {
+        assert!((l - 6.0).abs() < 0.15, "{l}");
+    }
+    assert!(v["max_residual"].as_f64().unwrap() < 1e-9);
+    assert!(v["orthonormality_error"].as_f64().unwrap() < 1e-10);
+    assert_eq!(v["n"], 642);
+}
+
+#[test]
+fn geodesics_writes_one_distance_per_vertex() {
+    let d = tmp("geo");
+    let p = d.join("g.off");
+    meshio::write_mesh(&meshio::primitives::grid(4, 4, 1.0), &p).unwrap();
+    let o = d.join("d.txt");
+    let st = bin()
+        .args([
+            "geodesics",
+            p.to_str().unwrap(),
+            "--source",
+            "0",
+            "--radius",
+            "0.6",
+            "--out",
+            o.to_str().unwrap(),
+        ])
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let lines: Vec<String> = std::fs::read_to_string(&o)
+        .unwrap()
+        .lines()
+        .map(String::from)
+        .collect();
+    assert_eq!(lines.len(), 25);
+    assert_eq!(lines[0], "0.0");
+    assert!((lines[1].parse::<f64>().unwrap() - 0.25).abs() < 1e-12);
+    assert_eq!(lines[24], "inf", "the far corner is beyond the radius");
+}
