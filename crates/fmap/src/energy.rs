@@ -1,0 +1,615 @@
+//! The functional-map energy (paper eq. 4 plus the usual regularizers) and its exact solver.
+//!
+//! For a map `X` (`k_to × k_from`) from the coefficients of shape "from" to those of shape
+//! "to", with descriptor coefficients `A = Φ_fromᵀ M_from F` (k_from × p) and
+//! `B = Φ_toᵀ M_to G` (k_to × p):
+//!
+//! ```text
+//! E(X) = μ_d ½‖X A − B‖²                       descriptor preservation
+//!      + μ_l ½ Σ_ij mask_ij X_ij²              Laplacian commutativity
+//!      + μ_c ½ Σ_q ‖X D_q^from − D_q^to X‖²    descriptor commutativity (D = Φᵀ M diag(f) Φ)
+//!      + μ_o ½ Σ_q ‖X W_q^from − W_q^to X‖²    orientation (Ren et al. 2018)
+//! ```
+//!
+//! `mask_ij` is pyFM's resolvent mask (Ren et al. 2019: `|R(λ_j) − R(μ_i)|²` with
+//! `R(λ) = 1/(λ̂^γ − i)`, λ̂ = λ / max of both spectra, γ = 0.5), or the plain `(λ_j − μ_i)²`
+//! (the classical `‖XΛ_from − Λ_to X‖²`). The weights `μ = w / τ` follow pyFM's
+//! `normalize_weights=True` ("canonical taus": each term divided by its scale at a generic map
+//! and by the effective number of descriptors), so a given `w` means the same as in pyFM.
+//! Like pyFM, the first column (the image of the constant function) is fixed to `±e₀`.
+//!
+//! The energy is quadratic, so it is minimized **exactly**: the gradient is
+//! `H(X) − μ_d B Aᵀ` with the linear operator
+//! `H(X) = μ_d X AAᵀ + μ_l mask∘X + Σ_terms μ (X S_from + S_to X − Σ_q (D_q^to X D_q^fromᵀ + D_q^toᵀ X D_q^from))`
+//! (`S_from = Σ D D ᵀ`, `S_to = Σ Dᵀ D` precomputed), and `H(X) = μ_d B Aᵀ` is solved on the free
+//! columns by conjugate gradients with a block-Jacobi preconditioner (one Cholesky-factored
+//! `k_from × k_from` block per row of X: the exact Hessian block of that row). With only the
+//! descriptor and Laplacian terms the rows decouple, the preconditioner is the exact inverse,
+//! and CG stops after one iteration. Cost per CG iteration: O(q k³) for q operators.
+
+use faer::linalg::matmul::matmul;
+use faer::{Accum, Mat, MatRef, Par, Side};
+use faer::linalg::solvers::Solve;
+use meshio::TriMesh;
+use serde::{Deserialize, Serialize};
+use spectral::Basis;
+
+use crate::error::{FmapError, Result};
+use crate::map::mat_mul;
+use crate::operators::{multiplication_operators, orientation_operators};
+
+/// Laplacian commutativity variant.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub enum LaplacianTerm {
+    /// pyFM's bounded resolvent mask with exponent γ (default γ = 0.5).
+    Resolvent {
+        /// Exponent γ ∈ (0, 1].
+        gamma: f64,
+    },
+    /// The classical `‖XΛ₁ − Λ₂X‖²` (mask `(λ_j − μ_i)²`).
+    Plain,
+}
+
+/// Which maps the orientation term favours.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Orientation {
+    /// Orientation-preserving maps (direct solutions; default).
+    #[default]
+    Preserving,
+    /// Orientation-reversing maps (left–right mirrored, "symmetric" solutions).
+    Reversing,
+}
+
+/// Weights and variants of the energy. Defaults are the reference pipeline's (pyFM `fit` with
+/// `w_descr=1, w_lap=0.1, w_dcomm=1, w_orient=1`, resolvent γ = 0.5, normalized weights).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FmapOptions {
+    /// Descriptor preservation weight (default 1).
+    pub w_descr: f64,
+    /// Laplacian commutativity weight (default 0.1).
+    pub w_lap: f64,
+    /// Descriptor commutativity weight (default 1; 0 disables the operators).
+    pub w_dcomm: f64,
+    /// Orientation weight (default 1; 0 disables).
+    pub w_orient: f64,
+    /// Laplacian term variant (default resolvent, γ = 0.5).
+    pub laplacian: LaplacianTerm,
+    /// Orientation preserving or reversing (default preserving).
+    pub orientation: Orientation,
+    /// Use pyFM's canonical normalization of the weights (default true). When false the `w`
+    /// are used as the μ directly.
+    pub normalize_weights: bool,
+    /// Build the commutativity / orientation operators from the first this many descriptor
+    /// columns only (default `None`: all columns, as pyFM). Landmark descriptors are many;
+    /// they enter the preservation term only when this is set to the plain-descriptor count.
+    pub operator_descriptors: Option<usize>,
+    /// Fix the first column to `±e₀` (default true, as pyFM).
+    pub fix_constant: bool,
+    /// Relative residual at which CG stops (default 1e-10).
+    pub tol: f64,
+    /// Maximal CG iterations (default 2000).
+    pub max_iter: usize,
+}
+
+impl Default for FmapOptions {
+    fn default() -> Self {
+        FmapOptions {
+            w_descr: 1.0,
+            w_lap: 0.1,
+            w_dcomm: 1.0,
+            w_orient: 1.0,
+            laplacian: LaplacianTerm::Resolvent { gamma: 0.5 },
+            orientation: Orientation::Preserving,
+            normalize_weights: true,
+            operator_descriptors: None,
+            fix_constant: true,
+            tol: 1e-10,
+            max_iter: 2000,
+        }
+    }
+}
+
+/// One shape as the energy sees it: its basis, the mesh the basis was computed on (for the
+/// orientation operators) and its descriptors (n × p, the same columns on both shapes).
+#[derive(Clone, Copy, Debug)]
+pub struct ShapeData<'a> {
+    /// Eigenbasis (M-orthonormal).
+    pub basis: &'a Basis,
+    /// The mesh of the basis (normalized copy in the pipeline).
+    pub mesh: &'a TriMesh,
+    /// Descriptors, n × p.
+    pub descriptors: MatRef<'a, f64>,
+}
+
+/// Convergence record of [`FmapProblem::solve`].
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct SolveStats {
+    /// CG iterations.
+    pub iterations: usize,
+    /// Final relative residual `‖P(b − Hx)‖ / ‖P b‖`.
+    pub relative_residual: f64,
+    /// Energy at the solution.
+    pub energy: f64,
+}
+
+/// A pair of operators (`from`, `to`) of one commutativity term.
+type OpPair = (Mat<f64>, Mat<f64>);
+
+/// The assembled quadratic energy of a functional map `X : from → to` (see the module docs).
+#[derive(Clone, Debug)]
+pub struct FmapProblem {
+    k_from: usize,
+    k_to: usize,
+    a: Mat<f64>,
+    b: Mat<f64>,
+    aat: Mat<f64>,
+    mask: Mat<f64>,
+    /// μ of (descr, lap, dcomm, orient).
+    pub mu: [f64; 4],
+    dcomm: Vec<OpPair>,
+    orient: Vec<OpPair>,
+    /// (S_from, S_to) per term.
+    s_dcomm: Option<OpPair>,
+    s_orient: Option<OpPair>,
+    x0: Mat<f64>,
+    fix_constant: bool,
+    tol: f64,
+    max_iter: usize,
+}
+
+impl FmapProblem {
+    /// Assembles the energy for `X` of size `k_to × k_from`.
+    ///
+    /// # Errors
+    /// [`FmapError::InvalidArgument`] for k larger than a basis, descriptor matrices with the
+    /// wrong row count or different column counts, negative or all-zero weights.
+    pub fn new(
+        from: &ShapeData<'_>,
+        to: &ShapeData<'_>,
+        k_from: usize,
+        k_to: usize,
+        opts: &FmapOptions,
+    ) -> Result<Self> {
+        for (name, s, k) in [("from", from, k_from), ("to", to, k_to)] {
+            if k == 0 || k > s.basis.k() {
+                return Err(FmapError::InvalidArgument(format!(
+                    "k_{name} = {k} must be in 1..={}",
+                    s.basis.k()
+                )));
+            }
+            if s.descriptors.nrows() != s.basis.n() {
+                return Err(FmapError::InvalidArgument(format!(
+                    "{name}: {} descriptor rows for {} vertices",
+                    s.descriptors.nrows(),
+                    s.basis.n()
+                )));
+            }
+            if s.mesh.n_vertices() != s.basis.n() {
+                return Err(FmapError::InvalidArgument(format!(
+                    "{name}: mesh has {} vertices, basis {}",
+                    s.mesh.n_vertices(),
+                    s.basis.n()
+                )));
+            }
+        }
+        let p = from.descriptors.ncols();
+        if p != to.descriptors.ncols() || p == 0 {
+            return Err(FmapError::InvalidArgument(format!(
+                "descriptor column counts differ or are zero: {p} vs {}",
+                to.descriptors.ncols()
+            )));
+        }
+        let w = [opts.w_descr, opts.w_lap, opts.w_dcomm, opts.w_orient];
+        if w.iter().any(|x| !(*x >= 0.0)) || w.iter().sum::<f64>() <= 0.0 {
+            return Err(FmapError::InvalidArgument(format!(
+                "weights must be ≥ 0 with a positive sum, got {w:?}"
+            )));
+        }
+        let a = from.basis.truncated(k_from).project(from.descriptors);
+        let b = to.basis.truncated(k_to).project(to.descriptors);
+        let mask = lap_mask(
+            &from.basis.eigenvalues[..k_from],
+            &to.basis.eigenvalues[..k_to],
+            opts.laplacian,
+        );
+        let n_op = opts.operator_descriptors.unwrap_or(p).min(p);
+        let dcomm: Vec<OpPair> = if opts.w_dcomm > 0.0 {
+            let f = multiplication_operators(from.basis, k_from, from.descriptors.subcols(0, n_op));
+            let t = multiplication_operators(to.basis, k_to, to.descriptors.subcols(0, n_op));
+            f.into_iter().zip(t).collect()
+        } else {
+            Vec::new()
+        };
+        let orient: Vec<OpPair> = if opts.w_orient > 0.0 {
+            let f = orientation_operators(
+                from.mesh,
+                from.basis,
+                k_from,
+                from.descriptors.subcols(0, n_op),
+                false,
+            );
+            let t = orientation_operators(
+                to.mesh,
+                to.basis,
+                k_to,
+                to.descriptors.subcols(0, n_op),
+                opts.orientation == Orientation::Reversing,
+            );
+            f.into_iter().zip(t).collect()
+        } else {
+            Vec::new()
+        };
+        let total: f64 = w.iter().sum();
+        let w = w.map(|x| x / total);
+        let mu = if opts.normalize_weights {
+            let taus = canonical_taus(&a, &b, &dcomm, &orient, &mask);
+            [w[0] / taus[0], w[1] / taus[1], w[2] / taus[2], w[3] / taus[3]]
+        } else {
+            [opts.w_descr, opts.w_lap, opts.w_dcomm, opts.w_orient]
+        };
+        let aat = mat_mul(a.as_ref(), a.as_ref().transpose());
+        let s_of = |ops: &[OpPair]| -> Option<OpPair> {
+            if ops.is_empty() {
+                return None;
+            }
+            let mut s1 = Mat::<f64>::zeros(k_from, k_from);
+            let mut s2 = Mat::<f64>::zeros(k_to, k_to);
+            for (d1, d2) in ops {
+                matmul(s1.as_mut(), Accum::Add, d1.as_ref(), d1.as_ref().transpose(), 1.0, Par::Seq);
+                matmul(s2.as_mut(), Accum::Add, d2.as_ref().transpose(), d2.as_ref(), 1.0, Par::Seq);
+            }
+            Some((s1, s2))
+        };
+        let s_dcomm = s_of(&dcomm);
+        let s_orient = s_of(&orient);
+        let mut x0 = Mat::<f64>::zeros(k_to, k_from);
+        if opts.fix_constant {
+            let sign = (from.basis.vectors[(0, 0)] * to.basis.vectors[(0, 0)]).signum();
+            let ratio = (to.basis.mass.iter().sum::<f64>() / from.basis.mass.iter().sum::<f64>()).sqrt();
+            x0[(0, 0)] = sign * ratio;
+        }
+        Ok(FmapProblem {
+            k_from,
+            k_to,
+            a,
+            b,
+            aat,
+            mask,
+            mu,
+            dcomm,
+            orient,
+            s_dcomm,
+            s_orient,
+            x0,
+            fix_constant: opts.fix_constant,
+            tol: opts.tol,
+            max_iter: opts.max_iter,
+        })
+    }
+
+    /// `(k_to, k_from)`.
+    pub fn shape(&self) -> (usize, usize) {
+        (self.k_to, self.k_from)
+    }
+
+    /// Descriptor coefficients `(A, B)` (k_from × p, k_to × p).
+    pub fn coefficients(&self) -> (&Mat<f64>, &Mat<f64>) {
+        (&self.a, &self.b)
+    }
+
+    /// The energy `E(X)` (module docs). O(q k³).
+    ///
+    /// # Panics
+    /// When `x` is not `k_to × k_from` (programmer error).
+    pub fn energy(&self, x: MatRef<'_, f64>) -> f64 {
+        assert_eq!((x.nrows(), x.ncols()), (self.k_to, self.k_from));
+        let mut e = 0.0;
+        if self.mu[0] > 0.0 {
+            let mut r = mat_mul(x, self.a.as_ref());
+            r -= &self.b;
+            e += self.mu[0] * 0.5 * fro2(r.as_ref());
+        }
+        if self.mu[1] > 0.0 {
+            let mut s = 0.0;
+            for j in 0..self.k_from {
+                for i in 0..self.k_to {
+                    s += self.mask[(i, j)] * x[(i, j)] * x[(i, j)];
+                }
+            }
+            e += self.mu[1] * 0.5 * s;
+        }
+        for (mu, ops) in [(self.mu[2], &self.dcomm), (self.mu[3], &self.orient)] {
+            if mu > 0.0 {
+                let mut s = 0.0;
+                for (d1, d2) in ops.iter() {
+                    let mut r = mat_mul(x, d1.as_ref());
+                    matmul(r.as_mut(), Accum::Add, d2.as_ref(), x, -1.0, Par::Seq);
+                    s += fro2(r.as_ref());
+                }
+                e += mu * 0.5 * s;
+            }
+        }
+        e
+    }
+
+    /// The gradient `∇E(X) = H(X) − μ_d B Aᵀ` (k_to × k_from, all columns, including the fixed
+    /// first one). O(q k³).
+    ///
+    /// # Panics
+    /// When `x` is not `k_to × k_from` (programmer error).
+    pub fn gradient(&self, x: MatRef<'_, f64>) -> Mat<f64> {
+        assert_eq!((x.nrows(), x.ncols()), (self.k_to, self.k_from));
+        let mut g = self.apply_h(x);
+        matmul(g.as_mut(), Accum::Add, self.b.as_ref(), self.a.as_ref().transpose(), -self.mu[0], Par::Seq);
+        g
+    }
+
+    /// The Hessian applied to `v` (the energy is quadratic: `H` is constant).
+    fn apply_h(&self, v: MatRef<'_, f64>) -> Mat<f64> {
+        let mut out = Mat::<f64>::zeros(self.k_to, self.k_from);
+        if self.mu[0] > 0.0 {
+            matmul(out.as_mut(), Accum::Add, v, self.aat.as_ref(), self.mu[0], Par::Seq);
+        }
+        if self.mu[1] > 0.0 {
+            for j in 0..self.k_from {
+                for i in 0..self.k_to {
+                    out[(i, j)] += self.mu[1] * self.mask[(i, j)] * v[(i, j)];
+                }
+            }
+        }
+        for (mu, ops, s) in [
+            (self.mu[2], &self.dcomm, &self.s_dcomm),
+            (self.mu[3], &self.orient, &self.s_orient),
+        ] {
+            let Some((s1, s2)) = s else { continue };
+            if mu <= 0.0 {
+                continue;
+            }
+            matmul(out.as_mut(), Accum::Add, v, s1.as_ref(), mu, Par::Seq);
+            matmul(out.as_mut(), Accum::Add, s2.as_ref(), v, mu, Par::Seq);
+            for (d1, d2) in ops.iter() {
+                // − D2 V D1ᵀ − D2ᵀ V D1
+                let t = mat_mul(v, d1.as_ref().transpose());
+                matmul(out.as_mut(), Accum::Add, d2.as_ref(), t.as_ref(), -mu, Par::Seq);
+                let u = mat_mul(v, d1.as_ref());
+                matmul(out.as_mut(), Accum::Add, d2.as_ref().transpose(), u.as_ref(), -mu, Par::Seq);
+            }
+        }
+        out
+    }
+
+    fn first_free(&self) -> usize {
+        usize::from(self.fix_constant)
+    }
+
+    /// Per-row Hessian blocks on the free columns, Cholesky-factored.
+    fn preconditioner(&self) -> Result<Vec<faer::linalg::solvers::Llt<f64>>> {
+        let c0 = self.first_free();
+        let nf = self.k_from - c0;
+        let mut blocks = Vec::with_capacity(self.k_to);
+        // shared part
+        let mut base = Mat::<f64>::zeros(nf, nf);
+        let sub = |m: &Mat<f64>| m.as_ref().submatrix(c0, c0, nf, nf).to_owned();
+        if self.mu[0] > 0.0 {
+            base += sub(&self.aat) * self.mu[0];
+        }
+        for (mu, s) in [(self.mu[2], &self.s_dcomm), (self.mu[3], &self.s_orient)] {
+            if let (true, Some((s1, _))) = (mu > 0.0, s) {
+                base += sub(s1) * mu;
+            }
+        }
+        for r in 0..self.k_to {
+            let mut blk = base.clone();
+            for j in 0..nf {
+                blk[(j, j)] += self.mu[1] * self.mask[(r, j + c0)];
+            }
+            for (mu, ops, s) in [
+                (self.mu[2], &self.dcomm, &self.s_dcomm),
+                (self.mu[3], &self.orient, &self.s_orient),
+            ] {
+                let Some((_, s2)) = s else { continue };
+                if mu <= 0.0 {
+                    continue;
+                }
+                for j in 0..nf {
+                    blk[(j, j)] += mu * s2[(r, r)];
+                }
+                for (d1, d2) in ops.iter() {
+                    let w = mu * d2[(r, r)];
+                    if w == 0.0 {
+                        continue;
+                    }
+                    for jj in 0..nf {
+                        for ii in 0..nf {
+                            blk[(ii, jj)] -= w * (d1[(ii + c0, jj + c0)] + d1[(jj + c0, ii + c0)]);
+                        }
+                    }
+                }
+            }
+            let tr: f64 = (0..nf).map(|j| blk[(j, j)].abs()).sum::<f64>().max(f64::MIN_POSITIVE);
+            let llt = match blk.llt(Side::Lower) {
+                Ok(l) => l,
+                Err(_) => {
+                    for j in 0..nf {
+                        blk[(j, j)] += 1e-10 * tr / nf as f64;
+                    }
+                    blk.llt(Side::Lower).map_err(|e| {
+                        FmapError::LinearAlgebra(format!("preconditioner block {r}: {e:?}"))
+                    })?
+                }
+            };
+            blocks.push(llt);
+        }
+        Ok(blocks)
+    }
+
+    /// Minimizes the energy exactly (preconditioned CG on `H X = μ_d B Aᵀ` over the free
+    /// columns, from `X₀` = the fixed first column and zeros).
+    ///
+    /// # Errors
+    /// [`FmapError::LinearAlgebra`] if a preconditioner block cannot be factored or CG meets
+    /// non-finite values.
+    pub fn solve(&self) -> Result<(Mat<f64>, SolveStats)> {
+        let c0 = self.first_free();
+        let nf = self.k_from - c0;
+        let mut x = self.x0.clone();
+        if nf == 0 {
+            let e = self.energy(x.as_ref());
+            return Ok((x, SolveStats { iterations: 0, relative_residual: 0.0, energy: e }));
+        }
+        let project = |m: &mut Mat<f64>| {
+            if c0 == 1 {
+                m.col_mut(0).fill(0.0);
+            }
+        };
+        // residual r = −∇E(x), restricted
+        let mut r = self.gradient(x.as_ref());
+        r *= -1.0;
+        project(&mut r);
+        let bnorm = fro2(r.as_ref()).sqrt();
+        if bnorm == 0.0 {
+            let e = self.energy(x.as_ref());
+            return Ok((x, SolveStats { iterations: 0, relative_residual: 0.0, energy: e }));
+        }
+        let pre = self.preconditioner()?;
+        let apply_pre = |r: &Mat<f64>| -> Mat<f64> {
+            let mut z = Mat::<f64>::zeros(self.k_to, self.k_from);
+            for (row, llt) in pre.iter().enumerate() {
+                let mut rhs = Mat::<f64>::zeros(nf, 1);
+                for j in 0..nf {
+                    rhs[(j, 0)] = r[(row, j + c0)];
+                }
+                llt.solve_in_place(rhs.as_mut());
+                for j in 0..nf {
+                    z[(row, j + c0)] = rhs[(j, 0)];
+                }
+            }
+            z
+        };
+        let mut z = apply_pre(&r);
+        let mut p = z.clone();
+        let mut rz = dot(&r, &z);
+        let mut iterations = 0;
+        let mut rel = 1.0;
+        while iterations < self.max_iter {
+            let mut hp = self.apply_h(p.as_ref());
+            project(&mut hp);
+            let php = dot(&p, &hp);
+            if !(php > 0.0) {
+                if php.is_finite() {
+                    break;
+                }
+                return Err(FmapError::LinearAlgebra("CG: non-finite curvature".into()));
+            }
+            let alpha = rz / php;
+            x += &p * alpha;
+            r -= &hp * alpha;
+            iterations += 1;
+            rel = fro2(r.as_ref()).sqrt() / bnorm;
+            if rel <= self.tol {
+                break;
+            }
+            z = apply_pre(&r);
+            let rz_new = dot(&r, &z);
+            let beta = rz_new / rz;
+            rz = rz_new;
+            p = &z + &p * beta;
+        }
+        let e = self.energy(x.as_ref());
+        Ok((x, SolveStats { iterations, relative_residual: rel, energy: e }))
+    }
+}
+
+fn fro2(m: MatRef<'_, f64>) -> f64 {
+    let mut s = 0.0;
+    for j in 0..m.ncols() {
+        for i in 0..m.nrows() {
+            s += m[(i, j)] * m[(i, j)];
+        }
+    }
+    s
+}
+
+fn dot(a: &Mat<f64>, b: &Mat<f64>) -> f64 {
+    let mut s = 0.0;
+    for j in 0..a.ncols() {
+        for i in 0..a.nrows() {
+            s += a[(i, j)] * b[(i, j)];
+        }
+    }
+    s
+}
+
+/// The Laplacian mask (k_to × k_from) of [`LaplacianTerm`].
+pub fn lap_mask(ev_from: &[f64], ev_to: &[f64], term: LaplacianTerm) -> Mat<f64> {
+    let (k1, k2) = (ev_from.len(), ev_to.len());
+    match term {
+        LaplacianTerm::Plain => Mat::from_fn(k2, k1, |i, j| (ev_from[j] - ev_to[i]).powi(2)),
+        LaplacianTerm::Resolvent { gamma } => {
+            let scale = ev_from
+                .iter()
+                .chain(ev_to)
+                .fold(0.0f64, |m, x| m.max(x.abs()))
+                .max(f64::MIN_POSITIVE);
+            let parts = |l: f64| {
+                let g = (l.abs() / scale).powf(gamma);
+                (g / (g * g + 1.0), 1.0 / (g * g + 1.0))
+            };
+            let p1: Vec<(f64, f64)> = ev_from.iter().map(|&l| parts(l)).collect();
+            let p2: Vec<(f64, f64)> = ev_to.iter().map(|&l| parts(l)).collect();
+            Mat::from_fn(k2, k1, |i, j| {
+                (p1[j].0 - p2[i].0).powi(2) + (p1[j].1 - p2[i].1).powi(2)
+            })
+        }
+    }
+}
+
+/// pyFM's effective number of descriptors `(tr G)² / ‖G‖²_F`, `G = F[1:]ᵀ F[1:]`.
+fn effective_p(f: &Mat<f64>) -> f64 {
+    let k = f.nrows();
+    if k < 2 {
+        return 1.0;
+    }
+    let fr = f.as_ref().subrows(1, k - 1);
+    let g = mat_mul(fr, fr.transpose()); // same nonzero spectrum as Fᵀ F
+    let tr: f64 = (0..g.nrows()).map(|i| g[(i, i)]).sum();
+    let den = fro2(g.as_ref());
+    if den > 0.0 { tr * tr / den } else { 1.0 }
+}
+
+/// pyFM's `canonical_taus` (descr, lap, dcomm, orient).
+fn canonical_taus(
+    a: &Mat<f64>,
+    b: &Mat<f64>,
+    dcomm: &[OpPair],
+    orient: &[OpPair],
+    mask: &Mat<f64>,
+) -> [f64; 4] {
+    let (k1, k2) = (a.nrows() as f64, b.nrows() as f64);
+    let m = k1.min(k2);
+    let p_eff = (0.5 * (effective_p(a) + effective_p(b))).max(1e-12);
+    let guard = |v: f64| if v > 0.0 { v } else { 1.0 };
+    let tau_descr = guard(m * fro2(a.as_ref().subrows(1, a.nrows() - 1)) / k1 / p_eff);
+    let mask_sum: f64 = (0..mask.ncols())
+        .map(|j| (0..mask.nrows()).map(|i| mask[(i, j)]).sum::<f64>())
+        .sum();
+    let tau_lap = guard(m * mask_sum / (k1 * k2));
+    let op_tau = |ops: &[OpPair], skew: bool| -> f64 {
+        if ops.is_empty() {
+            return 1.0;
+        }
+        let (mut total, mut positive) = (0.0, 0.0);
+        for (o1, o2) in ops {
+            let pos = k2 * fro2(o1.as_ref()) + k1 * fro2(o2.as_ref());
+            positive += pos;
+            let tr = |o: &Mat<f64>| (0..o.nrows()).map(|i| o[(i, i)]).sum::<f64>();
+            total += if skew { pos } else { pos - 2.0 * tr(o1) * tr(o2) };
+        }
+        let total = total.max(0.0);
+        if total <= 1e-12 * positive {
+            return 1.0;
+        }
+        total * m / (k1 * k2) / p_eff
+    };
+    [tau_descr, tau_lap, op_tau(dcomm, false), op_tau(orient, true)]
+}

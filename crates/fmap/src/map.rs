@@ -1,0 +1,273 @@
+//! The functional map type and its conversions to and from point-to-point maps.
+
+use faer::linalg::matmul::matmul;
+use faer::{Accum, Mat, MatRef, Par};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use spectral::Basis;
+
+use crate::error::{FmapError, Result};
+
+/// A functional map from functions on the **SOURCE** shape to functions on the **TARGET** shape,
+/// in truncated Laplace–Beltrami bases: `c` is `k_target × k_source` and `c · a_src ≈ a_tgt` for
+/// the coefficients `a = Φᵀ M f` of corresponding functions (paper eq. 4, `CA = B`).
+///
+/// For a point map `T : SOURCE → TARGET` (Π the `n_src × n_tgt` 0/1 matrix with `Π[i, T(i)] = 1`)
+/// the induced map is the area-weighted push-forward `c = Φ_tgtᵀ Πᵀ M_src Φ_src`, which is the
+/// transpose of the pull-back `Φ_srcᵀ M_src Π Φ_tgt` (pyFM's `FM_12` when pyFM's `mesh1` is
+/// the target, as in the reference pipeline): see [`FunctionalMap::pull_back`].
+#[derive(Clone, Debug)]
+pub struct FunctionalMap {
+    /// The matrix, `k_target × k_source`.
+    pub c: Mat<f64>,
+}
+
+impl FunctionalMap {
+    /// Wraps a `k_target × k_source` matrix.
+    pub fn new(c: Mat<f64>) -> Self {
+        FunctionalMap { c }
+    }
+
+    /// Builds the map from a pull-back matrix `p` (`k_source × k_target`, maps target
+    /// coefficients to source coefficients; pyFM's `FM_12` with `mesh1` = target): `c = pᵀ`.
+    pub fn from_pull_back(p: MatRef<'_, f64>) -> Self {
+        FunctionalMap {
+            c: p.transpose().to_owned(),
+        }
+    }
+
+    /// The pull-back `cᵀ` (`k_source × k_target`).
+    pub fn pull_back(&self) -> Mat<f64> {
+        self.c.transpose().to_owned()
+    }
+
+    /// Number of source basis functions (columns of `c`).
+    pub fn k_source(&self) -> usize {
+        self.c.ncols()
+    }
+
+    /// Number of target basis functions (rows of `c`).
+    pub fn k_target(&self) -> usize {
+        self.c.nrows()
+    }
+
+    /// Transfers source coefficients (`k_source × q`) to target coefficients (`k_target × q`).
+    ///
+    /// # Errors
+    /// [`FmapError::InvalidArgument`] when the row count is not `k_source`.
+    pub fn transfer(&self, a_src: MatRef<'_, f64>) -> Result<Mat<f64>> {
+        if a_src.nrows() != self.k_source() {
+            return Err(FmapError::InvalidArgument(format!(
+                "transfer: {} coefficient rows for a map with k_source = {}",
+                a_src.nrows(),
+                self.k_source()
+            )));
+        }
+        Ok(mat_mul(self.c.as_ref(), a_src))
+    }
+}
+
+/// How a point map is read off a functional map `c` (`k_t × k_s`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum P2pRule {
+    /// pyFM's `get_p2p` (no adjoint): source vertex `i` goes to the target vertex `j` whose row
+    /// of `Φ_tgt[:, :k_t] · c` is nearest to row `i` of `Φ_src[:, :k_s]` (each target delta is
+    /// pulled back with `cᵀ`, and compared with the source deltas). The default.
+    #[default]
+    PyFm,
+    /// Push-forward of the source deltas: `i ↦ argmin_j ‖Φ_src[i, :k_s] cᵀ − Φ_tgt[j, :k_t]‖`.
+    /// Identical to [`P2pRule::PyFm`] for an orthogonal square `c`.
+    Transport,
+}
+
+/// Exact nearest neighbours: for each row of `query` (`n_q × d`), the index of the nearest row
+/// of `data` (`n_d × d`) in Euclidean distance (ties: smallest index).
+///
+/// Blocked brute force: `‖x‖² − 2 qᵀx` from one GEMM per block of 256 queries (the data norms
+/// once), rayon-parallel over blocks, so O(n_q n_d d) flops at GEMM speed and O(256 n_d) extra
+/// memory per thread. In the 20–100 dimensions of spectral embeddings this beats k-d trees
+/// (which degrade to near brute force there) while being exact up to the rounding of the
+/// expansion (relative ~1e-15 of the squared norms). Deterministic.
+///
+/// # Errors
+/// [`FmapError::InvalidArgument`] for different dimensions or empty `data`.
+pub fn nearest_neighbors(query: MatRef<'_, f64>, data: MatRef<'_, f64>) -> Result<Vec<u32>> {
+    if query.ncols() != data.ncols() {
+        return Err(FmapError::InvalidArgument(format!(
+            "nearest_neighbors: query has {} columns, data {}",
+            query.ncols(),
+            data.ncols()
+        )));
+    }
+    if data.nrows() == 0 {
+        return Err(FmapError::InvalidArgument(
+            "nearest_neighbors: empty data".into(),
+        ));
+    }
+    let nd = data.nrows();
+    let d = data.ncols();
+    let norms: Vec<f64> = (0..nd)
+        .map(|j| (0..d).map(|c| data[(j, c)] * data[(j, c)]).sum())
+        .collect();
+    const BLOCK: usize = 256;
+    let nq = query.nrows();
+    let n_blocks = nq.div_ceil(BLOCK);
+    let out: Vec<Vec<u32>> = (0..n_blocks)
+        .into_par_iter()
+        .map(|b| {
+            let start = b * BLOCK;
+            let len = BLOCK.min(nq - start);
+            let qb = query.subrows(start, len);
+            // g[j, r] = <data_j, query_r>: each query's scores are one contiguous column
+            let mut g = Mat::<f64>::zeros(nd, len);
+            matmul(
+                g.as_mut(),
+                Accum::Replace,
+                data,
+                qb.transpose(),
+                1.0,
+                Par::Seq,
+            );
+            (0..len)
+                .map(|r| {
+                    let col = g.col(r);
+                    let mut best = 0usize;
+                    let mut best_v = f64::INFINITY;
+                    for j in 0..nd {
+                        let v = norms[j] - 2.0 * col[j];
+                        if v < best_v {
+                            best_v = v;
+                            best = j;
+                        }
+                    }
+                    best as u32
+                })
+                .collect()
+        })
+        .collect();
+    Ok(out.into_iter().flatten().collect())
+}
+
+fn check_dims(fm: &FunctionalMap, src: &Basis, tgt: &Basis) -> Result<()> {
+    if fm.k_source() > src.k() || fm.k_target() > tgt.k() {
+        return Err(FmapError::InvalidArgument(format!(
+            "functional map is {}×{} but the bases have k_src = {}, k_tgt = {}",
+            fm.k_target(),
+            fm.k_source(),
+            src.k(),
+            tgt.k()
+        )));
+    }
+    Ok(())
+}
+
+/// The point map `SOURCE → TARGET` (entry `i` = target vertex of source vertex `i`) induced by
+/// `fm` under `rule`, by exact nearest neighbours in the spectral embedding
+/// ([`nearest_neighbors`]). Cost O(n_src · n_tgt · k).
+///
+/// # Errors
+/// [`FmapError::InvalidArgument`] when `fm` is larger than the bases.
+pub fn point_map(fm: &FunctionalMap, src: &Basis, tgt: &Basis, rule: P2pRule) -> Result<Vec<u32>> {
+    check_dims(fm, src, tgt)?;
+    let phi_s = src.vectors.as_ref().subcols(0, fm.k_source());
+    let phi_t = tgt.vectors.as_ref().subcols(0, fm.k_target());
+    match rule {
+        P2pRule::PyFm => {
+            let emb_t = mat_mul(phi_t, fm.c.as_ref());
+            nearest_neighbors(phi_s, emb_t.as_ref())
+        }
+        P2pRule::Transport => {
+            let emb_s = mat_mul(phi_s, fm.c.as_ref().transpose());
+            nearest_neighbors(emb_s.as_ref(), phi_t)
+        }
+    }
+}
+
+/// The functional map (`k_tgt × k_src`) of a point map `SOURCE → TARGET` (`map[i]` = target
+/// vertex of source vertex `i`): `c = Φ_tgt[map, :k_tgt]ᵀ M_src Φ_src[:, :k_src]`, the transpose
+/// of the M-orthonormal projection of the pulled-back target basis (pyFM `p2p_to_FM` with
+/// the area matrix). O(n_src · k_src · k_tgt).
+///
+/// # Errors
+/// [`FmapError::InvalidArgument`] for a map of the wrong length, an index out of range, or
+/// `k` larger than a basis.
+pub fn fmap_from_point_map(
+    map: &[u32],
+    src: &Basis,
+    tgt: &Basis,
+    k_src: usize,
+    k_tgt: usize,
+) -> Result<FunctionalMap> {
+    if map.len() != src.n() {
+        return Err(FmapError::InvalidArgument(format!(
+            "point map has {} entries for a source of {} vertices",
+            map.len(),
+            src.n()
+        )));
+    }
+    if k_src > src.k() || k_tgt > tgt.k() {
+        return Err(FmapError::InvalidArgument(format!(
+            "k_src = {k_src}, k_tgt = {k_tgt} exceed the bases ({}, {})",
+            src.k(),
+            tgt.k()
+        )));
+    }
+    if let Some(&bad) = map.iter().find(|&&j| j as usize >= tgt.n()) {
+        return Err(FmapError::InvalidArgument(format!(
+            "point map entry {bad} out of range for a target of {} vertices",
+            tgt.n()
+        )));
+    }
+    let weighted = mass_weighted(src, k_src);
+    Ok(fmap_from_point_map_weighted(map, weighted.as_ref(), tgt, k_tgt))
+}
+
+/// `M Φ[:, :k]` (n × k).
+pub(crate) fn mass_weighted(b: &Basis, k: usize) -> Mat<f64> {
+    let mut w = b.vectors.as_ref().subcols(0, k).to_owned();
+    for c in 0..k {
+        for (i, m) in b.mass.iter().enumerate() {
+            w[(i, c)] *= m;
+        }
+    }
+    w
+}
+
+/// [`fmap_from_point_map`] with `M_src Φ_src[:, :k_src]` precomputed (unchecked).
+pub(crate) fn fmap_from_point_map_weighted(
+    map: &[u32],
+    weighted_src: MatRef<'_, f64>,
+    tgt: &Basis,
+    k_tgt: usize,
+) -> FunctionalMap {
+    let n = map.len();
+    let mut g = Mat::<f64>::zeros(n, k_tgt);
+    for c in 0..k_tgt {
+        let col = tgt.vectors.col(c);
+        for (i, &j) in map.iter().enumerate() {
+            g[(i, c)] = col[j as usize];
+        }
+    }
+    FunctionalMap {
+        c: mat_mul(g.as_ref().transpose(), weighted_src),
+    }
+}
+
+/// The orthogonal matrix nearest to `c` in Frobenius norm (`U Vᵀ` from the SVD; for a
+/// rectangular `c`, `U I Vᵀ`).
+///
+/// # Errors
+/// [`FmapError::LinearAlgebra`] when the SVD fails (non-finite entries).
+pub fn nearest_orthogonal(c: MatRef<'_, f64>) -> Result<Mat<f64>> {
+    let svd = c
+        .thin_svd()
+        .map_err(|e| FmapError::LinearAlgebra(format!("SVD failed: {e:?}")))?;
+    Ok(mat_mul(svd.U(), svd.V().transpose()))
+}
+
+/// `a · b` (sequential GEMM).
+pub(crate) fn mat_mul(a: MatRef<'_, f64>, b: MatRef<'_, f64>) -> Mat<f64> {
+    let mut out = Mat::<f64>::zeros(a.nrows(), b.ncols());
+    matmul(out.as_mut(), Accum::Replace, a, b, 1.0, Par::Seq);
+    out
+}

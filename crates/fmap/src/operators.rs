@@ -1,0 +1,158 @@
+//! Reduced linear operators of descriptors: the multiplication operators of descriptor
+//! commutativity (Nogneng & Ovsjanikov 2017) and the orientation operators of Ren et al. 2018,
+//! as pyFM builds them.
+
+use faer::{Mat, MatRef};
+use meshio::TriMesh;
+use spectral::Basis;
+
+use crate::map::mat_mul;
+
+/// Multiplication operators `Φ[:, :k]ᵀ M diag(f_q) Φ[:, :k]` (k × k, symmetric) of the columns
+/// `f_q` of `descr` (n × q). O(q · n · k²), one GEMM per chunk of columns.
+pub fn multiplication_operators(basis: &Basis, k: usize, descr: MatRef<'_, f64>) -> Vec<Mat<f64>> {
+    let phi = basis.vectors.as_ref().subcols(0, k);
+    let n = basis.n();
+    let mut wt = phi.transpose().to_owned();
+    for i in 0..n {
+        for r in 0..k {
+            wt[(r, i)] *= basis.mass[i];
+        }
+    }
+    let phit = phi.transpose().to_owned();
+    chunked(descr.ncols(), k, n, |q, yt| {
+        for i in 0..n {
+            let f = descr[(i, q)];
+            let src = phit.col(i);
+            let mut dst = yt.col_mut(i);
+            for c in 0..k {
+                dst[c] = f * src[c];
+            }
+        }
+    }, wt.as_ref())
+}
+
+/// Orientation operators `Φ[:, :k]ᵀ W(f_q) Φ[:, :k]` (k × k) of the columns of `descr` on
+/// `mesh` (the mesh the basis was computed on): `W(f) g` is, at each vertex, the area-weighted
+/// average over the adjacent faces of `⟨n × ∇f, ∇g⟩` (pyFM `get_orientation_op`; the inverse
+/// vertex area of pyFM's operator cancels against the mass of the projection). With
+/// `reversing`, the operators are negated (orientation-reversing maps, to be used on one of
+/// the two shapes). O(q · (f k + n k²)).
+pub fn orientation_operators(
+    mesh: &TriMesh,
+    basis: &Basis,
+    k: usize,
+    descr: MatRef<'_, f64>,
+    reversing: bool,
+) -> Vec<Mat<f64>> {
+    let n = basis.n();
+    let phi = basis.vectors.as_ref().subcols(0, k);
+    let pos = mesh.positions();
+    // per face: the three edge coefficients a=(i0,i1), (i1,i2), (i2,i0) need, per descriptor,
+    // Sij = ⅓⟨Jc_next, rot⟩ and Sji = ⅓⟨Jc_prev, rot⟩ (pyFM's index pattern)
+    struct FaceGeo {
+        v: [usize; 3],
+        jc: [[f64; 3]; 3],
+        g2: [f64; 3],
+        g3: [f64; 3],
+        nrm: [f64; 3],
+    }
+    let faces: Vec<FaceGeo> = mesh
+        .faces()
+        .iter()
+        .enumerate()
+        .map(|(fi, f)| {
+            let [a, b, c] = [f[0] as usize, f[1] as usize, f[2] as usize];
+            let (v1, v2, v3) = (pos[a], pos[b], pos[c]);
+            let nrm = mesh.face_normal(fi);
+            let area = mesh.face_area(fi).max(f64::MIN_POSITIVE);
+            let half = |x: [f64; 3]| [x[0] / 2.0, x[1] / 2.0, x[2] / 2.0];
+            let jc1 = half(cross(nrm, sub(v3, v2)));
+            let jc2 = half(cross(nrm, sub(v1, v3)));
+            let jc3 = half(cross(nrm, sub(v2, v1)));
+            let s = 1.0 / (2.0 * area);
+            let g2 = scale(cross(nrm, sub(v1, v3)), s);
+            let g3 = scale(cross(nrm, sub(v2, v1)), s);
+            FaceGeo {
+                v: [a, b, c],
+                jc: [jc1, jc2, jc3],
+                g2,
+                g3,
+                nrm,
+            }
+        })
+        .collect();
+    let sign = if reversing { -1.0 } else { 1.0 };
+    let phit: Mat<f64> = phi.transpose().to_owned();
+    chunked(descr.ncols(), k, n, |q, yt| {
+        yt.fill(0.0);
+        for fg in &faces {
+            let [a, b, c] = fg.v;
+            let (fa, fb, fc) = (descr[(a, q)], descr[(b, q)], descr[(c, q)]);
+            let grad = add(scale(fg.g2, fb - fa), scale(fg.g3, fc - fa));
+            let rot = cross(fg.nrm, grad);
+            let [jc1, jc2, jc3] = fg.jc;
+            let sij = [dot(jc2, rot) / 3.0, dot(jc3, rot) / 3.0, dot(jc1, rot) / 3.0];
+            let sji = [dot(jc1, rot) / 3.0, dot(jc2, rot) / 3.0, dot(jc3, rot) / 3.0];
+            let pairs = [(a, b), (b, c), (c, a)];
+            for (e, &(i, j)) in pairs.iter().enumerate() {
+                // W[i, j] += sij, W[j, i] += sji, W[i, i] -= sij, W[j, j] -= sji
+                let (s1, s2) = (sij[e] * sign, sji[e] * sign);
+                for col in 0..k {
+                    let (pi, pj) = (phit[(col, i)], phit[(col, j)]);
+                    yt[(col, i)] += s1 * (pj - pi);
+                    yt[(col, j)] += s2 * (pi - pj);
+                }
+            }
+        }
+    }, phit.as_ref())
+}
+
+/// Computes `left · Y_q` (k × k) for q in 0..count, where `fill(q, Yᵀ)` writes the transpose
+/// (k × n) of the n × k matrix `Y_q`; batched into GEMMs of up to 8 operators.
+fn chunked(
+    count: usize,
+    k: usize,
+    n: usize,
+    mut fill: impl FnMut(usize, &mut Mat<f64>),
+    left: MatRef<'_, f64>,
+) -> Vec<Mat<f64>> {
+    const CHUNK: usize = 8;
+    let mut out = Vec::with_capacity(count);
+    let mut yt = Mat::<f64>::zeros(k, n);
+    let mut q0 = 0;
+    while q0 < count {
+        let len = CHUNK.min(count - q0);
+        let mut big = Mat::<f64>::zeros(len * k, n);
+        for t in 0..len {
+            fill(q0 + t, &mut yt);
+            big.as_mut().subrows_mut(t * k, k).copy_from(yt.as_ref());
+        }
+        let prod = mat_mul(left, big.as_ref().transpose());
+        for t in 0..len {
+            out.push(prod.as_ref().subcols(t * k, k).to_owned());
+        }
+        q0 += len;
+    }
+    out
+}
+
+fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+fn add(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
+}
+fn scale(a: [f64; 3], s: f64) -> [f64; 3] {
+    [a[0] * s, a[1] * s, a[2] * s]
+}
+fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}

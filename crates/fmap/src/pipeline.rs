@@ -1,0 +1,282 @@
+//! The one-call pipeline: normalize, eigenbases, WKS, (sparse matches), functional map, point
+//! map, refinement.
+
+use std::time::Instant;
+
+use faer::Mat;
+use meshio::{Normalization, TriMesh};
+use serde::{Deserialize, Serialize};
+use spectral::{Basis, EigOptions, WksOptions};
+
+use crate::energy::{FmapOptions, FmapProblem, ShapeData, SolveStats};
+use crate::error::{FmapError, Result};
+use crate::map::{FunctionalMap, P2pRule, point_map};
+use crate::refine::{IcpOptions, ZoomOutOptions, icp, zoomout};
+
+/// A shape prepared for matching: its unit-area copy, eigenbasis and descriptors.
+#[derive(Clone, Debug)]
+pub struct PreparedShape {
+    /// The area-normalized mesh (unit total area, centered) everything is computed on.
+    pub mesh: TriMesh,
+    /// How `mesh` was obtained from the input (`scale`, `translation`).
+    pub normalization: Normalization,
+    /// Eigenbasis of `mesh` (M-orthonormal, `PipelineOptions::n_eigen` pairs).
+    pub basis: Basis,
+    /// WKS descriptors of `mesh` (n × q).
+    pub descriptors: Mat<f64>,
+}
+
+impl PreparedShape {
+    /// Normalizes `mesh`, computes `n_eigen` eigenpairs and the WKS descriptors.
+    ///
+    /// # Errors
+    /// Mesh normalization (zero area), eigensolver and descriptor failures.
+    pub fn new(mesh: &TriMesh, opts: &PipelineOptions) -> Result<(Self, f64, f64)> {
+        let t = Instant::now();
+        let (unit, normalization) = mesh.normalized()?;
+        let basis = spectral::basis(&unit, opts.n_eigen, &opts.eig)?;
+        let t_eig = t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        let descriptors = spectral::wks(&basis, &opts.wks)?;
+        let t_descr = t.elapsed().as_secs_f64();
+        Ok((
+            PreparedShape {
+                mesh: unit,
+                normalization,
+                basis,
+                descriptors,
+            },
+            t_eig,
+            t_descr,
+        ))
+    }
+
+    fn data(&self) -> ShapeData<'_> {
+        ShapeData {
+            basis: &self.basis,
+            mesh: &self.mesh,
+            descriptors: self.descriptors.as_ref(),
+        }
+    }
+}
+
+/// The matching methods the paper compares (§5 "Comparisons").
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Method {
+    /// Classical functional map (Ovsjanikov et al. 2012): descriptor preservation + Laplacian
+    /// commutativity only ([`PipelineOptions::fm_plain`]), k = `k`, nearest-neighbour point map.
+    Fm,
+    /// ICP refinement ([`icp`]) of the [`Method::Idpc`] map.
+    FmIcp,
+    /// Descriptor preservation via commutativity (Nogneng & Ovsjanikov 2017) with orientation
+    /// (Ren et al. 2018): [`PipelineOptions::fm_full`], the reference pipeline's "fm" map.
+    Idpc,
+    /// Coherent point drift refinement (Rodolà et al. 2015) of the [`Method::Idpc`] map.
+    Cpd,
+    /// ZoomOut (Melzi et al. 2019) from a fresh `k_zoomout_start` map with `fm_full`.
+    ZoomOut,
+}
+
+impl Method {
+    /// Lower-case name used in file names (`fm`, `fm_icp`, `idpc`, `cpd`, `zoomout`).
+    pub fn name(&self) -> &'static str {
+        match self {
+            Method::Fm => "fm",
+            Method::FmIcp => "fm_icp",
+            Method::Idpc => "idpc",
+            Method::Cpd => "cpd",
+            Method::ZoomOut => "zoomout",
+        }
+    }
+
+    /// Parses [`Method::name`].
+    pub fn from_name(s: &str) -> Option<Method> {
+        [Method::Fm, Method::FmIcp, Method::Idpc, Method::Cpd, Method::ZoomOut]
+            .into_iter()
+            .find(|m| m.name() == s)
+    }
+}
+
+/// Options of [`match_shapes`]; defaults follow the reference pipeline (see each field).
+#[derive(Clone, Debug)]
+pub struct PipelineOptions {
+    /// Eigenpairs computed per shape (default 128, as the reference).
+    pub n_eigen: usize,
+    /// Eigensolver options (default [`EigOptions::default`]: σ = −0.01, tol 1e-10).
+    pub eig: EigOptions,
+    /// WKS options (default [`WksOptions::reference_pipeline`]: 100 energies, every 2nd kept).
+    pub wks: WksOptions,
+    /// Functional map size for Fm / FmIcp / Idpc / Cpd (default 75).
+    pub k: usize,
+    /// ZoomOut start size (default 20).
+    pub k_zoomout_start: usize,
+    /// Energy of [`Method::Fm`] (default: w_descr 1, w_lap 0.1, no commutativity/orientation).
+    pub fm_plain: FmapOptions,
+    /// Energy of [`Method::Idpc`] and of the initial maps of FmIcp, Cpd, ZoomOut (default
+    /// [`FmapOptions::default`], the reference pipeline's weights).
+    pub fm_full: FmapOptions,
+    /// Point-map rule (default pyFM's).
+    pub rule: P2pRule,
+    /// ICP options (default 10 iterations).
+    pub icp: IcpOptions,
+    /// ZoomOut options (default to 100 in steps of 5).
+    pub zoomout: ZoomOutOptions,
+}
+
+impl Default for PipelineOptions {
+    fn default() -> Self {
+        PipelineOptions {
+            n_eigen: 128,
+            eig: EigOptions::default(),
+            wks: WksOptions::reference_pipeline(),
+            k: 75,
+            k_zoomout_start: 20,
+            fm_plain: FmapOptions {
+                w_dcomm: 0.0,
+                w_orient: 0.0,
+                ..FmapOptions::default()
+            },
+            fm_full: FmapOptions::default(),
+            rule: P2pRule::PyFm,
+            icp: IcpOptions::default(),
+            zoomout: ZoomOutOptions::default(),
+        }
+    }
+}
+
+/// Wall-clock seconds per stage.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct Timings {
+    /// Normalization + eigenbases of both shapes.
+    pub eigen: f64,
+    /// Descriptors of both shapes.
+    pub descriptors: f64,
+    /// Sparse matching (0 when none).
+    pub matching: f64,
+    /// Functional map assembly and solve.
+    pub fm_solve: f64,
+    /// Point-map extraction of the initial map.
+    pub p2p: f64,
+    /// Refinement (ICP / CPD / ZoomOut, including their point maps).
+    pub refine: f64,
+}
+
+impl Timings {
+    /// Sum of all stages.
+    pub fn total(&self) -> f64 {
+        self.eigen + self.descriptors + self.matching + self.fm_solve + self.p2p + self.refine
+    }
+}
+
+/// Output of [`match_shapes`].
+#[derive(Clone, Debug)]
+pub struct MatchResult {
+    /// The method that produced it.
+    pub method: Method,
+    /// Point map SOURCE → TARGET: `map[i]` is the target vertex of source vertex `i`.
+    pub map: Vec<u32>,
+    /// The final functional map (source → target; see [`FunctionalMap`]).
+    pub fmap: FunctionalMap,
+    /// Sparse matches (source vertex, target vertex) used as landmarks (empty when none).
+    pub matches: Vec<(u32, u32)>,
+    /// Prepared source shape (for reuse by later stages).
+    pub source: PreparedShape,
+    /// Prepared target shape.
+    pub target: PreparedShape,
+    /// Stage timings.
+    pub timings: Timings,
+    /// Convergence of the functional-map solve.
+    pub solve: SolveStats,
+}
+
+/// Solves the functional map `SOURCE → TARGET` of size `k` with energy `opts`, the
+/// reference way: the energy is set up for the pull-back (target → source, as pyFM with
+/// mesh1 = target) and transposed.
+///
+/// # Errors
+/// As [`FmapProblem::new`] and [`FmapProblem::solve`].
+pub fn solve_fmap(
+    src: &PreparedShape,
+    tgt: &PreparedShape,
+    k: usize,
+    opts: &FmapOptions,
+) -> Result<(FunctionalMap, SolveStats)> {
+    let problem = FmapProblem::new(&tgt.data(), &src.data(), k, k, opts)?;
+    let (x, stats) = problem.solve()?;
+    Ok((FunctionalMap::from_pull_back(x.as_ref()), stats))
+}
+
+/// Runs one method on prepared shapes (the timings of the eigen/descriptor stages are zero).
+///
+/// # Errors
+/// As the stages.
+pub fn match_prepared(
+    src: &PreparedShape,
+    tgt: &PreparedShape,
+    method: Method,
+    opts: &PipelineOptions,
+) -> Result<(FunctionalMap, Vec<u32>, Timings, SolveStats)> {
+    let mut tm = Timings::default();
+    let (k, fm_opts) = match method {
+        Method::Fm => (opts.k, &opts.fm_plain),
+        Method::ZoomOut => (opts.k_zoomout_start, &opts.fm_full),
+        _ => (opts.k, &opts.fm_full),
+    };
+    if k > src.basis.k() || k > tgt.basis.k() {
+        return Err(FmapError::InvalidArgument(format!(
+            "k = {k} exceeds the computed eigenpairs"
+        )));
+    }
+    let t = Instant::now();
+    let (fm, stats) = solve_fmap(src, tgt, k, fm_opts)?;
+    tm.fm_solve = t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    let (fm, map) = match method {
+        Method::Fm | Method::Idpc => {
+            let map = point_map(&fm, &src.basis, &tgt.basis, opts.rule)?;
+            tm.p2p = t.elapsed().as_secs_f64();
+            (fm, map)
+        }
+        Method::FmIcp => {
+            let r = icp(&fm, &src.basis, &tgt.basis, &opts.icp)?;
+            tm.refine = t.elapsed().as_secs_f64();
+            r
+        }
+        Method::ZoomOut => {
+            let r = zoomout(&fm, &src.basis, &tgt.basis, &opts.zoomout)?;
+            tm.refine = t.elapsed().as_secs_f64();
+            r
+        }
+        Method::Cpd => {
+            return Err(FmapError::InvalidArgument("CPD not available yet".into()));
+        }
+    };
+    Ok((fm, map, tm, stats))
+}
+
+/// The whole pipeline on two meshes (any units; both are area-normalized internally).
+///
+/// # Errors
+/// Mesh, eigensolver, descriptor and solver failures, typed.
+pub fn match_shapes(
+    src: &TriMesh,
+    tgt: &TriMesh,
+    method: Method,
+    opts: &PipelineOptions,
+) -> Result<MatchResult> {
+    let (s, e1, d1) = PreparedShape::new(src, opts)?;
+    let (t, e2, d2) = PreparedShape::new(tgt, opts)?;
+    let (fmap, map, mut timings, solve) = match_prepared(&s, &t, method, opts)?;
+    timings.eigen = e1 + e2;
+    timings.descriptors = d1 + d2;
+    Ok(MatchResult {
+        method,
+        map,
+        fmap,
+        matches: Vec::new(),
+        source: s,
+        target: t,
+        timings,
+        solve,
+    })
+}
