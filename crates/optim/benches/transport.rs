@@ -79,11 +79,12 @@ fn bench(c: &mut Criterion) {
         let mut out = vec![0.0; nnz];
         let info = proj.project(&v, &mut out).unwrap();
         eprintln!("n = {}, nnz = {nnz}: cold solve {info:?}", g * g);
-        // Warm: the projected point moved by a gradient-like step of relative size 1e-3.
+        // Warm: the next FISTA input z = y − ∇F/L differs from the previous one by a small
+        // step; here by a random perturbation of relative size 1e-3.
         let mut rng = Rng(11);
-        let v2: Vec<f64> = out
+        let v2: Vec<f64> = v
             .iter()
-            .map(|x| x + 1e-3 * (x.abs() + 1.0) * (rng.next() - 0.5))
+            .map(|x| x + 1e-3 * x.abs() * (rng.next() - 0.5))
             .collect();
         let warm = proj.clone();
         let info = warm.clone().project(&v2, &mut out).unwrap();

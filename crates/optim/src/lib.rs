@@ -25,8 +25,15 @@
 //!   The default [`TransportMethod::Newton`] alternates a column sweep, a row sweep and a
 //!   semismooth Newton step `(H + μ Diag H) d = ∇D` with `H = A diag(U > 0) Aᵀ` (matrix-free,
 //!   O(nnz) per CG iteration, `μ = min(10⁻², ‖∇D‖∞)`), accepted by an Armijo test on `D`; every
-//!   part increases `D`, so the method converges; cold solves take a few to tens of outer
-//!   iterations, warm-started ones (FISTA: the duals are kept between calls) usually one or two.
+//!   part increases `D`, so the method converges. Measured on mesh-like local supports (g × g
+//!   grid, 30 nearest target points per source point, far-from-feasible random input; bench
+//!   `transport`): n = 5041, nnz = 151k: cold 10 outer / 458 CG iterations, 0.34 s; warm
+//!   (input perturbed by 1e-3 relative, duals kept, as between FISTA calls) 2 / 156, 0.12 s.
+//!   n = 50176, nnz = 1.5M: cold 36 / 2152, 17 s; warm 3 / 658, 6.0 s. The cost per CG
+//!   iteration is linear in nnz (≈ 5–6 ns per entry); the CG count grows with the diameter of
+//!   the support graph (≈ √n on a surface), so the total is superlinear. Known limitation: on
+//!   supports with a very large graph diameter (e.g. a 1-D band of width 30 over 5000 columns)
+//!   the truncated CG stalls and convergence is slow (use a larger `max_cg_iter`).
 //!   Feasibility needs `Σ s_M = Σ s_N` on the whole support and on every connected component of
 //!   it (checked up front, as are empty rows/columns); a Hall-type obstruction shows up as a
 //!   stalled residual and is reported as [`ProjectionError::Infeasible`].
