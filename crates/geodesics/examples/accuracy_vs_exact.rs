@@ -5,7 +5,7 @@
 //! PY=$(../shared/peer/setup.sh)
 //! $PY ../shared/peer/exact_geodesics.py ../shared/data/TOSCA_r/off/cat0.off --random 20 --seed 0 --out /tmp/cat0.txt
 //! cargo run --release -p geodesics --example accuracy_vs_exact -- \
-//!     ../shared/data/TOSCA_r/off/cat0.off /tmp/cat0.txt [--plane-wave] [--no-unfold] [--no-reopen]
+//!     ../shared/data/TOSCA_r/off/cat0.off /tmp/cat0.txt [--plane-wave] [--no-unfold] [--no-reopen] [--split-only] [--show-worst]
 //! ```
 //!
 //! For every source column of the exact file, marches from the same vertex and compares at every
@@ -91,7 +91,7 @@ fn main() -> Result<(), String> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let pos: Vec<&String> = args.iter().filter(|a| !a.starts_with("--")).collect();
     if pos.len() != 2 {
-        return Err("usage: accuracy_vs_exact MESH.off EXACT.txt [--plane-wave] [--no-unfold] [--no-reopen]".into());
+        return Err("usage: accuracy_vs_exact MESH.off EXACT.txt [--plane-wave] [--no-unfold] [--no-reopen] [--split-only] [--show-worst]".into());
     }
     let has = |f: &str| args.iter().any(|a| a == f);
     let options = FmmOptions {
@@ -102,6 +102,7 @@ fn main() -> Result<(), String> {
         },
         unfold_obtuse: !has("--no-unfold"),
         reopen: !has("--no-reopen"),
+        keep_obtuse: !has("--split-only"),
         ..FmmOptions::default()
     };
     let mesh = read_off(Path::new(pos[0]))?;
@@ -143,6 +144,12 @@ fn main() -> Result<(), String> {
                 continue;
             }
             let d = ws.distance(v as u32);
+            if has("--show-worst") && (d - exact).abs() > 0.1 * exact {
+                println!(
+                    "  source {s} vertex {v}: fmm {d:.6} exact {exact:.6} (mean edge {:.4})",
+                    mesh.mean_edge_length()
+                );
+            }
             rel.push((d - exact).abs() / exact);
             abs_sum += (d - exact).abs() / sqrt_area;
         }

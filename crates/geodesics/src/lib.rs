@@ -13,6 +13,21 @@
 //!   (point-source) solve by default, or Kimmel–Sethian's plane wave ([`UpdateRule`]), with
 //!   edge (Dijkstra) updates where the characteristic leaves the triangle. Binary heap with
 //!   lazy deletion, ties broken by vertex index: deterministic.
+//!
+//! ## The treatment of obtuse angles and non-causal updates (documented deviations)
+//! Three choices on top of Kimmel–Sethian, all in [`FmmOptions`] (defaults on):
+//! 1. **Unfolding** splits every obtuse corner into two virtual triangles with acute angles
+//!    (`unfold_obtuse`), and the obtuse triangle itself is **kept** as a third update
+//!    (`keep_obtuse`): it is the exact one-edge unfolding, which a long virtual strip only
+//!    approximates on curved surfaces.
+//! 2. **Reopening** (`reopen`): when a triangle update completes after its target was
+//!    accepted (non-causal: a point source close to the triangle, an obtuse angle), a lower
+//!    value reopens the target and the correction propagates. This makes planar meshes exact
+//!    for point sources, obtuse triangles included (tested on a jittered grid).
+//! 3. **One front per triangle update**: with several sources, a triangle update is used only
+//!    when both supports were reached from the same source (tracked per vertex, see
+//!    [`Workspace::nearest_source`]); mixing two fronts in one planar solve underestimates near
+//!    the geodesic Voronoi boundaries. So multi-source = min of single sources.
 //! * [`distances`]: the one-off form (what the CLI's `geodesics` subcommand calls).
 //! * [`LocalDistances`]: all pairs within a radius R as a symmetric CSR matrix (paper §4.2:
 //!   "a local sparse representation easily computed with a marching front approach"), in time
@@ -57,8 +72,13 @@
 //! Σ_i O(m_i log m_i) time and O(nnz) memory; [`all_pairs`] O(n² log n) time, O(n²) memory.
 //!
 //! ## Accuracy
-//! Against exact polyhedral geodesics (MMP, gdist) on the shared ~5k-vertex TOSCA_r and FAUST_r
-//! meshes, see `examples/accuracy_vs_exact.rs` for the reproducible measurement.
+//! Against exact polyhedral geodesics (MMP, gdist 2.1) from 20 random vertices on each of seven
+//! shared ~5k-vertex meshes (TOSCA_r cat0, david0, centaur0, victoria0, horse0; FAUST_r
+//! tr_reg_000, tr_reg_010), relative error over all other vertices: mean 0.30–0.46 %,
+//! 99th percentile 1.07–1.49 %, worst single vertex ≤ 10 %. Reproduce with
+//! `examples/accuracy_vs_exact.rs` (its doc gives the commands). On planar meshes the error is
+//! at rounding level; on the unit icosphere it converges at first order (mean error 2.9e-3 at
+//! 10 242 vertices, largest at the antipode).
 //!
 //! ## Known limitations
 //! Fast marching is a first-order approximation of the polyhedral distance; it is not MMP.

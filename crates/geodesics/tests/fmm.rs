@@ -75,11 +75,38 @@ fn flat_grid_face_source_is_exact() {
     }
 }
 
-#[test]
-fn jittered_flat_grid_is_nearly_exact_with_obtuse_unfolding() {
-    let g = jittered_grid(24, 0.35);
-    let fm = FastMarching::new(&g);
+fn jittered_errors(options: FmmOptions) -> (usize, usize, f64, f64) {
+    let g = jittered_grid(24, 0.3);
+    for f in 0..g.n_faces() {
+        assert!(
+            g.face_normal(f)[2] > 0.0,
+            "face {f} flipped: not a planar embedding"
+        );
+    }
+    let fm = FastMarching::with_options(&g, options);
     let (obtuse, unfolded) = fm.obtuse_stats();
+    let src = 12 * 25 + 12;
+    let p0 = g.positions()[src];
+    let exact: Vec<f64> = g.positions().iter().map(|p| euclid(p0, *p)).collect();
+    let d = fm
+        .distances(&[SurfacePoint::Vertex(src as u32)], None)
+        .unwrap();
+    // fast marching paths are never shorter than the straight line on a planar mesh
+    for (a, e) in d.iter().zip(&exact) {
+        assert!(*a >= e - 1e-12);
+    }
+    let rel = relative_errors(&d, &exact);
+    let mean = rel.iter().sum::<f64>() / rel.len() as f64;
+    let max = rel.iter().cloned().fold(0.0, f64::max);
+    (obtuse, unfolded, mean, max)
+}
+
+#[test]
+fn jittered_flat_grid_is_exact_with_obtuse_unfolding() {
+    let (obtuse, unfolded, mean, max) = jittered_errors(FmmOptions::default());
+    eprintln!(
+        "jittered grid: {obtuse} obtuse, {unfolded} unfolded, mean rel {mean:.3e}, max rel {max:.3e}"
+    );
     assert!(
         obtuse > 100,
         "the jitter must create obtuse triangles ({obtuse})"
@@ -88,24 +115,32 @@ fn jittered_flat_grid_is_nearly_exact_with_obtuse_unfolding() {
         unfolded * 10 >= obtuse * 9,
         "{unfolded} of {obtuse} unfolded"
     );
-    let src = 12 * 25 + 12;
-    let p0 = g.positions()[src];
-    let exact: Vec<f64> = g.positions().iter().map(|p| euclid(p0, *p)).collect();
-    let d = fm
-        .distances(&[SurfacePoint::Vertex(src as u32)], None)
-        .unwrap();
-    let rel = relative_errors(&d, &exact);
-    let mean = rel.iter().sum::<f64>() / rel.len() as f64;
-    let max = rel.iter().cloned().fold(0.0, f64::max);
+    assert!(max < 1e-12, "max relative error {max}");
+    // the one-pass method without any obtuse treatment is not exact here; the unfolding alone
+    // (one pass) or the reopening alone each repair it
+    let plain = FmmOptions {
+        unfold_obtuse: false,
+        reopen: false,
+        ..FmmOptions::default()
+    };
+    let (_, _, mean_plain, _) = jittered_errors(plain);
+    let split = FmmOptions {
+        reopen: false,
+        ..FmmOptions::default()
+    };
+    let (_, _, mean_split, _) = jittered_errors(split);
+    let reopen_only = FmmOptions {
+        unfold_obtuse: false,
+        ..FmmOptions::default()
+    };
+    let (_, _, _, max_reopen) = jittered_errors(reopen_only);
     eprintln!(
-        "jittered grid: {obtuse} obtuse, {unfolded} unfolded, mean rel {mean:.3e}, max rel {max:.3e}"
+        "one-pass: mean rel {mean_plain:.3e} without unfolding, {mean_split:.3e} with; \
+         reopening without unfolding: max rel {max_reopen:.3e}"
     );
-    assert!(mean < 1e-5, "mean relative error {mean}");
-    assert!(max < 2e-3, "max relative error {max}");
-    // fast marching paths are never shorter than the straight line on a planar mesh
-    for (a, e) in d.iter().zip(&exact) {
-        assert!(*a >= e - 1e-12);
-    }
+    assert!(mean_plain > 1e-4, "{mean_plain}");
+    assert!(mean_split < 1e-12, "{mean_split}");
+    assert!(max_reopen < 1e-12, "{max_reopen}");
 }
 
 #[test]
