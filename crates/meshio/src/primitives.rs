@@ -140,3 +140,154 @@ pub fn disjoint_union(meshes: &[&TriMesh]) -> TriMesh {
     }
     TriMesh::new(pos, faces).expect("union of valid meshes is valid")
 }
+
+/// A rotation matrix from a seed (deterministic, uniform enough for resampling purposes).
+fn seeded_rotation(seed: u64) -> [[f64; 3]; 3] {
+    // splitmix64 → three angles
+    let mut s = seed.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    let mut next = || {
+        s = s.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = s;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let (a, b, c) = (
+        std::f64::consts::TAU * next(),
+        std::f64::consts::TAU * next(),
+        std::f64::consts::TAU * next(),
+    );
+    let rz = |t: f64| {
+        [
+            [t.cos(), -t.sin(), 0.0],
+            [t.sin(), t.cos(), 0.0],
+            [0.0, 0.0, 1.0],
+        ]
+    };
+    let rx = |t: f64| {
+        [
+            [1.0, 0.0, 0.0],
+            [0.0, t.cos(), -t.sin()],
+            [0.0, t.sin(), t.cos()],
+        ]
+    };
+    let mul = |p: [[f64; 3]; 3], q: [[f64; 3]; 3]| {
+        let mut r = [[0.0; 3]; 3];
+        for i in 0..3 {
+            for j in 0..3 {
+                r[i][j] = (0..3).map(|k| p[i][k] * q[k][j]).sum();
+            }
+        }
+        r
+    };
+    mul(rz(a), mul(rx(b), rz(c)))
+}
+
+fn rotate(m: &[[f64; 3]; 3], p: [f64; 3]) -> [f64; 3] {
+    [0, 1, 2].map(|i| m[i][0] * p[0] + m[i][1] * p[1] + m[i][2] * p[2])
+}
+
+/// Rotation of `p` about the unit `axis` through the origin by `angle` (Rodrigues).
+fn rotate_about(p: [f64; 3], axis: [f64; 3], angle: f64) -> [f64; 3] {
+    let (s, c) = angle.sin_cos();
+    let k = axis;
+    let kxp = vec3::cross(k, p);
+    let kdp = vec3::dot(k, p);
+    [0, 1, 2].map(|i| p[i] * c + kxp[i] * s + k[i] * kdp * (1.0 - c))
+}
+
+/// A synthetic "creature": a sphere with five limbs (two arms, two legs, a head), given as a
+/// map from the unit sphere, so that two poses of it are in **exact** correspondence through
+/// the sphere parameter.
+#[derive(Clone, Debug)]
+pub struct Creature {
+    /// Bend angle of each limb (radians) about its joint; 0 = rest pose.
+    pub bend: [f64; 5],
+}
+
+const LIMBS: [[f64; 3]; 5] = [
+    [1.0, 0.0, 0.25],   // right arm
+    [-1.0, 0.0, 0.25],  // left arm
+    [0.35, 0.0, -1.0],  // right leg
+    [-0.35, 0.0, -1.0], // left leg
+    [0.0, 0.0, 1.0],    // head
+];
+const LIMB_LENGTH: [f64; 5] = [1.3, 1.3, 1.5, 1.5, 0.5];
+const LIMB_WIDTH: f64 = 0.55; // angular half-width of a limb at its base, radians
+
+impl Creature {
+    /// The surface point of parameter `u` (a unit vector).
+    pub fn point(&self, u: [f64; 3]) -> [f64; 3] {
+        let mut p = u;
+        for k in 0..5 {
+            let d = vec3::scale(LIMBS[k], 1.0 / vec3::norm(LIMBS[k]));
+            let ang = vec3::dot(u, d).clamp(-1.0, 1.0).acos();
+            if ang >= LIMB_WIDTH {
+                continue;
+            }
+            // a rounded limb: radial extension with a smooth (C¹) profile
+            let t = 1.0 - ang / LIMB_WIDTH;
+            let h = LIMB_LENGTH[k] * t * t * (3.0 - 2.0 * t);
+            p = vec3::add(p, vec3::scale(u, h));
+            // bend the part beyond the joint (at radius 1.15) about an axis ⟂ to the limb
+            if self.bend[k] != 0.0 {
+                let r = vec3::dot(p, d);
+                let w = ((r - 1.15) / (LIMB_LENGTH[k] + 0.2)).clamp(0.0, 1.0);
+                if w > 0.0 {
+                    let axis = vec3::cross(d, [0.0, 1.0, 0.0]);
+                    let axis = if vec3::norm(axis) < 1e-9 {
+                        [1.0, 0.0, 0.0]
+                    } else {
+                        axis
+                    };
+                    let axis = vec3::scale(axis, 1.0 / vec3::norm(axis));
+                    let joint = vec3::scale(d, 1.15);
+                    let q = rotate_about(vec3::sub(p, joint), axis, self.bend[k] * w);
+                    p = vec3::add(joint, q);
+                }
+            }
+        }
+        p
+    }
+
+    /// A mesh of the creature sampled by an icosphere with `subdivisions` rounds, rotated by a
+    /// seeded rotation (different seeds give independent samplings of the same surface), and
+    /// the sphere parameters of its vertices.
+    pub fn mesh(&self, subdivisions: u32, seed: u64) -> (TriMesh, TriMesh) {
+        let rot = seeded_rotation(seed);
+        let s = icosphere(subdivisions);
+        let params = s
+            .map_positions(|p| rotate(&rot, p))
+            .expect("rotation keeps coordinates finite");
+        let shape = params
+            .map_positions(|u| self.point(u))
+            .expect("the creature map is finite");
+        (shape, params)
+    }
+}
+
+/// The demo pair: the creature in a rest pose and in a bent pose, sampled independently
+/// (different rotations of the sampling sphere), with the exact correspondence: for each source
+/// vertex, the target surface point with the same sphere parameter (found on the target's
+/// parameter mesh, the chart being exact up to the piecewise-linear interpolation of a face).
+pub fn demo_pair(subdivisions: u32) -> (TriMesh, TriMesh, crate::Correspondence) {
+    let rest = Creature { bend: [0.0; 5] };
+    let posed = Creature {
+        bend: [0.9, -0.7, 0.5, -0.4, 0.3],
+    };
+    let (src, src_params) = rest.mesh(subdivisions, 1);
+    let (tgt, tgt_params) = posed.mesh(subdivisions, 2);
+    let loc = crate::SurfaceLocator::new(&tgt_params);
+    let target = src_params
+        .positions()
+        .iter()
+        .map(|&u| loc.closest(u).expect("the sphere has faces").0)
+        .collect();
+    let corr = crate::Correspondence {
+        source: (0..src.n_vertices() as u32)
+            .map(crate::SurfacePoint::Vertex)
+            .collect(),
+        target,
+    };
+    (src, tgt, corr)
+}

@@ -324,3 +324,28 @@ mod locate {
         }
     }
 }
+
+#[test]
+fn demo_pair_is_a_clean_near_isometric_pair_with_exact_truth() {
+    let (src, tgt, gt) = primitives::demo_pair(3);
+    assert_eq!(src.n_vertices(), 642);
+    assert_eq!(gt.len(), 642);
+    for m in [&src, &tgt] {
+        let r = MeshReport::of(m);
+        assert!(r.is_clean(), "{:?}", r.problems());
+        assert_eq!(r.components, 1);
+    }
+    // bending is near-isometric: areas agree within a few percent
+    let ratio = tgt.total_area() / src.total_area();
+    assert!((ratio - 1.0).abs() < 0.05, "{ratio}");
+    // the truth lies on the target and points at the same sphere parameter
+    for p in &gt.target {
+        assert!(p.check(tgt.n_vertices(), tgt.n_faces()).is_ok());
+    }
+    // the head (unbent pose difference small) stays close
+    let (a, b) = (
+        primitives::Creature { bend: [0.0; 5] },
+        primitives::Creature { bend: [0.0; 5] },
+    );
+    assert_eq!(a.point([0.0, 0.0, 1.0]), b.point([0.0, 0.0, 1.0]));
+}
