@@ -1,0 +1,626 @@
+//! The top-level entry point [`spatial_map`]: support, energy, initial point, FISTA, maps out.
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use faer::linalg::matmul::matmul;
+use faer::sparse::SparseColMat;
+use faer::{Accum, Mat, MatRef, Par};
+use meshio::{SurfacePoint, TriMesh};
+use optim::{
+    FistaOptions, IterLog, MultiSimplexProjection, Projection, SinkhornOptions, SparsePattern,
+    StopReason, TransportOptions, TransportProjection, fista, sinkhorn_scale,
+};
+use serde::{Deserialize, Serialize};
+
+use crate::error::{CouplingError, Result};
+use crate::geometry::{GeodesicKernel, ShapeGeometry};
+use crate::maps::{SubVertexRule, sub_vertex_map, vertex_map};
+use crate::support::{Support, SupportOptions, SupportStats, build_support};
+use crate::terms::{DataTerm, DistortionTerm, Energy, HingeTerm, VarianceSide, VarianceTerm};
+
+/// The spectral initialization, as plain data (so this crate does not depend on `fmap`).
+///
+/// Bases and descriptors may be given for the input meshes or their unit-area copies: `U₀ =
+/// Ψ C Φᵀ` is only used through per-column rankings and ratios, and descriptors are
+/// renormalized here (each column to unit mass norm on the unit-area shape).
+#[derive(Debug, Clone, Copy)]
+pub struct Initialization<'a> {
+    /// Source eigenbasis Φ, n × k_Φ (M-orthonormal); the first `fmap.ncols()` columns are used.
+    pub source_basis: MatRef<'a, f64>,
+    /// Target eigenbasis Ψ, m × k_Ψ; the first `fmap.nrows()` columns are used.
+    pub target_basis: MatRef<'a, f64>,
+    /// Functional map C (k_t × k_s) taking source coefficients to target coefficients:
+    /// `Ψ C Φᵀ S_N` transports functions from the source to the target.
+    pub fmap: MatRef<'a, f64>,
+    /// Initial point map: source vertex → target vertex (e.g. ZoomOut's), length n, 0-based.
+    pub point_map: &'a [u32],
+    /// Descriptors f_i on the source, n × q (e.g. WKS).
+    pub source_descriptors: MatRef<'a, f64>,
+    /// Corresponding descriptors g_i on the target, m × q.
+    pub target_descriptors: MatRef<'a, f64>,
+}
+
+/// How the initial point is made from `U₀` on the support (§4.2: "thresholded ... projected
+/// onto the discrete coupling constraints").
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct InitOptions {
+    /// Kernel `K_ab = (floor + max(0, U₀_ab / max_a U₀_ab)) · exp(−d_M(a, p(b))² / (2 w²))`,
+    /// scaled by Sinkhorn to the marginals. `floor` keeps every support entry positive.
+    /// Default `0.05`.
+    pub floor: f64,
+    /// `w` in target mean edge lengths: the initial mass is concentrated around the initial
+    /// point map's images; `0` disables the proximity factor. Default `1.5`.
+    pub proximity_edges: f64,
+    /// Sinkhorn options (default tol 1e-9, 5000 rounds; on failure the unscaled kernel is used
+    /// and the first FISTA step projects it exactly).
+    pub sinkhorn: SinkhornOptions,
+}
+
+impl Default for InitOptions {
+    fn default() -> Self {
+        Self {
+            floor: 0.05,
+            proximity_edges: 1.5,
+            sinkhorn: SinkhornOptions {
+                tol: 1e-9,
+                max_iter: 5000,
+                ..SinkhornOptions::default()
+            },
+        }
+    }
+}
+
+/// Which sub-vertex extraction to use (see [`SubVertexRule`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum SubVertexMethod {
+    /// [`SubVertexRule::HeaviestFace`] (the paper's §5 approximation).
+    HeaviestFace,
+    /// [`SubVertexRule::ProjectedMean`] with the support radius as cluster radius. Default.
+    ProjectedMean,
+}
+
+/// Options of [`spatial_map`]. Every radius is relative to the mean edge length, so the cost per
+/// iteration is linear in the vertex count; the energy itself is area-normalized.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SpatialMapOptions {
+    /// Support rule (default [`SupportOptions::default`]).
+    pub support: SupportOptions,
+    /// Radius ρ of the local geodesic distances used by the variance terms (pairs beyond are
+    /// capped at ρ) and for the candidate balls, as a multiple of the support radius `r` of each
+    /// shape. Must be ≥ `support.candidate_factor`. Default `2.0` (the support diameter).
+    pub distance_factor: f64,
+    /// Cut-off R of the Gaussian kernel of eq. 24 in mean edge lengths (mean of the two
+    /// shapes', so both shapes use the same R and σ). Default `2.5`.
+    pub kernel_radius_edges: f64,
+    /// σ = `kernel_sigma_ratio` · R. Default `0.5`.
+    pub kernel_sigma_ratio: f64,
+    /// Weight of the descriptor term (eq. 13). Default `1.0`.
+    pub w_data: f64,
+    /// α, weight of the kernel distortion term (eq. 14 with eq. 24). Default `1.0`.
+    pub alpha: f64,
+    /// β₁, weight of the target variance V_M (eq. 18). Default `1000.0` (the variances are in
+    /// area-normalized units, ≈ (support radius)² ≈ 2·10⁻³ at the start).
+    pub beta1: f64,
+    /// β₂, weight of the source variance V_N (eq. 19). Default `1000.0`.
+    pub beta2: f64,
+    /// γ, weight of the squared hinge (eq. 22), used only when `partial`. Default `10.0`.
+    pub gamma: f64,
+    /// Partial matching (§4.1): only the column constraints (multi-simplex, eq. 23) plus the
+    /// hinge. Default `false` (transport polytope, eq. 20).
+    pub partial: bool,
+    /// Initial point (default [`InitOptions::default`]).
+    pub init: InitOptions,
+    /// FISTA options (default: [`FistaOptions::default`] with `max_iter = 100`, `tol_f = 1e-7`).
+    pub fista: FistaOptions,
+    /// Transport projection options (default [`TransportOptions::default`]).
+    pub transport: TransportOptions,
+    /// Sub-vertex extraction (default [`SubVertexMethod::ProjectedMean`]).
+    pub sub_vertex: SubVertexMethod,
+}
+
+impl Default for SpatialMapOptions {
+    fn default() -> Self {
+        Self {
+            support: SupportOptions::default(),
+            distance_factor: 2.0,
+            kernel_radius_edges: 2.5,
+            kernel_sigma_ratio: 0.5,
+            w_data: 1.0,
+            alpha: 1.0,
+            beta1: 1000.0,
+            beta2: 1000.0,
+            gamma: 10.0,
+            partial: false,
+            init: InitOptions::default(),
+            fista: FistaOptions {
+                max_iter: 100,
+                tol_f: 1e-7,
+                ..FistaOptions::default()
+            },
+            transport: TransportOptions::default(),
+            sub_vertex: SubVertexMethod::ProjectedMean,
+        }
+    }
+}
+
+/// Wall-clock seconds of each stage of [`spatial_map`].
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct StageTimings {
+    /// Normalization, fast-marching setup and local distances of both shapes.
+    pub geometry: f64,
+    /// Support construction and U₀ on it.
+    pub support: f64,
+    /// Energy terms (descriptor discrepancies, kernels, variance blocks).
+    pub terms: f64,
+    /// Initial point (Sinkhorn) and projection setup.
+    pub init: f64,
+    /// FISTA.
+    pub optimize: f64,
+    /// Vertex and sub-vertex maps.
+    pub extract: f64,
+    /// Everything.
+    pub total: f64,
+}
+
+/// The serializable summary of a run (everything but the big vectors): for report.json.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SpatialMapReport {
+    /// Support statistics (nnz per row / column).
+    pub support: SupportStats,
+    /// Weighted energy of the initial point and of the result.
+    pub initial_energy: f64,
+    /// Weighted energy of the result.
+    pub energy: f64,
+    /// FISTA iterations.
+    pub iterations: usize,
+    /// Why FISTA stopped.
+    pub stop: StopReason,
+    /// Max constraint violation of the result (relative: right-hand sides are 1).
+    pub violation: f64,
+    /// `(term, weight)` pairs.
+    pub weights: Vec<(String, f64)>,
+    /// Kernel σ and R, variance cap ρ (target), area-normalized units.
+    pub kernel_sigma: f64,
+    /// Kernel cut-off R.
+    pub kernel_radius: f64,
+    /// Local distance radius ρ on the target.
+    pub distance_radius: f64,
+    /// Per-iteration log (energy of each term, step, violation).
+    pub log: Vec<IterLog>,
+    /// Stage timings.
+    pub timings: StageTimings,
+}
+
+/// The result of [`spatial_map`].
+#[derive(Debug, Clone)]
+pub struct SpatialMap {
+    /// The support of U (m × n, target rows × source columns).
+    pub pattern: Arc<SparsePattern>,
+    /// `U` on the pattern (CSC order), for the unit-area shapes: `U s_N = 1`, `Uᵀ s_M = 1`.
+    pub coupling: Vec<f64>,
+    /// Lumped areas of the unit-area target (length m), to form `Ω = S_M U`.
+    pub target_areas: Vec<f64>,
+    /// Lumped areas of the unit-area source (length n), to form `Π = U S_N`.
+    pub source_areas: Vec<f64>,
+    /// Vertex map: source vertex → target vertex with the largest `Ω` entry.
+    pub vertex_map: Vec<u32>,
+    /// Sub-vertex map: one point of the target surface per source vertex (face indices are
+    /// those of the input target mesh).
+    pub sub_vertex_map: Vec<SurfacePoint>,
+    /// Summary and log.
+    pub report: SpatialMapReport,
+}
+
+impl SpatialMap {
+    /// The soft map `Ω = S_M U` as a faer sparse matrix (m × n; column b is the distribution
+    /// of the image of source vertex b, summing to 1). O(nnz).
+    ///
+    /// # Errors
+    /// Only if the stored data is inconsistent (never for a result of [`spatial_map`]).
+    pub fn soft_map(&self) -> Result<SparseColMat<usize, f64>> {
+        let rows = self.pattern.row_idx();
+        let omega: Vec<f64> = self
+            .coupling
+            .iter()
+            .zip(rows)
+            .map(|(u, &a)| u * self.target_areas[a as usize])
+            .collect();
+        Ok(self.pattern.to_faer(&omega)?)
+    }
+}
+
+fn check_finite(what: &'static str, m: MatRef<'_, f64>) -> Result<()> {
+    for j in 0..m.ncols() {
+        for i in 0..m.nrows() {
+            if !m[(i, j)].is_finite() {
+                return Err(CouplingError::InvalidInput {
+                    what,
+                    reason: format!("entry ({i}, {j}) is not finite"),
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Row-major descriptor values with every column scaled to unit mass norm `Σ_x s_x f(x)² = 1`
+/// (columns of zero norm are kept as zeros).
+fn normalized_descriptors(d: MatRef<'_, f64>, s: &[f64]) -> Vec<f64> {
+    let (n, q) = (d.nrows(), d.ncols());
+    let mut out = vec![0.0; n * q];
+    for j in 0..q {
+        let nrm: f64 = (0..n).map(|x| s[x] * d[(x, j)] * d[(x, j)]).sum::<f64>().sqrt();
+        let inv = if nrm > 0.0 { 1.0 / nrm } else { 0.0 };
+        for x in 0..n {
+            out[x * q + j] = d[(x, j)] * inv;
+        }
+    }
+    out
+}
+
+fn validate(opts: &SpatialMapOptions) -> Result<()> {
+    let bad = |name, reason| Err(CouplingError::InvalidOptions { name, reason });
+    for (name, w) in [
+        ("w_data", opts.w_data),
+        ("alpha", opts.alpha),
+        ("beta1", opts.beta1),
+        ("beta2", opts.beta2),
+        ("gamma", opts.gamma),
+    ] {
+        if !(w >= 0.0 && w.is_finite()) {
+            return bad(name, "weights must be finite and >= 0");
+        }
+    }
+    if !(opts.distance_factor >= opts.support.candidate_factor && opts.distance_factor.is_finite())
+    {
+        return bad(
+            "distance_factor",
+            "must be finite and >= support.candidate_factor",
+        );
+    }
+    if !(opts.kernel_radius_edges > 0.0 && opts.kernel_radius_edges.is_finite()) {
+        return bad("kernel_radius_edges", "must be finite and > 0");
+    }
+    if !(opts.kernel_sigma_ratio > 0.0 && opts.kernel_sigma_ratio.is_finite()) {
+        return bad("kernel_sigma_ratio", "must be finite and > 0");
+    }
+    if !(opts.init.floor > 0.0 && opts.init.floor.is_finite()) {
+        return bad("init.floor", "must be finite and > 0");
+    }
+    if !(opts.init.proximity_edges >= 0.0 && opts.init.proximity_edges.is_finite()) {
+        return bad("init.proximity_edges", "must be finite and >= 0");
+    }
+    Ok(())
+}
+
+/// Everything the energy needs, built once: geometry of both unit-area shapes, the support and
+/// the terms. Exposed so benches and tests can evaluate the energy without optimizing.
+pub struct Problem {
+    /// Source geometry (unit area).
+    pub source: ShapeGeometry,
+    /// Target geometry (unit area).
+    pub target: ShapeGeometry,
+    /// The support and U₀.
+    pub support: Support,
+    /// The pattern (shared with the terms and projections).
+    pub pattern: Arc<SparsePattern>,
+    /// The weighted energy.
+    pub energy: Energy,
+    /// Kernel σ (area-normalized units).
+    pub kernel_sigma: f64,
+    /// Kernel R.
+    pub kernel_radius: f64,
+    /// Seconds spent in geometry, support and terms.
+    pub timings: StageTimings,
+}
+
+impl Problem {
+    /// Normalizes both meshes, computes their local geodesic distances, builds the support from
+    /// the initialization and the energy terms. See [`spatial_map`] for the inputs.
+    ///
+    /// # Errors
+    /// As [`spatial_map`].
+    pub fn new(
+        src: &TriMesh,
+        tgt: &TriMesh,
+        init: &Initialization<'_>,
+        opts: &SpatialMapOptions,
+    ) -> Result<Self> {
+        validate(opts)?;
+        let (n, m) = (src.n_vertices(), tgt.n_vertices());
+        let dims_ok = init.source_basis.nrows() == n
+            && init.target_basis.nrows() == m
+            && init.fmap.ncols() <= init.source_basis.ncols()
+            && init.fmap.nrows() <= init.target_basis.ncols()
+            && init.fmap.ncols() > 0
+            && init.fmap.nrows() > 0
+            && init.source_descriptors.nrows() == n
+            && init.target_descriptors.nrows() == m
+            && init.source_descriptors.ncols() == init.target_descriptors.ncols()
+            && init.source_descriptors.ncols() > 0;
+        if !dims_ok {
+            return Err(CouplingError::InvalidInput {
+                what: "initialization",
+                reason: format!(
+                    "n = {n}, m = {m}; Φ {}×{}, Ψ {}×{}, C {}×{}, F {}×{}, G {}×{}",
+                    init.source_basis.nrows(),
+                    init.source_basis.ncols(),
+                    init.target_basis.nrows(),
+                    init.target_basis.ncols(),
+                    init.fmap.nrows(),
+                    init.fmap.ncols(),
+                    init.source_descriptors.nrows(),
+                    init.source_descriptors.ncols(),
+                    init.target_descriptors.nrows(),
+                    init.target_descriptors.ncols()
+                ),
+            });
+        }
+        for (what, mat) in [
+            ("source_basis", init.source_basis),
+            ("target_basis", init.target_basis),
+            ("fmap", init.fmap),
+            ("source_descriptors", init.source_descriptors),
+            ("target_descriptors", init.target_descriptors),
+        ] {
+            check_finite(what, mat)?;
+        }
+        let mut timings = StageTimings::default();
+        let t = Instant::now();
+        let (src_u, _) = src.normalized().map_err(|source| CouplingError::Mesh {
+            which: "source",
+            source,
+        })?;
+        let (tgt_u, _) = tgt.normalized().map_err(|source| CouplingError::Mesh {
+            which: "target",
+            source,
+        })?;
+        let h_n = src_u.mean_edge_length();
+        let h_m = tgt_u.mean_edge_length();
+        let kernel_radius = opts.kernel_radius_edges * 0.5 * (h_n + h_m);
+        let kernel_sigma = opts.kernel_sigma_ratio * kernel_radius;
+        let rho = |h: f64| {
+            (opts.distance_factor * opts.support.radius_edges * h).max(kernel_radius * 1.000001)
+        };
+        let source = ShapeGeometry::new(src_u, rho(h_n), "source")?;
+        let target = ShapeGeometry::new(tgt_u, rho(h_m), "target")?;
+        timings.geometry = t.elapsed().as_secs_f64();
+
+        let t = Instant::now();
+        let ks = init.fmap.ncols();
+        let kt = init.fmap.nrows();
+        let mut psi_c = Mat::<f64>::zeros(m, ks);
+        matmul(
+            psi_c.as_mut(),
+            Accum::Replace,
+            init.target_basis.subcols(0, kt),
+            init.fmap,
+            1.0,
+            Par::Seq,
+        );
+        let support = build_support(
+            &source,
+            &target,
+            init.source_basis.subcols(0, ks),
+            psi_c.as_ref(),
+            init.point_map,
+            &opts.support,
+        )?;
+        timings.support = t.elapsed().as_secs_f64();
+
+        let t = Instant::now();
+        let pattern = Arc::new(support.pattern.clone());
+        let s_n = source.areas.clone();
+        let s_m = target.areas.clone();
+        let q = init.source_descriptors.ncols();
+        let f = normalized_descriptors(init.source_descriptors, &s_n);
+        let g = normalized_descriptors(init.target_descriptors, &s_m);
+        let mut energy = Energy::new();
+        energy.push(
+            opts.w_data,
+            Box::new(DataTerm::new(&pattern, &s_n, &s_m, &f, &g, q)?),
+        );
+        if opts.alpha > 0.0 {
+            let k_n = GeodesicKernel::new(&source.distances, kernel_sigma, kernel_radius)?;
+            let k_m = GeodesicKernel::new(&target.distances, kernel_sigma, kernel_radius)?;
+            energy.push(
+                opts.alpha,
+                Box::new(DistortionTerm::new(
+                    pattern.clone(),
+                    s_n.clone(),
+                    s_m.clone(),
+                    k_n,
+                    k_m,
+                )?),
+            );
+        }
+        if opts.beta1 > 0.0 {
+            energy.push(
+                opts.beta1,
+                Box::new(VarianceTerm::new(
+                    VarianceSide::Target,
+                    &pattern,
+                    &s_n,
+                    &s_m,
+                    &target.distances,
+                )?),
+            );
+        }
+        if opts.beta2 > 0.0 {
+            energy.push(
+                opts.beta2,
+                Box::new(VarianceTerm::new(
+                    VarianceSide::Source,
+                    &pattern,
+                    &s_n,
+                    &s_m,
+                    &source.distances,
+                )?),
+            );
+        }
+        if opts.partial && opts.gamma > 0.0 {
+            energy.push(
+                opts.gamma,
+                Box::new(HingeTerm::new(pattern.clone(), s_n.clone(), s_m.clone())?),
+            );
+        }
+        timings.terms = t.elapsed().as_secs_f64();
+        Ok(Self {
+            source,
+            target,
+            support,
+            pattern,
+            energy,
+            kernel_sigma,
+            kernel_radius,
+            timings,
+        })
+    }
+
+    /// The positive kernel of the initial point (see [`InitOptions`]), CSC order.
+    pub fn initial_kernel(&self, init: &InitOptions) -> Vec<f64> {
+        let p = &self.pattern;
+        let w = init.proximity_edges * self.target.mean_edge;
+        let mut k = vec![0.0; p.nnz()];
+        for b in 0..p.ncols() {
+            let r = p.col_range(b);
+            let colmax = r
+                .clone()
+                .map(|q| self.support.u0[q])
+                .fold(f64::NEG_INFINITY, f64::max);
+            for q in r {
+                let rel = if colmax > 0.0 {
+                    (self.support.u0[q] / colmax).max(0.0)
+                } else {
+                    0.0
+                };
+                let prox = if w > 0.0 {
+                    let d = self.support.dist_to_init[q];
+                    (-d * d / (2.0 * w * w)).exp()
+                } else {
+                    1.0
+                };
+                // keep strictly positive even where the proximity factor underflows
+                k[q] = ((init.floor + rel) * prox).max(1e-300);
+            }
+        }
+        k
+    }
+}
+
+/// Computes the spatial map (paper §4, eq. 20, or eq. 23 with `opts.partial`) from `src` to
+/// `tgt`: builds the support from the spectral initialization (§4.2), the energy
+/// `w_data E_data + α E_dist + β₁ V_M + β₂ V_N (+ γ H)`, the initial point (U₀ on the support
+/// made positive and Sinkhorn-scaled), minimizes with FISTA over the transport polytope (or the
+/// multi-simplex), and extracts the vertex and sub-vertex maps. Both meshes are area-normalized
+/// internally; every area-dependent output refers to the unit-area copies. `progress` is called
+/// with every iteration's log line.
+///
+/// Cost: geometry O(n · ball_ρ log) per shape; one energy + gradient O(nnz × ball size);
+/// memory O(nnz × support size) for the variance blocks; no dense m × n or n × n anywhere.
+///
+/// # Errors
+/// [`CouplingError::InvalidInput`] (sizes, non-finite values, a point map out of range),
+/// [`CouplingError::InvalidOptions`], [`CouplingError::Mesh`] (zero-area mesh),
+/// [`CouplingError::Geodesics`], [`CouplingError::Projection`] (e.g. an infeasible support:
+/// a target component that no image reaches), [`CouplingError::Optim`].
+pub fn spatial_map(
+    src: &TriMesh,
+    tgt: &TriMesh,
+    init: &Initialization<'_>,
+    opts: &SpatialMapOptions,
+    progress: Option<&mut dyn FnMut(&IterLog)>,
+) -> Result<SpatialMap> {
+    let t_total = Instant::now();
+    let mut problem = Problem::new(src, tgt, init, opts)?;
+    let mut timings = problem.timings;
+
+    let t = Instant::now();
+    let s_n = problem.source.areas.clone();
+    let s_m = problem.target.areas.clone();
+    let kernel = problem.initial_kernel(&opts.init);
+    let x0 = if opts.partial {
+        // column normalization is the exact multi-simplex scaling of a positive kernel
+        let mut x = kernel;
+        let rows = problem.pattern.row_idx();
+        for b in 0..problem.pattern.ncols() {
+            let r = problem.pattern.col_range(b);
+            let s: f64 = r.clone().map(|q| x[q] * s_m[rows[q] as usize]).sum();
+            for q in r {
+                x[q] /= s;
+            }
+        }
+        x
+    } else {
+        match sinkhorn_scale(&problem.pattern, &s_n, &s_m, &kernel, &opts.init.sinkhorn) {
+            Ok(r) => r.values,
+            Err(optim::ProjectionError::NotConverged { .. }) => kernel,
+            Err(e) => return Err(e.into()),
+        }
+    };
+    timings.init = t.elapsed().as_secs_f64();
+
+    let t = Instant::now();
+    let pattern = problem.pattern.clone();
+    let (res, violation) = if opts.partial {
+        let mut proj = MultiSimplexProjection::new(pattern.clone(), s_m.clone())?;
+        let res = fista(&mut problem.energy, &mut proj, &x0, &opts.fista, progress)?;
+        let v = proj.violation(&res.x);
+        (res, v)
+    } else {
+        let mut proj =
+            TransportProjection::new(pattern.clone(), s_n.clone(), s_m.clone(), opts.transport)?;
+        let res = fista(&mut problem.energy, &mut proj, &x0, &opts.fista, progress)?;
+        let v = proj.violation(&res.x);
+        (res, v)
+    };
+    timings.optimize = t.elapsed().as_secs_f64();
+
+    let t = Instant::now();
+    let vmap = vertex_map(&pattern, &res.x, &s_m);
+    let rule = match opts.sub_vertex {
+        SubVertexMethod::HeaviestFace => SubVertexRule::HeaviestFace,
+        SubVertexMethod::ProjectedMean => SubVertexRule::ProjectedMean {
+            cluster_radius: problem.support.stats.radius_target,
+        },
+    };
+    let sub = sub_vertex_map(
+        &pattern,
+        &res.x,
+        &s_m,
+        &problem.target.mesh,
+        &problem.target.distances,
+        rule,
+    );
+    timings.extract = t.elapsed().as_secs_f64();
+    timings.total = t_total.elapsed().as_secs_f64();
+    let report = SpatialMapReport {
+        support: problem.support.stats.clone(),
+        initial_energy: res.initial_energy,
+        energy: res.energy,
+        iterations: res.iterations,
+        stop: res.stop,
+        violation,
+        weights: problem
+            .energy
+            .weights()
+            .into_iter()
+            .map(|(k, w)| (k.to_string(), w))
+            .collect(),
+        kernel_sigma: problem.kernel_sigma,
+        kernel_radius: problem.kernel_radius,
+        distance_radius: problem.target.distances.radius(),
+        log: res.log,
+        timings,
+    };
+    Ok(SpatialMap {
+        pattern,
+        coupling: res.x,
+        target_areas: s_m,
+        source_areas: s_n,
+        vertex_map: vmap,
+        sub_vertex_map: sub,
+        report,
+    })
+}

@@ -1,0 +1,304 @@
+//! The fixed sparse support of `U` (§4.2) and the spectral initial values `U₀ = Ψ C Φᵀ` on it.
+
+use faer::MatRef;
+use meshio::SurfacePoint;
+use serde::{Deserialize, Serialize};
+
+use crate::error::{CouplingError, Result};
+use crate::geometry::ShapeGeometry;
+use optim::SparsePattern;
+
+/// How the support of `U` is chosen. Radii are in units of the mean edge length of the shape
+/// the ball lives on, so the number of entries per column does not change with the resolution
+/// (which is what makes one energy evaluation linear in the vertex count).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SupportOptions {
+    /// Radius `r` of the geodesic ball around the initial image `p(b)` kept in column `b`, in
+    /// target mean edge lengths. Default `3.0` (≈ 30 target vertices).
+    pub radius_edges: f64,
+    /// Candidates for the spectral top-t entries are the target vertices within
+    /// `candidate_factor · r` of `p(b)`. Default `1.6`.
+    pub candidate_factor: f64,
+    /// Every column also keeps its `top_t` largest `U₀ = Ψ C Φᵀ` entries among the candidates.
+    /// Default `8`.
+    pub top_t: usize,
+    /// Every row keeps at least `row_min` entries: the largest `U₀` entries among the source
+    /// vertices within `r` (source edges) of `q(a)`, the source vertex whose initial image is
+    /// geodesically nearest to `a` (the inverse of the initial map on its image, extended to
+    /// the whole target by the geodesic Voronoi cells of the images). Default `4`.
+    pub row_min: usize,
+}
+
+impl Default for SupportOptions {
+    fn default() -> Self {
+        Self {
+            radius_edges: 3.0,
+            candidate_factor: 1.6,
+            top_t: 8,
+            row_min: 4,
+        }
+    }
+}
+
+/// Min / mean / max of a count.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct CountStats {
+    /// Minimum.
+    pub min: usize,
+    /// Mean.
+    pub mean: f64,
+    /// Maximum.
+    pub max: usize,
+}
+
+impl CountStats {
+    /// Statistics of `v` (zeros for an empty slice).
+    pub fn of(v: &[usize]) -> Self {
+        if v.is_empty() {
+            return Self {
+                min: 0,
+                mean: 0.0,
+                max: 0,
+            };
+        }
+        Self {
+            min: *v.iter().min().unwrap_or(&0),
+            mean: v.iter().sum::<usize>() as f64 / v.len() as f64,
+            max: *v.iter().max().unwrap_or(&0),
+        }
+    }
+}
+
+/// What the support looks like.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SupportStats {
+    /// Rows m (target vertices).
+    pub nrows: usize,
+    /// Columns n (source vertices).
+    pub ncols: usize,
+    /// Stored entries.
+    pub nnz: usize,
+    /// Entries per column (source vertex).
+    pub per_col: CountStats,
+    /// Entries per row (target vertex).
+    pub per_row: CountStats,
+    /// Ball radius `r` on the target (area-normalized units, √area = 1).
+    pub radius_target: f64,
+    /// Ball radius on the source (area-normalized units).
+    pub radius_source: f64,
+    /// Rows that had fewer than `row_min` entries after the column rule and were completed.
+    pub rows_completed: usize,
+    /// Target vertices hit by the initial point map (its coverage, as a fraction).
+    pub initial_coverage: f64,
+}
+
+/// The support pattern with, per entry, the spectral value `U₀_ab` and the geodesic distance
+/// from `a` to the initial image `p(b)` (capped at the target distance radius).
+#[derive(Debug, Clone)]
+pub struct Support {
+    /// The m × n pattern.
+    pub pattern: SparsePattern,
+    /// `U₀ = Ψ C Φᵀ` on the pattern (CSC order).
+    pub u0: Vec<f64>,
+    /// `d_M(a, p(b))` on the pattern (CSC order), capped.
+    pub dist_to_init: Vec<f64>,
+    /// Statistics.
+    pub stats: SupportStats,
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// Row-major copy of a dense matrix.
+fn row_major(m: MatRef<'_, f64>) -> Vec<f64> {
+    let (r, c) = (m.nrows(), m.ncols());
+    let mut out = vec![0.0; r * c];
+    for j in 0..c {
+        for i in 0..r {
+            out[i * c + j] = m[(i, j)];
+        }
+    }
+    out
+}
+
+/// Builds the support (rule: see [`SupportOptions`]): for every source vertex `b`, the target
+/// ball `B_M(p(b), r)`, plus the `top_t` largest `U₀` entries within `candidate_factor · r`;
+/// then every row gets at least `row_min` entries (the pair `(a, q(a))` always). The initial
+/// map's pairs `(p(b), b)` are in by construction, and so are the inverse pairs `(a, q(a))`.
+/// `U₀` is only evaluated on candidates, as `(Ψ C)[a, :] · Φ[b, :]`: O(nnz_cand · k).
+///
+/// `phi` is n × k_s, `psi_c = Ψ C` is m × k_s. Both geometries must have local distances with
+/// radius ≥ `candidate_factor · r` (resp. ≥ `r` on the source).
+///
+/// # Errors
+/// [`CouplingError::InvalidInput`] for inconsistent sizes or a point map out of range;
+/// [`CouplingError::InvalidOptions`]; [`CouplingError::Geodesics`].
+pub fn build_support(
+    src: &ShapeGeometry,
+    tgt: &ShapeGeometry,
+    phi: MatRef<'_, f64>,
+    psi_c: MatRef<'_, f64>,
+    point_map: &[u32],
+    opts: &SupportOptions,
+) -> Result<Support> {
+    let n = src.mesh.n_vertices();
+    let m = tgt.mesh.n_vertices();
+    if point_map.len() != n {
+        return Err(CouplingError::InvalidInput {
+            what: "point_map",
+            reason: format!("{} entries for {n} source vertices", point_map.len()),
+        });
+    }
+    if let Some(b) = point_map.iter().position(|&a| a as usize >= m) {
+        return Err(CouplingError::InvalidInput {
+            what: "point_map",
+            reason: format!(
+                "source vertex {b} maps to {} but the target has {m} vertices",
+                point_map[b]
+            ),
+        });
+    }
+    if phi.nrows() != n || psi_c.nrows() != m || phi.ncols() != psi_c.ncols() {
+        return Err(CouplingError::InvalidInput {
+            what: "spectral embedding",
+            reason: format!(
+                "Φ is {}×{}, ΨC is {}×{} (expected n = {n}, m = {m}, equal widths)",
+                phi.nrows(),
+                phi.ncols(),
+                psi_c.nrows(),
+                psi_c.ncols()
+            ),
+        });
+    }
+    if !(opts.radius_edges > 0.0 && opts.radius_edges.is_finite()) {
+        return Err(CouplingError::InvalidOptions {
+            name: "support.radius_edges",
+            reason: "must be finite and > 0",
+        });
+    }
+    if !(opts.candidate_factor >= 1.0 && opts.candidate_factor.is_finite()) {
+        return Err(CouplingError::InvalidOptions {
+            name: "support.candidate_factor",
+            reason: "must be finite and >= 1",
+        });
+    }
+    let r_m = opts.radius_edges * tgt.mean_edge;
+    let r_n = opts.radius_edges * src.mean_edge;
+    let r_cand = opts.candidate_factor * r_m;
+    if r_cand > tgt.distances.radius() * (1.0 + 1e-12) || r_n > src.distances.radius() * (1.0 + 1e-12)
+    {
+        return Err(CouplingError::InvalidOptions {
+            name: "support radius",
+            reason: "the candidate ball exceeds the radius of the local distance matrices",
+        });
+    }
+    let k = phi.ncols();
+    let phi_r = row_major(phi);
+    let pc_r = row_major(psi_c);
+    let u0_of = |a: usize, b: usize| dot(&pc_r[a * k..(a + 1) * k], &phi_r[b * k..(b + 1) * k]);
+
+    let mut entries: Vec<(usize, usize)> = Vec::with_capacity(n * 40);
+    let mut cand: Vec<(f64, usize)> = Vec::new();
+    for b in 0..n {
+        let pb = point_map[b] as usize;
+        let (cols, ds) = tgt.distances.row(pb);
+        cand.clear();
+        for (&a, &d) in cols.iter().zip(ds) {
+            if d <= r_m {
+                entries.push((a, b));
+            } else if d <= r_cand {
+                cand.push((u0_of(a, b), a));
+            }
+        }
+        if opts.top_t > 0 && !cand.is_empty() {
+            // largest U₀ first, ties by index (deterministic)
+            cand.sort_unstable_by(|x, y| y.0.total_cmp(&x.0).then(x.1.cmp(&y.1)));
+            for &(_, a) in cand.iter().take(opts.top_t) {
+                entries.push((a, b));
+            }
+        }
+    }
+    // rows: counts, inverse map q(a) by geodesic Voronoi cells of the images
+    let mut count = vec![0usize; m];
+    for &(a, _) in &entries {
+        count[a] += 1;
+    }
+    let mut rep = vec![u32::MAX; m];
+    for (b, &a) in point_map.iter().enumerate() {
+        if rep[a as usize] == u32::MAX {
+            rep[a as usize] = b as u32;
+        }
+    }
+    let images: Vec<u32> = (0..m as u32).filter(|&a| rep[a as usize] != u32::MAX).collect();
+    let initial_coverage = images.len() as f64 / m.max(1) as f64;
+    let mut rows_completed = 0;
+    if opts.row_min > 0 {
+        let sources: Vec<SurfacePoint> = images.iter().map(|&a| SurfacePoint::Vertex(a)).collect();
+        let mut ws = tgt.solver.workspace();
+        tgt.solver
+            .march(&mut ws, &sources, None)
+            .map_err(|source| CouplingError::Geodesics {
+                which: "target",
+                source,
+            })?;
+        let mut rowc: Vec<(f64, usize)> = Vec::new();
+        for a in 0..m {
+            let qa = match ws.nearest_source(a as u32) {
+                Some(s) => rep[images[s as usize] as usize] as usize,
+                // a vertex in a component that no image reaches: left to the column rule (an
+                // empty row makes the full problem infeasible, reported by the projection)
+                None => continue,
+            };
+            // the inverse pair (a, q(a)) is always in
+            entries.push((a, qa));
+            if count[a] >= opts.row_min {
+                continue;
+            }
+            rows_completed += 1;
+            let (cols, ds) = src.distances.row(qa);
+            rowc.clear();
+            for (&b, &d) in cols.iter().zip(ds) {
+                if d <= r_n && b != qa {
+                    rowc.push((u0_of(a, b), b));
+                }
+            }
+            rowc.sort_unstable_by(|x, y| y.0.total_cmp(&x.0).then(x.1.cmp(&y.1)));
+            for &(_, b) in rowc.iter().take(opts.row_min.saturating_sub(1)) {
+                entries.push((a, b));
+            }
+        }
+    }
+    let pattern = SparsePattern::from_entries(m, n, &entries)?;
+    let rows = pattern.row_idx();
+    let cap = tgt.distances.radius();
+    let mut u0 = vec![0.0; pattern.nnz()];
+    let mut dist_to_init = vec![cap; pattern.nnz()];
+    for b in 0..n {
+        let pb = point_map[b] as usize;
+        for p in pattern.col_range(b) {
+            let a = rows[p] as usize;
+            u0[p] = u0_of(a, b);
+            if let Some(d) = tgt.distances.get(pb, a) {
+                dist_to_init[p] = d;
+            }
+        }
+    }
+    let stats = SupportStats {
+        nrows: m,
+        ncols: n,
+        nnz: pattern.nnz(),
+        per_col: CountStats::of(&pattern.nnz_per_col()),
+        per_row: CountStats::of(&pattern.nnz_per_row()),
+        radius_target: r_m,
+        radius_source: r_n,
+        rows_completed,
+        initial_coverage,
+    };
+    Ok(Support {
+        pattern,
+        u0,
+        dist_to_init,
+        stats,
+    })
+}

@@ -1,0 +1,652 @@
+//! The energy terms of eq. 20 / 23 on a fixed sparse support, each with its value and its
+//! analytic gradient with respect to the stored entries of `U` (CSC order of the pattern).
+//!
+//! Notation (paper §3–§4, shapes area-normalized so `Σ s_N = Σ s_M = 1`): `U` is m × n (target
+//! rows `a`, source columns `b`), `Π = U S_N` (`Π_ab = U_ab s_N[b]`, rows sum to 1: the transfer
+//! operator `f ↦ Π f` of eq. 11) and `Ω = S_M U` (`Ω_ab = s_M[a] U_ab`, columns sum to 1:
+//! column `b` is the distribution of the image of source vertex `b`, eq. 12).
+
+use std::sync::Arc;
+
+use geodesics::LocalDistances;
+use optim::{Objective, SparsePattern};
+
+use crate::error::{CouplingError, Result};
+use crate::geometry::GeodesicKernel;
+
+/// One term of the energy: a smooth function of the values of `U` on the pattern.
+pub trait Term: Send {
+    /// Short name used in the optimization log (`"data"`, `"distortion"`, ...).
+    fn name(&self) -> &'static str;
+
+    /// Returns the (unweighted) value `E(u)` and **adds** `scale · ∇E(u)` into `grad`
+    /// (`u` and `grad` of length nnz, CSC order). Works for any finite `u`, also with
+    /// negative entries (FISTA's extrapolated points).
+    fn eval_add(&mut self, u: &[f64], scale: f64, grad: &mut [f64]) -> f64;
+
+    /// The value alone (default: through [`Term::eval_add`] with a scratch gradient).
+    fn value(&mut self, u: &[f64]) -> f64 {
+        let mut g = vec![0.0; u.len()];
+        self.eval_add(u, 0.0, &mut g)
+    }
+}
+
+fn check_areas(p: &SparsePattern, s_n: &[f64], s_m: &[f64]) -> Result<()> {
+    if s_n.len() != p.ncols() || s_m.len() != p.nrows() {
+        return Err(CouplingError::InvalidInput {
+            what: "areas",
+            reason: format!(
+                "s_n has {} and s_m {} entries for a {} × {} pattern",
+                s_n.len(),
+                s_m.len(),
+                p.nrows(),
+                p.ncols()
+            ),
+        });
+    }
+    Ok(())
+}
+
+/// Descriptor commutativity, eq. 13 (Nogneng & Ovsjanikov 2017), written with the transfer
+/// operator `Π = U S_N` and a target-area-weighted Frobenius norm:
+///
+/// `E_data = Σ_i ‖S_M^{1/2} (Π diag(f_i) − diag(g_i) Π)‖²_F
+///         = Σ_ab s_M[a] Π_ab² δ_ab,   δ_ab = (1/q) Σ_i (f_i(b) − g_i(a))²`.
+///
+/// **Why not the literal eq. 13.** The paper writes `U S_N diag(f) − diag(g) S_M U`, whose
+/// entry is `U_ab (s_N[b] f(b) − s_M[a] g(a))`: it compares `f` and `g` only where
+/// `s_N[b] ≈ s_M[a]`, so on independently remeshed shapes it penalizes differences of vertex
+/// areas rather than of descriptors. The commutator of the transfer operator with the
+/// multiplication operators, `Π diag(f) − diag(g) Π` (entry `Π_ab (f(b) − g(a))`), is the
+/// statement "transporting `f` gives `g`" that the paper means (eq. 11), and it is what we use.
+/// The rows are weighted by the target areas so that the value is an area integral over the
+/// target: for a bijection on equal meshes it is the area-weighted mean of `δ` (resolution
+/// independent); descriptors are divided by `q` so the value does not grow with their number.
+///
+/// Gradient: `∂E/∂U_ab = 2 s_M[a] s_N[b]² δ_ab U_ab`. Cost O(nnz) (δ precomputed, O(nnz q)).
+#[derive(Debug, Clone)]
+pub struct DataTerm {
+    /// `s_M[a] s_N[b]² δ_ab` per stored entry.
+    w: Vec<f64>,
+}
+
+impl DataTerm {
+    /// Builds the term. `f` (n × q, row-major: `f[b*q + i] = f_i(b)`) and `g` (m × q) are the
+    /// descriptor values, already normalized by the caller (the pipeline normalizes each column
+    /// to unit mass norm). O(nnz q).
+    ///
+    /// # Errors
+    /// [`CouplingError::InvalidInput`] for inconsistent sizes.
+    pub fn new(
+        pattern: &SparsePattern,
+        s_n: &[f64],
+        s_m: &[f64],
+        f: &[f64],
+        g: &[f64],
+        q: usize,
+    ) -> Result<Self> {
+        check_areas(pattern, s_n, s_m)?;
+        if q == 0 || f.len() != pattern.ncols() * q || g.len() != pattern.nrows() * q {
+            return Err(CouplingError::InvalidInput {
+                what: "descriptors",
+                reason: format!(
+                    "q = {q}, source values {} (expected {}), target values {} (expected {})",
+                    f.len(),
+                    pattern.ncols() * q,
+                    g.len(),
+                    pattern.nrows() * q
+                ),
+            });
+        }
+        let rows = pattern.row_idx();
+        let mut w = vec![0.0; pattern.nnz()];
+        for b in 0..pattern.ncols() {
+            let fb = &f[b * q..(b + 1) * q];
+            for p in pattern.col_range(b) {
+                let a = rows[p] as usize;
+                let ga = &g[a * q..(a + 1) * q];
+                let delta: f64 =
+                    fb.iter().zip(ga).map(|(x, y)| (x - y) * (x - y)).sum::<f64>() / q as f64;
+                w[p] = s_m[a] * s_n[b] * s_n[b] * delta;
+            }
+        }
+        Ok(Self { w })
+    }
+}
+
+impl Term for DataTerm {
+    fn name(&self) -> &'static str {
+        "data"
+    }
+
+    fn eval_add(&mut self, u: &[f64], scale: f64, grad: &mut [f64]) -> f64 {
+        let mut e = 0.0;
+        for ((g, &w), &x) in grad.iter_mut().zip(&self.w).zip(u) {
+            e += w * x * x;
+            *g += scale * 2.0 * w * x;
+        }
+        e
+    }
+}
+
+/// Metric distortion, eq. 14, with the distance matrices replaced by the thresholded Gaussian
+/// geodesic kernels `K_N`, `K_M` of eq. 24 (§4.2), as the commutativity of the transfer operator
+/// with the kernel smoothing operators `K̂ f = (1/c) ∫ k(·, y) f(y) dy`:
+///
+/// `T K̂_N − K̂_M T` with `T = Π` has the matrix `A = (1/c)(Π K_N S_N − K_M S_M Π)`, and its
+/// Hilbert–Schmidt norm (`‖A‖²_HS = Σ_ab s_M[a] A_ab² / s_N[b]`, the L² norm of the
+/// operator's kernel) is, with `A_ab / s_N[b] = (1/c)(Π K_N − K_M Ω)_ab`,
+///
+/// `E_dist = c ‖T K̂_N − K̂_M T‖²_HS = (1/c) Σ_ab s_M[a] s_N[b] ((Π K_N)_ab − (K_M Ω)_ab)²`.
+///
+/// So the two forms one can read into eq. 14 — `Π K_N − K_M Ω` and the operator commutator —
+/// are the same quantity in the natural norm; the factor `c` makes the value dimensionless and
+/// independent of resolution (it is O(1) for a completely wrong map and 0 for an isometry
+/// matched exactly). The paper's literal `U S_N K_N − K_M S_M U` differs by a column scaling by
+/// `s_N` (it equals `c A S_N⁻¹` up to the S_N in K̂_N), which only matters on non-uniform meshes.
+///
+/// Gradient, with `W_ab = (2/c) s_M[a] s_N[b] R_ab` and `R = Π K_N − K_M Ω`:
+/// `∂E/∂U_ab = s_N[b] Σ_{b'} k_N(b, b') W_ab' − s_M[a] Σ_{a'} k_M(a', a) W_a'b`.
+///
+/// Cost per evaluation O(Σ_b (|ball_N(b)| nnz_col + nnz_col |ball_M|)) = O(nnz × ball size),
+/// computed one column of `R` at a time with a dense accumulator of length m (no m × n or
+/// n × n matrix).
+#[derive(Debug, Clone)]
+pub struct DistortionTerm {
+    pattern: Arc<SparsePattern>,
+    s_n: Vec<f64>,
+    s_m: Vec<f64>,
+    k_n: GeodesicKernel,
+    k_m: GeodesicKernel,
+    c: f64,
+    acc: Vec<f64>,
+    wbuf: Vec<f64>,
+    mark: Vec<bool>,
+    touched: Vec<u32>,
+}
+
+impl DistortionTerm {
+    /// Builds the term from the kernels of both shapes (`k_n` on the source, `k_m` on the
+    /// target); the normalization `c` is the mean of the two kernels' constants.
+    ///
+    /// # Errors
+    /// [`CouplingError::InvalidInput`] for inconsistent sizes.
+    pub fn new(
+        pattern: Arc<SparsePattern>,
+        s_n: Vec<f64>,
+        s_m: Vec<f64>,
+        k_n: GeodesicKernel,
+        k_m: GeodesicKernel,
+    ) -> Result<Self> {
+        check_areas(&pattern, &s_n, &s_m)?;
+        if k_n.k.n() != pattern.ncols() || k_m.k.n() != pattern.nrows() {
+            return Err(CouplingError::InvalidInput {
+                what: "kernels",
+                reason: format!(
+                    "kernel sizes {} (source) and {} (target) for a {} × {} pattern",
+                    k_n.k.n(),
+                    k_m.k.n(),
+                    pattern.nrows(),
+                    pattern.ncols()
+                ),
+            });
+        }
+        let m = pattern.nrows();
+        let c = 0.5 * (k_n.c + k_m.c);
+        Ok(Self {
+            pattern,
+            s_n,
+            s_m,
+            k_n,
+            k_m,
+            c,
+            acc: vec![0.0; m],
+            wbuf: vec![0.0; m],
+            mark: vec![false; m],
+            touched: Vec::new(),
+        })
+    }
+}
+
+impl Term for DistortionTerm {
+    fn name(&self) -> &'static str {
+        "distortion"
+    }
+
+    fn eval_add(&mut self, u: &[f64], scale: f64, grad: &mut [f64]) -> f64 {
+        let Self {
+            pattern,
+            s_n,
+            s_m,
+            k_n,
+            k_m,
+            c,
+            acc,
+            wbuf,
+            mark,
+            touched,
+        } = self;
+        let rows = pattern.row_idx();
+        let inv_c = 1.0 / *c;
+        let mut e = 0.0;
+        for b in 0..pattern.ncols() {
+            // R[:, b] = Σ_b' Π[:, b'] k_N(b', b) − Σ_a' k_M(·, a') Ω[a', b]
+            let (nb_cols, nb_vals) = k_n.k.row(b);
+            for (&bp, &k) in nb_cols.iter().zip(nb_vals) {
+                let w = s_n[bp as usize] * k;
+                for p in pattern.col_range(bp as usize) {
+                    let a = rows[p];
+                    if !mark[a as usize] {
+                        mark[a as usize] = true;
+                        touched.push(a);
+                    }
+                    acc[a as usize] += u[p] * w;
+                }
+            }
+            for p in pattern.col_range(b) {
+                let ap = rows[p] as usize;
+                let om = s_m[ap] * u[p];
+                let (nm_cols, nm_vals) = k_m.k.row(ap);
+                for (&a, &k) in nm_cols.iter().zip(nm_vals) {
+                    if !mark[a as usize] {
+                        mark[a as usize] = true;
+                        touched.push(a);
+                    }
+                    acc[a as usize] -= k * om;
+                }
+            }
+            // energy and W = (2/c) s_M s_N R
+            let sb = s_n[b];
+            for &a in touched.iter() {
+                let a = a as usize;
+                let r = acc[a];
+                let wsr = s_m[a] * sb * r;
+                e += wsr * r;
+                wbuf[a] = 2.0 * inv_c * wsr;
+            }
+            // gradient, P part: entries (a, b') with b' in ball_N(b)
+            for (&bp, &k) in nb_cols.iter().zip(nb_vals) {
+                let w = scale * s_n[bp as usize] * k;
+                for p in pattern.col_range(bp as usize) {
+                    grad[p] += w * wbuf[rows[p] as usize];
+                }
+            }
+            // gradient, Q part: entries (a, b) of column b
+            for p in pattern.col_range(b) {
+                let a = rows[p] as usize;
+                let (nm_cols, nm_vals) = k_m.k.row(a);
+                let s: f64 = nm_cols
+                    .iter()
+                    .zip(nm_vals)
+                    .map(|(&ap, &k)| k * wbuf[ap as usize])
+                    .sum();
+                grad[p] -= scale * s_m[a] * s;
+            }
+            for &a in touched.iter() {
+                let a = a as usize;
+                acc[a] = 0.0;
+                wbuf[a] = 0.0;
+                mark[a] = false;
+            }
+            touched.clear();
+        }
+        e * inv_c
+    }
+}
+
+/// Which posterior a [`VarianceTerm`] measures.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum VarianceSide {
+    /// `V_M`, eq. 18: spread on the target of every column of `Ω` (the image of a source
+    /// vertex), weighted by `s_N[b]`.
+    Target,
+    /// `V_N`, eq. 19: spread on the source of every row of `Π` (the pre-image of a target
+    /// vertex), weighted by `s_M[a]`.
+    Source,
+}
+
+/// The quadratic variance proxies of eq. 17–19:
+///
+/// * `V_M = Tr(Uᵀ S_M D_M² S_M U S_N) = Σ_b s_N[b] Σ_{a,a'} Ω_ab Ω_a'b d_M²(a, a')` (eq. 18),
+/// * `V_N = Tr(U S_N D_N² S_N Uᵀ S_M) = Σ_a s_M[a] Σ_{b,b'} Π_ab Π_ab' d_N²(b, b')` (eq. 19),
+///
+/// with `V(p) ∈ [Var(p), 4 Var(p)]` (Theorem 1). Only the distances between entries of the
+/// same column (resp. row) of the fixed support enter; they are read once from a
+/// [`LocalDistances`] matrix of radius `ρ` and stored per segment (packed upper triangle,
+/// `f32`). **Pairs farther apart than `ρ` get `d = ρ`** (capped): the penalty of mass split
+/// between far-apart vertices is then underestimated but still the largest possible, which is
+/// what the term needs to concentrate mass; the pipeline takes `ρ` ≥ the support diameter of
+/// most columns. Gradient: `∂V_M/∂U_ab = 2 s_N[b] s_M[a] Σ_a' d²(a, a') Ω_a'b` (and likewise
+/// for `V_N`). Cost O(Σ_segments nnz_seg²) per evaluation, memory 4 bytes per pair.
+#[derive(Debug, Clone)]
+pub struct VarianceTerm {
+    side: VarianceSide,
+    seg_ptr: Vec<usize>,
+    pos: Vec<usize>,
+    coef: Vec<f64>,
+    seg_weight: Vec<f64>,
+    pack_ptr: Vec<usize>,
+    d2: Vec<f32>,
+    x: Vec<f64>,
+    y: Vec<f64>,
+    cap: f64,
+}
+
+impl VarianceTerm {
+    /// Builds `V_M` ([`VarianceSide::Target`], `dist` on the target) or `V_N`
+    /// ([`VarianceSide::Source`], `dist` on the source). O(Σ nnz_seg² + nnz log).
+    ///
+    /// # Errors
+    /// [`CouplingError::InvalidInput`] for inconsistent sizes.
+    pub fn new(
+        side: VarianceSide,
+        pattern: &SparsePattern,
+        s_n: &[f64],
+        s_m: &[f64],
+        dist: &LocalDistances,
+    ) -> Result<Self> {
+        check_areas(pattern, s_n, s_m)?;
+        let expected = match side {
+            VarianceSide::Target => pattern.nrows(),
+            VarianceSide::Source => pattern.ncols(),
+        };
+        if dist.n_vertices() != expected {
+            return Err(CouplingError::InvalidInput {
+                what: "variance distances",
+                reason: format!(
+                    "distance matrix of {} vertices, expected {expected}",
+                    dist.n_vertices()
+                ),
+            });
+        }
+        let cap = dist.radius();
+        let rows = pattern.row_idx();
+        let mut seg_ptr = vec![0usize];
+        let mut pos = Vec::with_capacity(pattern.nnz());
+        let mut coef = Vec::with_capacity(pattern.nnz());
+        let mut other: Vec<usize> = Vec::with_capacity(pattern.nnz());
+        let mut seg_weight = Vec::new();
+        match side {
+            VarianceSide::Target => {
+                for b in 0..pattern.ncols() {
+                    for p in pattern.col_range(b) {
+                        let a = rows[p] as usize;
+                        pos.push(p);
+                        coef.push(s_m[a]);
+                        other.push(a);
+                    }
+                    seg_ptr.push(pos.len());
+                    seg_weight.push(s_n[b]);
+                }
+            }
+            VarianceSide::Source => {
+                let cols = pattern.row_cols();
+                let rpos = pattern.row_positions();
+                for a in 0..pattern.nrows() {
+                    for q in pattern.row_range(a) {
+                        let b = cols[q] as usize;
+                        pos.push(rpos[q]);
+                        coef.push(s_n[b]);
+                        other.push(b);
+                    }
+                    seg_ptr.push(pos.len());
+                    seg_weight.push(s_m[a]);
+                }
+            }
+        }
+        // packed strict upper triangles, indices within a segment ascending
+        let mut pack_ptr = vec![0usize];
+        let mut d2 = Vec::new();
+        let cap2 = (cap * cap) as f32;
+        for s in 0..seg_weight.len() {
+            let idx = &other[seg_ptr[s]..seg_ptr[s + 1]];
+            for i in 0..idx.len() {
+                let (cols, ds) = dist.row(idx[i]);
+                // two-pointer merge of the sorted row with idx[i+1..]
+                let mut c = 0usize;
+                for &j in &idx[i + 1..] {
+                    while c < cols.len() && cols[c] < j {
+                        c += 1;
+                    }
+                    if c < cols.len() && cols[c] == j {
+                        d2.push((ds[c] * ds[c]) as f32);
+                    } else {
+                        d2.push(cap2);
+                    }
+                }
+            }
+            pack_ptr.push(d2.len());
+        }
+        let longest = (0..seg_weight.len())
+            .map(|s| seg_ptr[s + 1] - seg_ptr[s])
+            .max()
+            .unwrap_or(0);
+        Ok(Self {
+            side,
+            seg_ptr,
+            pos,
+            coef,
+            seg_weight,
+            pack_ptr,
+            d2,
+            x: vec![0.0; longest],
+            y: vec![0.0; longest],
+            cap,
+        })
+    }
+
+    /// The side this term measures.
+    pub fn side(&self) -> VarianceSide {
+        self.side
+    }
+
+    /// The distance cap ρ (mesh units).
+    pub fn cap(&self) -> f64 {
+        self.cap
+    }
+
+    /// Number of stored pairs (memory is 4 bytes each).
+    pub fn n_pairs(&self) -> usize {
+        self.d2.len()
+    }
+}
+
+impl Term for VarianceTerm {
+    fn name(&self) -> &'static str {
+        match self.side {
+            VarianceSide::Target => "variance_target",
+            VarianceSide::Source => "variance_source",
+        }
+    }
+
+    fn eval_add(&mut self, u: &[f64], scale: f64, grad: &mut [f64]) -> f64 {
+        let Self {
+            seg_ptr,
+            pos,
+            coef,
+            seg_weight,
+            pack_ptr,
+            d2,
+            x,
+            y,
+            ..
+        } = self;
+        let mut e = 0.0;
+        for s in 0..seg_weight.len() {
+            let r = seg_ptr[s]..seg_ptr[s + 1];
+            let len = r.len();
+            if len < 2 {
+                continue;
+            }
+            let x = &mut x[..len];
+            let y = &mut y[..len];
+            for (k, q) in r.clone().enumerate() {
+                x[k] = coef[q] * u[pos[q]];
+                y[k] = 0.0;
+            }
+            // y = D² x (symmetric, zero diagonal), from the packed upper triangle
+            let d2 = &d2[pack_ptr[s]..pack_ptr[s + 1]];
+            let mut t = 0usize;
+            for i in 0..len {
+                let xi = x[i];
+                let mut yi = 0.0;
+                for j in i + 1..len {
+                    let d = d2[t] as f64;
+                    t += 1;
+                    yi += d * x[j];
+                    y[j] += d * xi;
+                }
+                y[i] += yi;
+            }
+            let w = seg_weight[s];
+            let quad: f64 = x.iter().zip(y.iter()).map(|(a, b)| a * b).sum();
+            e += w * quad;
+            let g = 2.0 * w * scale;
+            for (k, q) in r.enumerate() {
+                grad[pos[q]] += g * coef[q] * y[k];
+            }
+        }
+        e
+    }
+}
+
+/// The partiality penalty of eq. 22 on the row masses `r_a = (U s_N)_a`, **squared** so the
+/// energy stays C¹ (FISTA needs a Lipschitz gradient; the plain hinge `(r − 1)_+` has a kink
+/// exactly on the constraint `r = 1` that the full problem enforces):
+///
+/// `H = Σ_a s_M[a] (r_a − 1)_+²`,  `∂H/∂U_ab = 2 s_M[a] s_N[b] (r_a − 1)_+`.
+///
+/// Used with the multi-simplex constraints of eq. 23 (columns only). Cost O(nnz).
+#[derive(Debug, Clone)]
+pub struct HingeTerm {
+    pattern: Arc<SparsePattern>,
+    s_n: Vec<f64>,
+    s_m: Vec<f64>,
+    r: Vec<f64>,
+}
+
+impl HingeTerm {
+    /// Builds the term.
+    ///
+    /// # Errors
+    /// [`CouplingError::InvalidInput`] for inconsistent sizes.
+    pub fn new(pattern: Arc<SparsePattern>, s_n: Vec<f64>, s_m: Vec<f64>) -> Result<Self> {
+        check_areas(&pattern, &s_n, &s_m)?;
+        let m = pattern.nrows();
+        Ok(Self {
+            pattern,
+            s_n,
+            s_m,
+            r: vec![0.0; m],
+        })
+    }
+}
+
+impl Term for HingeTerm {
+    fn name(&self) -> &'static str {
+        "hinge"
+    }
+
+    fn eval_add(&mut self, u: &[f64], scale: f64, grad: &mut [f64]) -> f64 {
+        let rows = self.pattern.row_idx();
+        self.r.fill(0.0);
+        for b in 0..self.pattern.ncols() {
+            for p in self.pattern.col_range(b) {
+                self.r[rows[p] as usize] += u[p] * self.s_n[b];
+            }
+        }
+        let mut e = 0.0;
+        for a in 0..self.r.len() {
+            let h = (self.r[a] - 1.0).max(0.0);
+            e += self.s_m[a] * h * h;
+            self.r[a] = 2.0 * self.s_m[a] * h;
+        }
+        for b in 0..self.pattern.ncols() {
+            for p in self.pattern.col_range(b) {
+                grad[p] += scale * self.r[rows[p] as usize] * self.s_n[b];
+            }
+        }
+        e
+    }
+}
+
+/// The weighted sum of terms, `F(U) = Σ_t w_t E_t(U)`, as an [`optim::Objective`]; it records
+/// the unweighted value of every term at the last evaluation for the log.
+pub struct Energy {
+    terms: Vec<(f64, Box<dyn Term>)>,
+    last: Vec<(&'static str, f64)>,
+}
+
+impl std::fmt::Debug for Energy {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Energy")
+            .field(
+                "terms",
+                &self
+                    .terms
+                    .iter()
+                    .map(|(w, t)| (t.name(), *w))
+                    .collect::<Vec<_>>(),
+            )
+            .finish()
+    }
+}
+
+impl Energy {
+    /// An empty energy.
+    pub fn new() -> Self {
+        Self {
+            terms: Vec::new(),
+            last: Vec::new(),
+        }
+    }
+
+    /// Adds `weight · term` (terms with weight 0 are skipped at evaluation but still listed).
+    pub fn push(&mut self, weight: f64, term: Box<dyn Term>) {
+        self.terms.push((weight, term));
+    }
+
+    /// Evaluates every term: returns the weighted total, overwrites `grad` with its gradient,
+    /// and records the unweighted per-term values ([`Energy::last_terms`]).
+    pub fn evaluate(&mut self, u: &[f64], grad: &mut [f64]) -> f64 {
+        grad.fill(0.0);
+        self.last.clear();
+        let mut total = 0.0;
+        for (w, t) in &mut self.terms {
+            if *w == 0.0 {
+                self.last.push((t.name(), f64::NAN));
+                continue;
+            }
+            let v = t.eval_add(u, *w, grad);
+            self.last.push((t.name(), v));
+            total += *w * v;
+        }
+        total
+    }
+
+    /// Unweighted per-term values of the last [`Energy::evaluate`] (NaN for skipped terms).
+    pub fn last_terms(&self) -> &[(&'static str, f64)] {
+        &self.last
+    }
+
+    /// `(name, weight)` of every term.
+    pub fn weights(&self) -> Vec<(&'static str, f64)> {
+        self.terms.iter().map(|(w, t)| (t.name(), *w)).collect()
+    }
+}
+
+impl Default for Energy {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl Objective for Energy {
+    fn eval(&mut self, x: &[f64], grad: &mut [f64]) -> f64 {
+        self.evaluate(x, grad)
+    }
+
+    fn terms(&self) -> Vec<(&'static str, f64)> {
+        self.last.clone()
+    }
+}

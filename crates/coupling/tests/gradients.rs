@@ -1,0 +1,163 @@
+//! Every energy term's analytic gradient matches central finite differences on random supports
+//! and random positive couplings.
+
+use std::sync::Arc;
+
+use coupling::{
+    DataTerm, DistortionTerm, GeodesicKernel, HingeTerm, ShapeGeometry, Term, VarianceSide,
+    VarianceTerm,
+};
+use meshio::primitives;
+use optim::SparsePattern;
+use proptest::prelude::*;
+
+struct Rng(u64);
+impl Rng {
+    fn next(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+struct Setup {
+    pattern: Arc<SparsePattern>,
+    src: ShapeGeometry,
+    tgt: ShapeGeometry,
+    u: Vec<f64>,
+    f: Vec<f64>,
+    g: Vec<f64>,
+    q: usize,
+}
+
+fn setup(seed: u64, density: f64) -> Setup {
+    let (s, _) = primitives::icosphere(1).normalized().unwrap();
+    let (t, _) = primitives::torus(1.0, 0.4, 8, 6).normalized().unwrap();
+    let src = ShapeGeometry::new(s, 0.35, "source").unwrap();
+    let tgt = ShapeGeometry::new(t, 0.35, "target").unwrap();
+    let (n, m) = (src.mesh.n_vertices(), tgt.mesh.n_vertices());
+    let mut rng = Rng(seed);
+    let mut entries = Vec::new();
+    for b in 0..n {
+        entries.push((b % m, b));
+        for a in 0..m {
+            if rng.next() < density {
+                entries.push((a, b));
+            }
+        }
+    }
+    let pattern = Arc::new(SparsePattern::from_entries(m, n, &entries).unwrap());
+    let u = (0..pattern.nnz()).map(|_| 0.1 + 100.0 * rng.next()).collect();
+    let q = 3;
+    let f = (0..n * q).map(|_| rng.next() - 0.5).collect();
+    let g = (0..m * q).map(|_| rng.next() - 0.5).collect();
+    Setup {
+        pattern,
+        src,
+        tgt,
+        u,
+        f,
+        g,
+        q,
+    }
+}
+
+/// Max over random directions v of |FD(v) − ⟨∇E, v⟩| / max(|⟨∇E, v⟩|, 1e-12 ‖∇E‖ ‖v‖).
+fn fd_error(term: &mut dyn Term, u: &[f64], seed: u64) -> f64 {
+    let n = u.len();
+    let mut grad = vec![0.0; n];
+    let e0 = term.eval_add(u, 1.0, &mut grad);
+    assert!(e0.is_finite());
+    let gnorm = grad.iter().map(|x| x * x).sum::<f64>().sqrt();
+    let unorm = u.iter().map(|x| x * x).sum::<f64>().sqrt();
+    let mut rng = Rng(seed);
+    let mut worst: f64 = 0.0;
+    for trial in 0..6 {
+        // random dense directions, and single-entry directions
+        let v: Vec<f64> = if trial < 3 {
+            (0..n).map(|_| rng.next() - 0.5).collect()
+        } else {
+            let k = (rng.next() * n as f64) as usize % n;
+            (0..n).map(|i| if i == k { 1.0 } else { 0.0 }).collect()
+        };
+        let vnorm = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+        let h = 1e-4 * unorm / vnorm;
+        let up: Vec<f64> = u.iter().zip(&v).map(|(a, b)| a + h * b).collect();
+        let um: Vec<f64> = u.iter().zip(&v).map(|(a, b)| a - h * b).collect();
+        let fd = (term.value(&up) - term.value(&um)) / (2.0 * h);
+        let an: f64 = grad.iter().zip(&v).map(|(a, b)| a * b).sum();
+        let denom = an.abs().max(1e-12 * gnorm * vnorm);
+        worst = worst.max((fd - an).abs() / denom);
+    }
+    worst
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(12))]
+
+    #[test]
+    fn data_gradient_matches_finite_differences(seed in 0u64..1000, density in 0.05f64..0.4) {
+        let s = setup(seed, density);
+        let mut t = DataTerm::new(&s.pattern, &s.src.areas, &s.tgt.areas, &s.f, &s.g, s.q).unwrap();
+        let err = fd_error(&mut t, &s.u, seed);
+        prop_assert!(err <= 1e-6, "relative error {err}");
+    }
+
+    #[test]
+    fn distortion_gradient_matches_finite_differences(seed in 0u64..1000, density in 0.05f64..0.4) {
+        let s = setup(seed, density);
+        let kn = GeodesicKernel::new(&s.src.distances, 0.12, 0.3).unwrap();
+        let km = GeodesicKernel::new(&s.tgt.distances, 0.12, 0.3).unwrap();
+        let mut t = DistortionTerm::new(
+            s.pattern.clone(), s.src.areas.clone(), s.tgt.areas.clone(), kn, km).unwrap();
+        let err = fd_error(&mut t, &s.u, seed);
+        prop_assert!(err <= 1e-6, "relative error {err}");
+    }
+
+    #[test]
+    fn target_variance_gradient_matches_finite_differences(seed in 0u64..1000, density in 0.05f64..0.4) {
+        let s = setup(seed, density);
+        let mut t = VarianceTerm::new(
+            VarianceSide::Target, &s.pattern, &s.src.areas, &s.tgt.areas, &s.tgt.distances).unwrap();
+        let err = fd_error(&mut t, &s.u, seed);
+        prop_assert!(err <= 1e-6, "relative error {err}");
+    }
+
+    #[test]
+    fn source_variance_gradient_matches_finite_differences(seed in 0u64..1000, density in 0.05f64..0.4) {
+        let s = setup(seed, density);
+        let mut t = VarianceTerm::new(
+            VarianceSide::Source, &s.pattern, &s.src.areas, &s.tgt.areas, &s.src.distances).unwrap();
+        let err = fd_error(&mut t, &s.u, seed);
+        prop_assert!(err <= 1e-6, "relative error {err}");
+    }
+
+    #[test]
+    fn hinge_gradient_matches_finite_differences(seed in 0u64..1000, density in 0.05f64..0.4) {
+        let s = setup(seed, density);
+        let mut t = HingeTerm::new(s.pattern.clone(), s.src.areas.clone(), s.tgt.areas.clone()).unwrap();
+        let err = fd_error(&mut t, &s.u, seed);
+        prop_assert!(err <= 1e-6, "relative error {err}");
+    }
+}
+
+/// The variance of a column concentrated on one vertex is zero, and of a column split evenly
+/// between two vertices at distance d it is s_N[b] · 2 · (½ · ½ · d²) (eq. 18 by hand).
+#[test]
+fn variance_of_two_point_column_is_exact() {
+    let s = setup(1, 0.0);
+    let (m, n) = (s.tgt.mesh.n_vertices(), s.src.mesh.n_vertices());
+    let (cols, ds) = s.tgt.distances.row(0);
+    let (a2, d) = cols.iter().zip(ds).find(|&(&c, _)| c != 0).map(|(&c, &d)| (c, d)).unwrap();
+    let pattern = SparsePattern::from_entries(m, n, &[(0, 0), (a2, 0), (1, 1)]).unwrap();
+    let sm = &s.tgt.areas;
+    let mut t =
+        VarianceTerm::new(VarianceSide::Target, &pattern, &s.src.areas, sm, &s.tgt.distances).unwrap();
+    // Ω_00 = Ω_a2,0 = 1/2
+    let u = vec![0.5 / sm[0], 0.5 / sm[a2], 1.0 / sm[1]];
+    let v = t.value(&u);
+    let expected = s.src.areas[0] * 2.0 * 0.25 * d * d;
+    assert!((v - expected).abs() <= 1e-6 * expected, "{v} vs {expected}");
+}
