@@ -7,7 +7,9 @@ use faer::{Accum, Mat, MatRef, Par};
 use meshio::TriMesh;
 
 use crate::error::{Result, SpectralError};
-use crate::lanczos::{EigStats, KsParams, ShiftInvert, SymbolicAnalysis, check_mass, krylov_schur, sym_eig};
+use crate::lanczos::{
+    EigStats, KsParams, ShiftInvert, SymbolicAnalysis, check_mass, krylov_schur, sym_eig,
+};
 use crate::laplacian::{Laplacian, LaplacianKind};
 
 /// Which algorithm [`eigs`] uses.
@@ -37,6 +39,10 @@ pub struct EigOptions {
     /// Krylov basis size m (default `max(2k, k + 4b)` rounded up to a multiple of b, capped so
     /// that `m + b ≤ n`).
     pub basis_size: Option<usize>,
+    /// Ritz vectors kept at a thick restart (default: `m − b·max(1, ⌊(m − k)/(2b)⌋)`, i.e. about
+    /// half of the surplus `m − k` is rebuilt per restart); rounded down to a multiple of b and
+    /// clamped to `[k, m − b]`.
+    pub restart_keep: Option<usize>,
     /// Maximal number of thick restarts (default 300).
     pub max_restarts: usize,
     /// Seed of the random start block (default 0x5EED). Same seed and input ⇒ identical bits
@@ -62,6 +68,7 @@ impl Default for EigOptions {
             tol: 1e-10,
             block_size: 8,
             basis_size: None,
+            restart_keep: None,
             max_restarts: 300,
             seed: 0x5EED,
             dense_threshold: 1000,
@@ -320,7 +327,10 @@ impl EigSolver {
             return dense(lap, k, o);
         }
         let nexp = ((m - k) / (2 * b)).max(1);
-        let keep = m - nexp * b;
+        let keep = match o.restart_keep {
+            Some(p) => (p / b * b).max(k.div_ceil(b) * b).min(m - b),
+            None => m - nexp * b,
+        };
         let area = lap.total_mass();
         let sigma = o.sigma / area;
         self.stats = None;

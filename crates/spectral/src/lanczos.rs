@@ -213,6 +213,8 @@ pub struct EigStats {
     pub restarts: usize,
     /// Applications of the operator to a block (one sparse solve pair each).
     pub block_solves: usize,
+    /// Blocks whose second Gram–Schmidt update was needed (out of `block_solves`).
+    pub reorth_applied: usize,
     /// Krylov basis size m.
     pub basis_size: usize,
     /// Block size b.
@@ -361,14 +363,17 @@ const CGS_CHUNK: usize = 128;
 /// Block classical Gram–Schmidt with one reorthogonalization, `W ← (I − V Vᵀ)² W`, as GEMMs.
 /// `c1`, `c2` receive the two coefficient blocks (their sum is `Vᵀ W_original`). The update
 /// of the first pass and the projection of the second are fused per row chunk, so V is streamed
-/// three times instead of four (the kernel is memory-bound for narrow blocks).
+/// three times instead of four (the kernel is memory-bound for narrow blocks). The second update
+/// is skipped (and `c2` zeroed) when every column's second-pass coefficients are already below
+/// `REORTH_SKIP` times its norm, i.e. when it would change W by less than that relative amount.
+/// Returns whether the second update was applied.
 fn cgs2(
     v: MatRef<'_, f64>,
     mut w: MatMut<'_, f64>,
     mut c1: MatMut<'_, f64>,
     mut c2: MatMut<'_, f64>,
     par: Par,
-) {
+) -> bool {
     let n = v.nrows();
     matmul(c1.rb_mut(), Accum::Replace, v.transpose(), w.rb(), 1.0, par);
     c2.fill(0.0);
@@ -378,8 +383,23 @@ fn cgs2(
         let vc = v.subrows(0, n).subrows(r0, r);
         let mut wc = w.rb_mut().subrows_mut(r0, r);
         matmul(wc.rb_mut(), Accum::Add, vc, c1.rb(), -1.0, Par::Seq);
-        matmul(c2.rb_mut(), Accum::Add, vc.transpose(), wc.rb(), 1.0, Par::Seq);
+        matmul(
+            c2.rb_mut(),
+            Accum::Add,
+            vc.transpose(),
+            wc.rb(),
+            1.0,
+            Par::Seq,
+        );
         r0 += r;
+    }
+    let negligible = (0..w.ncols()).all(|j| {
+        let wn = w.rb().col(j).norm_l2();
+        c2.rb().col(j).norm_l2() <= REORTH_SKIP * wn
+    });
+    if negligible {
+        c2.fill(0.0);
+        return false;
     }
     let mut r0 = 0;
     while r0 < n {
@@ -394,7 +414,11 @@ fn cgs2(
         );
         r0 += r;
     }
+    true
 }
+
+/// See [`cgs2`]: second-pass corrections below this relative size are not applied.
+const REORTH_SKIP: f64 = 1e-14;
 
 /// Symmetric eigendecomposition of a small dense matrix (lower triangle read), ascending.
 pub(crate) fn sym_eig(a: MatRef<'_, f64>, par: Par) -> Result<(Vec<f64>, Mat<f64>)> {
@@ -489,13 +513,13 @@ pub(crate) fn krylov_schur(
             let vb = v.as_ref().subcols(0, cur);
             {
                 let wm = MatMut::from_column_major_slice_mut(&mut w, n, b);
-                cgs2(
+                stats.reorth_applied += cgs2(
                     vb,
                     wm,
                     c.as_mut().subrows_mut(0, cur),
                     c2.as_mut().subrows_mut(0, cur),
                     par,
-                );
+                ) as usize;
             }
             for j in 0..b {
                 for i in 0..cur {

@@ -14,7 +14,10 @@ fn torus_basis(scale: f64) -> Basis {
     // cut at a spectral gap so that no eigenspace is split (the torus has multiplicities 2 and 4,
     // and a split eigenspace is neither symmetric nor reproducible)
     let l = &b.eigenvalues;
-    let k = (2..=40).rev().find(|&k| l[k] - l[k - 1] > 1e-6 * l[k]).unwrap();
+    let k = (2..=40)
+        .rev()
+        .find(|&k| l[k] - l[k - 1] > 1e-6 * l[k])
+        .unwrap();
     b.truncated(k)
 }
 
