@@ -74,7 +74,7 @@ impl FastMarching {
 
     /// Geodesic distance (mesh units) between two surface points: marches from `a` (exact
     /// in-plane distances at its face's corners) until the corners of `b`'s face are accepted,
-    /// then finishes with a planar wavefront update into `b` (see the module docs of
+    /// then finishes with a planar wavefront update into `b` (the approximation is described at
     /// [`crate::surface_distance`]). `f64::INFINITY` when `b` is not reachable from `a`.
     /// Cost proportional to the region closer to `a` than `b`'s face. Not exactly symmetric in
     /// `a`, `b` (fast-marching error).
