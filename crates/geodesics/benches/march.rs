@@ -11,47 +11,15 @@ use std::path::{Path, PathBuf};
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use geodesics::{FastMarching, LocalDistances};
-use meshio::{SurfacePoint, TriMesh};
+use meshio::SurfacePoint;
 
 fn data_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data")
 }
 
-/// Minimal ASCII OFF reader (triangles only), enough for the shared data.
-fn read_off(path: &Path) -> Option<TriMesh> {
-    let text = std::fs::read_to_string(path).ok()?;
-    let mut tok = text
-        .lines()
-        .map(|l| l.split('#').next().unwrap_or(""))
-        .flat_map(str::split_whitespace);
-    if !tok.next()?.ends_with("OFF") {
-        return None;
-    }
-    let nv: usize = tok.next()?.parse().ok()?;
-    let nf: usize = tok.next()?.parse().ok()?;
-    tok.next()?;
-    let mut pos = Vec::with_capacity(nv);
-    for _ in 0..nv {
-        let mut p = [0.0; 3];
-        for c in &mut p {
-            *c = tok.next()?.parse().ok()?;
-        }
-        pos.push(p);
-    }
-    let mut faces = Vec::with_capacity(nf);
-    for _ in 0..nf {
-        let k: usize = tok.next()?.parse().ok()?;
-        let idx: Vec<u32> = (0..k).filter_map(|_| tok.next()?.parse().ok()).collect();
-        for i in 1..k.saturating_sub(1) {
-            faces.push([idx[0], idx[i], idx[i + 1]]);
-        }
-    }
-    TriMesh::new(pos, faces).ok()
-}
-
 fn bench_march(c: &mut Criterion) {
     let david = data_dir().join("TOSCA/david/david0.off");
-    match read_off(&david) {
+    match meshio::read_mesh(&david).ok() {
         Some(mesh) => {
             let fm = FastMarching::new(&mesh);
             let mut ws = fm.workspace();
@@ -68,7 +36,7 @@ fn bench_march(c: &mut Criterion) {
         None => eprintln!("skipping david0 march: {} not found", david.display()),
     }
     let cat = data_dir().join("TOSCA_r/off/cat0.off");
-    match read_off(&cat) {
+    match meshio::read_mesh(&cat).ok() {
         Some(mesh) => {
             let fm = FastMarching::new(&mesh);
             let r = 0.05 * mesh.total_area().sqrt();

@@ -17,45 +17,7 @@ use std::path::Path;
 use std::time::Instant;
 
 use geodesics::{FastMarching, FmmOptions, UpdateRule};
-use meshio::{SurfacePoint, TriMesh};
-
-/// Minimal ASCII OFF reader (polygons fanned into triangles), enough for the shared data.
-fn read_off(path: &Path) -> Result<TriMesh, String> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let mut tok = text
-        .lines()
-        .map(|l| l.split('#').next().unwrap_or(""))
-        .flat_map(str::split_whitespace);
-    let bad = || format!("{}: malformed OFF", path.display());
-    if !tok.next().ok_or_else(bad)?.ends_with("OFF") {
-        return Err(bad());
-    }
-    let num = |tok: &mut dyn Iterator<Item = &str>| -> Result<f64, String> {
-        tok.next()
-            .ok_or_else(bad)?
-            .parse::<f64>()
-            .map_err(|_| bad())
-    };
-    let nv = num(&mut tok)? as usize;
-    let nf = num(&mut tok)? as usize;
-    num(&mut tok)?;
-    let mut pos = Vec::with_capacity(nv);
-    for _ in 0..nv {
-        pos.push([num(&mut tok)?, num(&mut tok)?, num(&mut tok)?]);
-    }
-    let mut faces = Vec::with_capacity(nf);
-    for _ in 0..nf {
-        let k = num(&mut tok)? as usize;
-        let mut idx = Vec::with_capacity(k);
-        for _ in 0..k {
-            idx.push(num(&mut tok)? as u32);
-        }
-        for i in 1..k.saturating_sub(1) {
-            faces.push([idx[0], idx[i], idx[i + 1]]);
-        }
-    }
-    TriMesh::new(pos, faces).map_err(|e| e.to_string())
-}
+use meshio::SurfacePoint;
 
 /// Sources (header `# sources ...`) and the n × k matrix of exact distances (row per vertex).
 fn read_exact(path: &Path) -> Result<(Vec<u32>, Vec<Vec<f64>>), String> {
@@ -105,7 +67,7 @@ fn main() -> Result<(), String> {
         keep_obtuse: !has("--split-only"),
         ..FmmOptions::default()
     };
-    let mesh = read_off(Path::new(pos[0]))?;
+    let mesh = meshio::read_mesh(pos[0]).map_err(|e| e.to_string())?;
     let (sources, rows) = read_exact(Path::new(pos[1]))?;
     if rows.len() != mesh.n_vertices() || sources.is_empty() {
         return Err(format!(
