@@ -94,11 +94,13 @@ fn main() -> Result<(), String> {
     let mut all_rel = Vec::new();
     let mut abs_sum = 0.0;
     let mut march_time = 0.0;
+    let mut reopened = 0usize;
     for (k, &s) in sources.iter().enumerate() {
         let t = Instant::now();
         fm.march(&mut ws, &[SurfacePoint::Vertex(s)], None)
             .map_err(|e| e.to_string())?;
         march_time += t.elapsed().as_secs_f64();
+        reopened += ws.reopened();
         let mut rel = Vec::with_capacity(mesh.n_vertices());
         for v in 0..mesh.n_vertices() {
             let exact = rows[v][k];
@@ -130,14 +132,15 @@ fn main() -> Result<(), String> {
     let mean = all_rel.iter().sum::<f64>() / n as f64;
     all_rel.sort_by(f64::total_cmp);
     println!(
-        "summary: {} sources, {n} pairs: mean rel {:.4} %  median {:.4} %  p99 {:.4} %  max {:.4} %  mean abs/sqrt(area) {:.3e}  march {:.2} ms/source",
+        "summary: {} sources, {n} pairs: mean rel {:.4} %  median {:.4} %  p99 {:.4} %  max {:.4} %  mean abs/sqrt(area) {:.3e}  march {:.2} ms/source, {:.1} reopenings/source",
         sources.len(),
         100.0 * mean,
         100.0 * percentile(&all_rel, 0.5),
         100.0 * percentile(&all_rel, 0.99),
         100.0 * all_rel[n - 1],
         abs_sum / n as f64,
-        1e3 * march_time / sources.len() as f64
+        1e3 * march_time / sources.len() as f64,
+        reopened as f64 / sources.len() as f64
     );
     Ok(())
 }

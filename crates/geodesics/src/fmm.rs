@@ -71,6 +71,13 @@ impl Default for FmmOptions {
 /// ([`FmmOptions::reopen`]).
 pub const REOPEN_TOLERANCE: f64 = 1e-12;
 
+/// A march stops reopening vertices (and finishes as the one-pass method) once it has reopened
+/// more than `REOPEN_BUDGET_FACTOR · accepted + REOPEN_BUDGET_MIN` times; on the shared meshes
+/// it reopens far fewer (see [`Workspace::reopened`]), the budget only bounds the cost on
+/// pathological input.
+const REOPEN_BUDGET_FACTOR: usize = 4;
+const REOPEN_BUDGET_MIN: usize = 1024;
+
 /// Angles whose sine is below this (relative) are treated as degenerate: only edge updates.
 const DEGENERATE_SINE: f64 = 1e-12;
 
@@ -126,6 +133,7 @@ pub struct Workspace {
     epoch: u32,
     touched: Vec<u32>,
     order: Vec<u32>,
+    reopened: usize,
     heap: BinaryHeap<Entry>,
 }
 
@@ -139,6 +147,7 @@ impl Workspace {
             epoch: 0,
             touched: Vec::new(),
             order: Vec::new(),
+            reopened: 0,
             heap: BinaryHeap::new(),
         }
     }
@@ -169,6 +178,12 @@ impl Workspace {
             .collect()
     }
 
+    /// How many times the last march reopened an accepted vertex ([`FmmOptions::reopen`]); a
+    /// diagnostic of how non-causal the mesh's triangles are.
+    pub fn reopened(&self) -> usize {
+        self.reopened
+    }
+
     /// The raw distance buffer: the current field including values settled by earlier queries
     /// when the workspace is used incrementally.
     pub(crate) fn raw(&self) -> &[f64] {
@@ -189,6 +204,7 @@ impl Workspace {
         }
         self.touched.clear();
         self.order.clear();
+        self.reopened = 0;
         self.heap.clear();
         if self.epoch == u32::MAX {
             self.accepted_epoch.fill(0);
@@ -588,7 +604,7 @@ impl FastMarching {
         remaining.sort_unstable();
         remaining.dedup();
         let use_targets = !remaining.is_empty();
-        let reopen = self.options.reopen;
+        let mut reopen = self.options.reopen;
         while let Some(Entry { d, v }) = ws.heap.pop() {
             let vi = v as usize;
             if !ws.in_heap[vi] || d > ws.dist[vi] {
@@ -603,6 +619,12 @@ impl FastMarching {
             if first_time {
                 ws.accepted_epoch[vi] = ws.epoch;
                 ws.order.push(v);
+            } else {
+                ws.reopened += 1;
+                // guard against pathological meshes: past the budget, finish as one pass
+                if ws.reopened > REOPEN_BUDGET_FACTOR * ws.order.len() + REOPEN_BUDGET_MIN {
+                    reopen = false;
+                }
             }
             if use_targets
                 && first_time
