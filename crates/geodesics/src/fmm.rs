@@ -124,6 +124,7 @@ impl Ord for Entry {
 ///
 /// Create one with [`FastMarching::workspace`]; use one per thread. After a march,
 /// [`Workspace::distance`] and [`Workspace::visited`] describe its result until the next march.
+/// A workspace made for another mesh is silently replaced by one of the right size.
 #[derive(Clone, Debug)]
 pub struct Workspace {
     dist: Vec<f64>,
@@ -188,6 +189,14 @@ impl Workspace {
     /// when the workspace is used incrementally.
     pub(crate) fn raw(&self) -> &[f64] {
         &self.dist
+    }
+
+    /// Makes the buffers fit a mesh of `n` vertices (a workspace made for another mesh is
+    /// replaced by a fresh one rather than indexing out of bounds).
+    pub(crate) fn fit(&mut self, n: usize) {
+        if self.dist.len() != n {
+            *self = Workspace::new(n);
+        }
     }
 
     /// Starts a new query. With `reset`, the distances touched by the previous query go back to
@@ -695,6 +704,7 @@ impl FastMarching {
             return Err(GeodesicError::NoSources);
         }
         self.check_sources(sources)?;
+        ws.fit(self.n_vertices());
         ws.begin(true);
         for (k, s) in sources.iter().enumerate() {
             self.seed(ws, s, k as u32);

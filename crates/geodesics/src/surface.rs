@@ -94,6 +94,7 @@ impl FastMarching {
             SurfacePoint::Vertex(v) => vec![v],
             SurfacePoint::Face { face, .. } => self.faces()[face as usize].to_vec(),
         };
+        ws.fit(self.n_vertices());
         ws.begin(true);
         self.seed(ws, a, 0);
         self.run(
@@ -122,6 +123,7 @@ impl FastMarching {
         for (k, t) in targets.iter().enumerate() {
             check_point(self.n_vertices(), self.n_faces(), k + 1, t)?;
         }
+        ws.fit(self.n_vertices());
         ws.begin(true);
         self.seed(ws, source, 0);
         self.run(ws, Stop::NONE);

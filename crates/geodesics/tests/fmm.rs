@@ -389,3 +389,26 @@ fn bad_input_gives_typed_errors() {
     }
     assert!(distances(&s, &[SurfacePoint::Vertex(0)], Some(f64::INFINITY)).is_ok());
 }
+
+#[test]
+fn a_workspace_from_another_mesh_is_refitted_not_a_panic() {
+    let small = primitives::icosphere(1);
+    let large = primitives::icosphere(3);
+    let fs = FastMarching::new(&small);
+    let fl = FastMarching::new(&large);
+    let mut ws = fs.workspace();
+    fl.march(&mut ws, &[SurfacePoint::Vertex(600)], None)
+        .unwrap();
+    assert_eq!(
+        ws.to_vec(),
+        fl.distances(&[SurfacePoint::Vertex(600)], None).unwrap()
+    );
+    let d = fl
+        .surface_distance(
+            &mut fs.workspace(),
+            &SurfacePoint::Vertex(0),
+            &SurfacePoint::Vertex(600),
+        )
+        .unwrap();
+    assert!(d.is_finite());
+}
