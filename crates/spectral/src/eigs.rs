@@ -8,9 +8,15 @@ use meshio::TriMesh;
 
 use crate::error::{Result, SpectralError};
 use crate::lanczos::{
-    EigStats, KsParams, ShiftInvert, SymbolicAnalysis, check_mass, krylov_schur, sym_eig,
+    EigStats, KsParams, ShiftInvert, SymbolicAnalysis, check_mass, count_below, krylov_schur,
+    sym_eig,
 };
 use crate::laplacian::{Laplacian, LaplacianKind};
+
+/// Relative margin below λ_k of the inertia shift τ (eigenvalues in `[τ, λ_k]` are not checked).
+const INERTIA_MARGIN: f64 = 1e-6;
+/// Reruns allowed when the inertia check finds missing eigenvalues.
+const MAX_INERTIA_RERUNS: usize = 8;
 
 /// Which algorithm [`eigs`] uses.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -55,6 +61,11 @@ pub struct EigOptions {
     /// Parallelism of the factorization, solves and dense kernels (default `Par::Seq`; on
     /// small shared machines more threads were measured slower).
     pub par: Par,
+    /// Check with a Sylvester inertia count (one LDLᵀ factorization of `L − τM`) that no
+    /// eigenvalue below the k-th one was skipped, which a Krylov method can do for eigenspaces of
+    /// multiplicity above the block size (e.g. many identical components); missing ones are
+    /// searched for by rerunning with the found vectors locked (default true).
+    pub inertia_check: bool,
     /// When true, a run that exhausts `max_restarts` returns the leading pairs that did converge
     /// (fewer than k) instead of [`SpectralError::NotConverged`] (default false). Every returned
     /// pair meets `tol` either way.
@@ -75,6 +86,7 @@ impl Default for EigOptions {
             method: EigMethod::Auto,
             par: Par::Seq,
             allow_partial: false,
+            inertia_check: true,
         }
     }
 }
@@ -359,28 +371,77 @@ impl EigSolver {
             par: o.par,
         };
         let par = o.par;
-        let out = krylov_schur(&op, &prm, |theta, y| {
+        let verify = |theta: &[f64], y: MatRef<'_, f64>| {
             let lam: Vec<f64> = theta.iter().map(|t| sigma + 1.0 / t).collect();
             residuals(lap, &lam, to_phi(y).as_ref(), par)
-        })?;
-        let ks = match out {
-            Ok(mut ks) => {
-                ks.stats.factor_s = factor_s;
-                self.stats = Some(ks.stats.clone());
-                ks
-            }
-            Err(f) => {
-                if !o.allow_partial || f.partial.theta.is_empty() {
-                    return Err(SpectralError::NotConverged {
-                        converged: f.partial.theta.len(),
-                        requested: k,
-                        max_residual: f.max_residual,
-                        iterations: f.partial.restarts,
-                    });
+        };
+        let mut locked: Option<(Vec<f64>, Mat<f64>)> = None;
+        let mut total = EigStats::default();
+        let ks = loop {
+            let run = KsParams {
+                seed: o
+                    .seed
+                    .wrapping_add((total.inertia_reruns as u64).wrapping_mul(0x9E37_79B9)),
+                ..prm.clone()
+            };
+            let out = krylov_schur(
+                &op,
+                &run,
+                locked.as_ref().map(|(t, y)| (t.as_slice(), y.as_ref())),
+                verify,
+            )?;
+            let ks = match out {
+                Ok(ks) => ks,
+                Err(f) => {
+                    total.add(&f.partial.stats);
+                    total.factor_s = factor_s;
+                    self.stats = Some(total.clone());
+                    if !o.allow_partial || f.partial.theta.is_empty() {
+                        return Err(SpectralError::NotConverged {
+                            converged: f.partial.theta.len(),
+                            requested: k,
+                            max_residual: f.max_residual,
+                            iterations: f.partial.restarts,
+                        });
+                    }
+                    break f.partial;
                 }
-                f.partial
+            };
+            total.add(&ks.stats);
+            if !o.inertia_check {
+                break ks;
+            }
+            // Sylvester check: every eigenvalue below τ = λ_k(1 − 1e-6) must be among ours.
+            let lam: Vec<f64> = ks.theta.iter().map(|t| sigma + 1.0 / t).collect();
+            let tau = lam[k - 1] - INERTIA_MARGIN * lam[k - 1].abs();
+            let have = lam.iter().filter(|&&l| l < tau).count();
+            let t_in = std::time::Instant::now();
+            let below = count_below(lap, tau, op.symbolic(), o.par);
+            total.inertia_s += t_in.elapsed().as_secs_f64();
+            match below {
+                Some(c) if c > have => {
+                    if total.inertia_reruns >= MAX_INERTIA_RERUNS {
+                        total.factor_s = factor_s;
+                        self.stats = Some(total.clone());
+                        return Err(SpectralError::MissingEigenvalues {
+                            tau,
+                            below: c,
+                            found: have,
+                        });
+                    }
+                    // Keep what was found (a multiple of b, leaving room to expand), search again.
+                    let p0 = (have / b * b).min(keep);
+                    locked = Some((
+                        ks.theta[..p0].to_vec(),
+                        ks.y.as_ref().subcols(0, p0).to_owned(),
+                    ));
+                    total.inertia_reruns += 1;
+                }
+                _ => break ks,
             }
         };
+        total.factor_s = factor_s;
+        self.stats = Some(total);
         let eigenvalues: Vec<f64> = ks.theta.iter().map(|t| sigma + 1.0 / t).collect();
         let mut vectors = to_phi(ks.y.as_ref());
         fix_signs(&mut vectors);

@@ -53,6 +53,20 @@ pub enum SpectralError {
         /// Restart cycles performed.
         iterations: usize,
     },
+    /// The inertia check found more eigenvalues below `tau` than the Lanczos runs could
+    /// recover (eigenspaces of very high multiplicity); increase the block size.
+    #[error(
+        "inertia check: {below} eigenvalues lie below {tau:e} but only {found} were found; \
+             increase EigOptions::block_size"
+    )]
+    MissingEigenvalues {
+        /// The shift of the check (mesh units).
+        tau: f64,
+        /// Eigenvalues below `tau` according to Sylvester's law of inertia.
+        below: usize,
+        /// Eigenvalues below `tau` among those computed.
+        found: usize,
+    },
     /// A descriptor argument is out of range (a landmark index ≥ n, a basis without a
     /// positive eigenvalue, ...).
     #[error("descriptor: {0}")]

@@ -183,6 +183,66 @@ impl ShiftInvert {
     }
 }
 
+/// Number of eigenvalues of `L φ = λ M φ` strictly below `tau` (Sylvester's law of inertia:
+/// the number of negative pivots of an LDLᵀ factorization of `L − τM`), reusing `symbolic`.
+/// Returns `None` when the unpivoted factorization hits a zero pivot (τ numerically equal to an
+/// eigenvalue) — the caller then skips the check.
+pub(crate) fn count_below(
+    lap: &Laplacian,
+    tau: f64,
+    symbolic: &SymbolicAnalysis,
+    par: Par,
+) -> Option<usize> {
+    use faer::linalg::cholesky::ldlt::factor::LdltRegularization;
+    use faer::sparse::linalg::cholesky::SymbolicCholeskyRaw;
+    use faer::sparse::linalg::cholesky::supernodal::SupernodalLdltRef;
+    let a = shifted(lap, tau);
+    if !symbolic.matches(&a) {
+        return None;
+    }
+    let sym = &*symbolic.inner;
+    let mut values = vec![0.0; sym.len_val()];
+    let req = sym.factorize_numeric_ldlt_scratch::<f64>(par, Default::default());
+    let mut buf = MemBuffer::new(req);
+    sym.factorize_numeric_ldlt(
+        &mut values,
+        a.as_ref(),
+        Side::Lower,
+        LdltRegularization::default(),
+        par,
+        MemStack::new(&mut buf),
+        Default::default(),
+    )
+    .ok()?;
+    let mut negative = 0;
+    let mut zero = false;
+    let mut visit = |d: f64| {
+        if d < 0.0 {
+            negative += 1;
+        } else if d == 0.0 || d.is_nan() {
+            zero = true;
+        }
+    };
+    match sym.raw() {
+        SymbolicCholeskyRaw::Simplicial(s) => {
+            let cp = s.col_ptr();
+            for j in 0..s.nrows() {
+                visit(values[cp[j]]);
+            }
+        }
+        SymbolicCholeskyRaw::Supernodal(s) => {
+            let f = SupernodalLdltRef::new(s, &values);
+            for k in 0..s.n_supernodes() {
+                let m = f.supernode(k).val();
+                for j in 0..m.ncols() {
+                    visit(m[(j, j)]);
+                }
+            }
+        }
+    }
+    if zero { None } else { Some(negative) }
+}
+
 pub(crate) fn check_mass(mass: &[f64]) -> Result<()> {
     let bad: Vec<usize> = (0..mass.len())
         .filter(|&i| mass[i].is_nan() || mass[i] <= 0.0 || mass[i].is_infinite())
@@ -231,9 +291,30 @@ pub struct EigStats {
     pub restart_s: f64,
     /// Residual verification, seconds.
     pub verify_s: f64,
+    /// Extra Lanczos runs started because the inertia check found missing eigenvalues.
+    pub inertia_reruns: usize,
+    /// The inertia (Sylvester) check, seconds.
+    pub inertia_s: f64,
+}
+
+impl EigStats {
+    /// Accumulates the work of another run (counts and times; sizes are taken from `o`).
+    pub(crate) fn add(&mut self, o: &EigStats) {
+        self.restarts += o.restarts;
+        self.block_solves += o.block_solves;
+        self.reorth_applied += o.reorth_applied;
+        self.basis_size = o.basis_size;
+        self.block_size = o.block_size;
+        self.solve_s += o.solve_s;
+        self.orth_s += o.orth_s;
+        self.rayleigh_ritz_s += o.rayleigh_ritz_s;
+        self.restart_s += o.restart_s;
+        self.verify_s += o.verify_s;
+    }
 }
 
 /// Parameters of one Krylov–Schur run (already validated by the caller).
+#[derive(Clone)]
 pub(crate) struct KsParams {
     pub k: usize,
     pub block: usize,
@@ -447,9 +528,14 @@ pub(crate) fn sym_eig(a: MatRef<'_, f64>, par: Par) -> Result<(Vec<f64>, Mat<f64
 /// the iteration ends when the `k` leading Ritz pairs all have residual ≤ `prm.tol`. The cheap
 /// Krylov estimate `‖E s_i‖ ≤ ktol·θ_i` decides when to verify; `ktol` starts at `prm.tol` and is
 /// tightened ×0.01 (down to 1e-15) whenever verification fails.
+///
+/// `locked` = `(θ, Y)` with orthonormal Y (n × p₀, p₀ a multiple of b and < m) seeds the basis
+/// with (nearly) invariant vectors found earlier; the random start block is then made orthogonal
+/// to them, so the run searches the rest of the spectrum while keeping them.
 pub(crate) fn krylov_schur(
     op: &ShiftInvert,
     prm: &KsParams,
+    locked: Option<(&[f64], MatRef<'_, f64>)>,
     mut verify: impl FnMut(&[f64], MatRef<'_, f64>) -> Vec<f64>,
 ) -> Result<std::result::Result<KsOutput, KsFailure>> {
     let n = op.n();
@@ -471,11 +557,34 @@ pub(crate) fn krylov_schur(
     let mut r = Mat::<f64>::zeros(b, b);
     let mut buf = MemBuffer::new(op.apply_scratch(b));
 
-    // Start block: random, orthonormalized.
+    // Start block: random, orthonormalized (against the locked vectors too).
+    let p0 = locked.map_or(0, |(t, _)| t.len());
+    if let Some((theta0, y0)) = locked {
+        v.as_mut().subcols_mut(0, p0).copy_from(y0);
+        for (i, &t) in theta0.iter().enumerate() {
+            h[(i, i)] = t;
+        }
+    }
     w.iter_mut().for_each(|x| *x = rng.next_signed());
+    if p0 > 0 {
+        let prior = v.as_ref().subcols(0, p0);
+        let mut c0 = Mat::<f64>::zeros(p0, b);
+        for _pass in 0..2 {
+            let mut wm = MatMut::from_column_major_slice_mut(&mut w, n, b);
+            matmul(
+                c0.as_mut(),
+                Accum::Replace,
+                prior.transpose(),
+                wm.rb(),
+                1.0,
+                par,
+            );
+            matmul(wm.rb_mut(), Accum::Add, prior, c0.as_ref(), -1.0, par);
+        }
+    }
     let ones = vec![1.0; b];
     block_orthonormalize(
-        v.as_ref().subcols(0, 0),
+        v.as_ref().subcols(0, p0),
         &mut w,
         n,
         b,
@@ -485,7 +594,7 @@ pub(crate) fn krylov_schur(
         par,
     );
     v.as_mut()
-        .subcols_mut(0, b)
+        .subcols_mut(p0, b)
         .copy_from(MatRef::from_column_major_slice(&w, n, b));
 
     let mut stats = EigStats {
@@ -493,7 +602,7 @@ pub(crate) fn krylov_schur(
         block_size: b,
         ..Default::default()
     };
-    let mut active = 0usize;
+    let mut active = p0;
     let mut ktol = prm.tol;
     let mut restarts = 0usize;
     loop {

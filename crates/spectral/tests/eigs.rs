@@ -267,3 +267,49 @@ fn robust_laplacian_basis_on_clean_mesh_matches_cotangent() {
         assert!((a.eigenvalues[i] - b.eigenvalues[i]).abs() < 1e-4 * a.eigenvalues[i]);
     }
 }
+
+#[test]
+fn lanczos_finds_multiplicities_larger_than_the_block() {
+    // Shells l = 5, 6 of the sphere have multiplicity 11 and 13 > block size 8; a block Krylov
+    // space sees at most b vectors of an eigenspace in exact arithmetic, so this checks that the
+    // missing copies are recovered (rounding + restarts) and none is skipped.
+    let mesh = primitives::icosphere(3); // 642 vertices
+    let lap = Laplacian::new(&mesh, LaplacianKind::Cotangent).unwrap();
+    let k = 49; // l = 0..=6 exactly
+    let bl = eigs(&lap, k, &lanczos()).unwrap();
+    let bd = eigs(&lap, k + 1, &dense()).unwrap();
+    check_basis(&bl, 1e-9);
+    let scale = bd.eigenvalues[k];
+    for (i, (a, b)) in bl.eigenvalues.iter().zip(&bd.eigenvalues).enumerate() {
+        assert!((a - b).abs() <= 1e-10 * scale, "pair {i}: {a} vs {b}");
+    }
+}
+
+#[test]
+fn lanczos_finds_eigenspaces_much_larger_than_the_block() {
+    // 12 identical spheres: λ = 0 has multiplicity 12 and the l = 1 level multiplicity 36, both
+    // far above the block size 8.
+    let s = primitives::icosphere(1);
+    let copies: Vec<TriMesh> = (0..12)
+        .map(|c| {
+            s.map_positions(|p| [p[0] + 3.0 * c as f64, p[1], p[2]])
+                .unwrap()
+        })
+        .collect();
+    let refs: Vec<&TriMesh> = copies.iter().collect();
+    let mesh = primitives::disjoint_union(&refs);
+    let lap = Laplacian::new(&mesh, LaplacianKind::Cotangent).unwrap();
+    let k = 48;
+    let mut solver = EigSolver::new(lanczos());
+    let bl = solver.solve(&lap, k).unwrap();
+    // the first Krylov run cannot see all 36 copies; the inertia check notices and reruns
+    assert!(solver.last_stats().unwrap().inertia_reruns >= 1);
+    let bd = eigs(&lap, k + 1, &dense()).unwrap();
+    check_basis(&bl, 1e-9);
+    let scale = bd.eigenvalues[k];
+    assert!(bl.eigenvalues[..12].iter().all(|l| l.abs() < 1e-9 * scale));
+    assert!(bl.eigenvalues[12] > 0.1 * scale);
+    for (i, (a, b)) in bl.eigenvalues.iter().zip(&bd.eigenvalues).enumerate() {
+        assert!((a - b).abs() <= 1e-10 * scale, "pair {i}: {a} vs {b}");
+    }
+}
