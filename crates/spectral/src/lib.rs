@@ -7,8 +7,11 @@
 //!   mesh needs.
 //! * [`eigs`]: the k smallest pairs of `L φ = λ M φ`, by a dense solver for small meshes or by our
 //!   shift-invert thick-restart block Lanczos (Krylov–Schur) on faer's sparse Cholesky; the result
-//!   [`Basis`] is M-orthonormal (`Φᵀ M Φ = I`), ascending, with a backward error per pair, and
-//!   deterministic for a given seed.
+//!   [`Basis`] is M-orthonormal (`Φᵀ M Φ = I`), ascending, with a backward error per pair
+//!   ([`Basis::residuals`]), and deterministic for a given seed. Unconverged pairs are never
+//!   returned silently ([`SpectralError::NotConverged`], or an explicit partial result with
+//!   [`EigOptions::allow_partial`]); a Sylvester inertia count checks that no eigenvalue below
+//!   λ_k was skipped ([`EigOptions::inertia_check`]).
 //! * [`descriptors`]: heat and wave kernel signatures ([`hks`], [`wks`]) and their
 //!   landmark-conditioned versions, mass-normalized, n × q.
 //!
