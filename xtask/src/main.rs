@@ -8,6 +8,9 @@ use std::path::{Path, PathBuf};
 use anyhow::Result;
 use clap::{Parser, Subcommand};
 
+mod bench;
+mod bench_eigs;
+mod methods;
 mod resample;
 
 #[derive(Parser)]
@@ -22,6 +25,25 @@ enum Task {
     /// Simplify every TOSCA and SCAPE mesh independently to ≈N vertices (the paper's non-coherent
     /// resampling, §5) and build sub-vertex ground truth through the full-resolution correspondence.
     Resample(resample::Args),
+    /// Every method on TOSCA resampled to ≈3000 vertices (all ordered same-class pairs).
+    BenchTosca(bench::Args),
+    /// Every method on SCAPE resampled to ≈3000 vertices (all ordered pairs, or --pairs/--limit).
+    BenchScape(bench::Args),
+    /// Every method on the TOSCA_r test pairs (symmetric ground truth available).
+    BenchToscaR(bench::Args),
+    /// Every method on the FAUST_r test pairs (symmetric ground truth available).
+    BenchFaustR(bench::Args),
+    /// Time the eigensolver against scipy's eigsh on the same matrices (see xtask/src/bench_eigs.rs).
+    BenchEigs {
+        /// `--data DIR`, `--k K`, `--runs R`, `--python PY`, `--mesh REL_PATH` (repeatable), `--json OUT`.
+        #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
+        args: Vec<String>,
+    },
+    /// Merge the shards of a sharded benchmark run (`DIR/shard-*/pairs.json`).
+    Merge {
+        /// The benchmark's output folder.
+        dir: PathBuf,
+    },
 }
 
 /// The default data folder, `../shared/data` relative to the workspace root.
@@ -47,5 +69,11 @@ pub fn require_data(dir: &Path, what: &str) -> Result<()> {
 fn main() -> Result<()> {
     match Cli::parse().task {
         Task::Resample(a) => resample::run(a),
+        Task::BenchTosca(a) => bench::run(bench::Bench::Tosca, a),
+        Task::BenchScape(a) => bench::run(bench::Bench::Scape, a),
+        Task::BenchToscaR(a) => bench::run(bench::Bench::ToscaR, a),
+        Task::BenchFaustR(a) => bench::run(bench::Bench::FaustR, a),
+        Task::BenchEigs { args } => bench_eigs::run(&args),
+        Task::Merge { dir } => bench::merge(&dir),
     }
 }

@@ -177,9 +177,21 @@ pub fn run(a: Args) -> Result<()> {
             ds.as_str()
         };
         crate::require_data(&data, what)?;
-        let out = a.out.join(ds);
+        resample_dataset(&data, &a.out, ds, a.vertices)?;
+    }
+    Ok(())
+}
+
+/// Resamples one dataset (`TOSCA` or `SCAPE`) of `data` into `out_root/<ds>` with ≈`vertices`
+/// vertices per mesh.
+///
+/// # Errors
+/// Unreadable meshes, I/O, simplification failures.
+pub fn resample_dataset(data: &Path, out_root: &Path, ds: &str, vertices: usize) -> Result<()> {
+    {
+        let out = out_root.join(ds);
         std::fs::create_dir_all(&out)?;
-        let meshes = list_meshes(&data, ds)?;
+        let meshes = list_meshes(data, ds)?;
         let mut entries = Vec::new();
         let mut full: Vec<TriMesh> = Vec::new();
         let mut simp: Vec<TriMesh> = Vec::new();
@@ -188,7 +200,7 @@ pub fn run(a: Args) -> Result<()> {
         for (k, (name, class, path)) in meshes.iter().enumerate() {
             let t0 = std::time::Instant::now();
             let m = meshio::read_mesh(path)?;
-            let (s, orig) = simplify(&m, a.vertices)?;
+            let (s, orig) = simplify(&m, vertices)?;
             let loc = SurfaceLocator::new(&s);
             let sqrt_area = s.total_area().sqrt();
             let mut max_dev = 0.0f64;
@@ -286,7 +298,7 @@ pub fn run(a: Args) -> Result<()> {
         )?;
         let manifest = serde_json::json!({
             "dataset": ds,
-            "target_vertices": a.vertices,
+            "target_vertices": vertices,
             "simplifier": "meshoptimizer simplify (meshopt 0.7), Regularize, vertex subset",
             "meshes": entries,
             "pairs": pairs,

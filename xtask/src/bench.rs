@@ -1,0 +1,584 @@
+//! `cargo xtask bench-{tosca,scape,tosca-r,faust-r}` and `cargo xtask merge`: every matcher on
+//! every evaluated pair, scored by the `eval` crate.
+//!
+//! Output, in `--out` (default `results/<bench>`; a shard writes `…/shard-I-of-N/`):
+//! `pairs.json` (per pair and method: errors, coverage, seconds per stage), `summary.md` (the
+//! tables that go into docs/RESULTS.md) and `curves.svg` (the pooled cumulative curves).
+
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+use meshio::gt::{self, Base};
+use meshio::{Correspondence, SurfacePoint, TriMesh};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// Which benchmark.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Bench {
+    /// TOSCA resampled to ≈3000 vertices (`cargo xtask resample`), all ordered same-class pairs.
+    Tosca,
+    /// SCAPE resampled likewise.
+    Scape,
+    /// TOSCA_r (≈5k, remeshed), `test_pairs.txt`, `.vts` ground truth with symmetric truth.
+    ToscaR,
+    /// FAUST_r likewise.
+    FaustR,
+}
+
+impl Bench {
+    fn name(self) -> &'static str {
+        match self {
+            Bench::Tosca => "tosca",
+            Bench::Scape => "scape",
+            Bench::ToscaR => "tosca_r",
+            Bench::FaustR => "faust_r",
+        }
+    }
+}
+
+/// Arguments shared by the bench tasks.
+#[derive(clap::Args, Clone)]
+pub struct Args {
+    /// Data folder (default ../shared/data).
+    #[arg(long)]
+    data: Option<PathBuf>,
+    /// Resampled data folder for bench-tosca / bench-scape (made by `cargo xtask resample`;
+    /// created on the fly when missing).
+    #[arg(long, default_value = "results/resampled")]
+    resampled: PathBuf,
+    /// Pairs file (`src<TAB>tgt` per line); default: the benchmark's own list.
+    #[arg(long)]
+    pairs: Option<PathBuf>,
+    /// Use only the first N pairs of the list.
+    #[arg(long)]
+    limit: Option<usize>,
+    /// Methods to run (comma-separated): fm, fm_icp, idpc, cpd, zoomout, spatial.
+    #[arg(long, value_delimiter = ',', default_values_t = default_methods())]
+    methods: Vec<String>,
+    /// Pairs processed at once (each pair runs single-threaded).
+    #[arg(long, default_value_t = 1)]
+    threads: usize,
+    /// Process only shard I of N (`I/N`, 0-based), for cluster schedulers; merge with `cargo xtask merge`.
+    #[arg(long)]
+    shard: Option<String>,
+    /// Output folder (default results/<bench>).
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
+fn default_methods() -> Vec<String> {
+    crate::methods::ALL.iter().map(|s| s.to_string()).collect()
+}
+
+/// One method's result on one pair.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct MethodResult {
+    /// Mean error against the direct ground truth (geodesic / √area).
+    pub direct_mean: f64,
+    /// Median error against the direct ground truth.
+    pub direct_median: f64,
+    /// Mean against the symmetric truth, where the dataset has one.
+    pub sym_mean: Option<f64>,
+    /// min(direct, symmetric): "symmetry allowed".
+    pub best_mean: f64,
+    /// `direct` or `symmetric`.
+    pub picked: String,
+    /// Share of target vertices hit by the vertex map.
+    pub coverage: Option<f64>,
+    /// Seconds per stage (eigen and descriptors are shared by the methods of a pair and
+    /// counted in each method's total).
+    pub seconds: std::collections::BTreeMap<String, f64>,
+    /// Total seconds of the method (shared stages included, evaluation excluded).
+    pub total_seconds: f64,
+    /// Cumulative curve of the errors used for `best_mean` (t = 0 … 0.25 step 0.005).
+    pub curve: Vec<f64>,
+    /// Seconds spent evaluating (not part of the method's time).
+    pub eval_seconds: f64,
+}
+
+/// All methods on one pair.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct PairResult {
+    /// Source shape name.
+    pub source: String,
+    /// Target shape name.
+    pub target: String,
+    /// Vertex counts (source, target).
+    pub vertices: (usize, usize),
+    /// Per method (by name): the result, or the error message.
+    pub methods: std::collections::BTreeMap<String, std::result::Result<MethodResult, String>>,
+}
+
+/// The evaluated data of one pair.
+pub struct PairData {
+    /// Source shape name.
+    pub src_name: String,
+    /// Target shape name.
+    pub tgt_name: String,
+    /// Source mesh.
+    pub src: TriMesh,
+    /// Target mesh.
+    pub tgt: TriMesh,
+    /// Direct ground truth.
+    pub gt: Correspondence,
+    /// Symmetric ground truth, when the dataset has one.
+    pub sym: Option<Correspondence>,
+}
+
+fn read_pairs(path: &Path) -> Result<Vec<(String, String)>> {
+    let text = std::fs::read_to_string(path).with_context(|| path.display().to_string())?;
+    Ok(text
+        .lines()
+        .filter_map(|l| {
+            let mut t = l.split_whitespace();
+            Some((t.next()?.to_string(), t.next()?.to_string()))
+        })
+        .collect())
+}
+
+/// Lists the pairs of a benchmark and a loader for each.
+fn pair_list(bench: Bench, a: &Args) -> Result<(PathBuf, Vec<(String, String)>)> {
+    let data = a.data.clone().unwrap_or_else(crate::default_data);
+    let (root, default_pairs) = match bench {
+        Bench::ToscaR | Bench::FaustR => {
+            let ds = if bench == Bench::ToscaR {
+                "TOSCA_r"
+            } else {
+                "FAUST_r"
+            };
+            crate::require_data(&data, ds)?;
+            (data.join(ds), data.join(ds).join("test_pairs.txt"))
+        }
+        Bench::Tosca | Bench::Scape => {
+            let ds = if bench == Bench::Tosca {
+                "TOSCA"
+            } else {
+                "SCAPE"
+            };
+            let root = a.resampled.join(ds);
+            if !root.join("pairs.tsv").exists() {
+                crate::require_data(&data, if ds == "SCAPE" { "SCAPE/off" } else { ds })?;
+                eprintln!(
+                    "{} missing: running `cargo xtask resample` for {ds} first",
+                    root.display()
+                );
+                crate::resample::resample_dataset(&data, &a.resampled, ds, 3000)?;
+            }
+            (root.clone(), root.join("pairs.tsv"))
+        }
+    };
+    let mut pairs = read_pairs(a.pairs.as_deref().unwrap_or(&default_pairs))?;
+    if let Some(n) = a.limit {
+        pairs.truncate(n);
+    }
+    Ok((root, pairs))
+}
+
+fn load_pair(bench: Bench, root: &Path, s: &str, t: &str) -> Result<PairData> {
+    match bench {
+        Bench::ToscaR | Bench::FaustR => {
+            let src = meshio::read_mesh(root.join("off").join(format!("{s}.off")))?;
+            let tgt = meshio::read_mesh(root.join("off").join(format!("{t}.off")))?;
+            let c = root.join("corres");
+            let a = gt::read_vts(c.join(format!("{s}.vts")), src.n_vertices())?;
+            let b = gt::read_vts(c.join(format!("{t}.vts")), tgt.n_vertices())?;
+            let bs = gt::read_vts(c.join(format!("{t}.sym.vts")), tgt.n_vertices())?;
+            Ok(PairData {
+                src_name: s.into(),
+                tgt_name: t.into(),
+                gt: gt::from_vts(&a, &b)?,
+                sym: Some(gt::from_vts(&a, &bs)?),
+                src,
+                tgt,
+            })
+        }
+        Bench::Tosca | Bench::Scape => {
+            let src = meshio::read_mesh(root.join(format!("{s}.off")))?;
+            let tgt = meshio::read_mesh(root.join(format!("{t}.off")))?;
+            let orig =
+                gt::read_vertex_list(root.join(format!("{s}.orig")), Base::Zero, usize::MAX)?;
+            if orig.len() != src.n_vertices() {
+                bail!(
+                    "{s}.orig has {} lines for {} vertices",
+                    orig.len(),
+                    src.n_vertices()
+                );
+            }
+            let loc_path = root.join(format!("{t}.loc"));
+            let n_full = std::fs::read_to_string(&loc_path)?.lines().count();
+            let loc = gt::read_bary_map(&loc_path, Base::Zero, n_full, tgt.n_faces())?;
+            let target = orig
+                .iter()
+                .map(|&v| {
+                    loc.target.get(v as usize).copied().with_context(|| {
+                        format!("{s}.orig names full-resolution vertex {v}, beyond {t}.loc")
+                    })
+                })
+                .collect::<Result<Vec<SurfacePoint>>>()?;
+            Ok(PairData {
+                src_name: s.into(),
+                tgt_name: t.into(),
+                gt: Correspondence {
+                    source: (0..src.n_vertices() as u32)
+                        .map(SurfacePoint::Vertex)
+                        .collect(),
+                    target,
+                },
+                sym: None,
+                src,
+                tgt,
+            })
+        }
+    }
+}
+
+fn parse_shard(s: &str) -> Result<(usize, usize)> {
+    let (i, n) = s.split_once('/').context("--shard takes I/N")?;
+    let (i, n): (usize, usize) = (i.parse()?, n.parse()?);
+    if n == 0 || i >= n {
+        bail!("--shard {s}: need 0 ≤ I < N");
+    }
+    Ok((i, n))
+}
+
+fn run_pair(p: &PairData, methods: &[String]) -> PairResult {
+    let mut out = std::collections::BTreeMap::new();
+    let runs = crate::methods::run_all(&p.src, &p.tgt, methods);
+    let ev = eval::Evaluator::new(&p.tgt);
+    for (name, r) in runs {
+        let res = r.and_then(|run| {
+            let t0 = Instant::now();
+            let e = eval::evaluate_pair(&ev, &p.src, &run.points, &p.gt, p.sym.as_ref())
+                .map_err(|e| e.to_string())?;
+            let curve = match (&e.symmetric, e.picked) {
+                (Some(s), eval::Picked::Symmetric) => s.curve.fraction.clone(),
+                _ => e.direct.curve.fraction.clone(),
+            };
+            let coverage = match &run.vertex_map {
+                Some(vm) => eval::map_quality(&p.src, &p.tgt, vm, None)
+                    .map(|q| Some(q.coverage_vertices))
+                    .map_err(|e| e.to_string())?,
+                None => None,
+            };
+            Ok(MethodResult {
+                direct_mean: e.direct.mean,
+                direct_median: e.direct.median,
+                sym_mean: e.symmetric.as_ref().map(|s| s.mean),
+                best_mean: e.best_mean,
+                picked: format!("{:?}", e.picked).to_lowercase(),
+                coverage,
+                total_seconds: run.seconds.values().sum(),
+                seconds: run.seconds,
+                curve,
+                eval_seconds: t0.elapsed().as_secs_f64(),
+            })
+        });
+        out.insert(name, res);
+    }
+    PairResult {
+        source: p.src_name.clone(),
+        target: p.tgt_name.clone(),
+        vertices: (p.src.n_vertices(), p.tgt.n_vertices()),
+        methods: out,
+    }
+}
+
+/// Runs a benchmark.
+pub fn run(bench: Bench, a: Args) -> Result<()> {
+    for m in &a.methods {
+        if !crate::methods::ALL.contains(&m.as_str()) {
+            bail!(
+                "unknown method {m} (known: {})",
+                crate::methods::ALL.join(", ")
+            );
+        }
+    }
+    let (root, pairs) = pair_list(bench, &a)?;
+    let (shard_i, shard_n) = match &a.shard {
+        Some(s) => parse_shard(s)?,
+        None => (0, 1),
+    };
+    let mine: Vec<(usize, (String, String))> = pairs
+        .into_iter()
+        .enumerate()
+        .filter(|(k, _)| k % shard_n == shard_i)
+        .collect();
+    let mut out = a
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("results").join(bench.name()));
+    if a.shard.is_some() {
+        out = out.join(format!("shard-{shard_i}-of-{shard_n}"));
+    }
+    std::fs::create_dir_all(&out)?;
+    let bar = indicatif::ProgressBar::new(mine.len() as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {pos}/{len} {msg}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let started = Instant::now();
+    let results: Mutex<Vec<(usize, PairResult)>> = Mutex::new(Vec::new());
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(a.threads.max(1))
+        .build()?;
+    let failures: Mutex<Vec<String>> = Mutex::new(Vec::new());
+    pool.install(|| {
+        mine.par_iter().for_each(|(k, (s, t))| {
+            match load_pair(bench, &root, s, t) {
+                Ok(p) => {
+                    let r = run_pair(&p, &a.methods);
+                    bar.set_message(format!("{s}→{t}"));
+                    results.lock().expect("no poisoning").push((*k, r));
+                }
+                Err(e) => failures
+                    .lock()
+                    .expect("no poisoning")
+                    .push(format!("{s}→{t}: {e:#}")),
+            }
+            bar.inc(1);
+        })
+    });
+    bar.finish_and_clear();
+    let failures = failures.into_inner().expect("no poisoning");
+    for f in &failures {
+        eprintln!("failed to load {f}");
+    }
+    let mut results = results.into_inner().expect("no poisoning");
+    results.sort_by_key(|r| r.0);
+    let results: Vec<PairResult> = results.into_iter().map(|r| r.1).collect();
+    let meta = Meta {
+        bench: bench.name().to_string(),
+        methods: a.methods.clone(),
+        threads: a.threads,
+        shard: a.shard.clone(),
+        wall_seconds: started.elapsed().as_secs_f64(),
+        machine: machine(),
+        command: std::env::args().collect::<Vec<_>>().join(" "),
+    };
+    write_outputs(&out, &meta, &results)?;
+    eprintln!(
+        "{}: {} pairs in {:.0} s → {}",
+        bench.name(),
+        results.len(),
+        meta.wall_seconds,
+        out.display()
+    );
+    if !failures.is_empty() {
+        bail!("{} pairs could not be loaded", failures.len());
+    }
+    Ok(())
+}
+
+/// Run metadata stored with the results.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Meta {
+    /// Benchmark name.
+    pub bench: String,
+    /// Methods run.
+    pub methods: Vec<String>,
+    /// Pairs in parallel.
+    pub threads: usize,
+    /// Shard, if any.
+    pub shard: Option<String>,
+    /// Wall-clock seconds of the run.
+    pub wall_seconds: f64,
+    /// CPU model and core count.
+    pub machine: String,
+    /// The command line.
+    pub command: String,
+}
+
+fn machine() -> String {
+    let cpu = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split(':').nth(1))
+                .map(|s| s.trim().to_string())
+        })
+        .unwrap_or_else(|| "unknown CPU".into());
+    let cores = std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1);
+    format!("{cpu}, {cores} cores")
+}
+
+#[derive(Serialize, Deserialize)]
+struct PairsFile {
+    meta: Meta,
+    pairs: Vec<PairResult>,
+}
+
+fn write_outputs(out: &Path, meta: &Meta, results: &[PairResult]) -> Result<()> {
+    let file = PairsFile {
+        meta: meta.clone(),
+        pairs: results.to_vec(),
+    };
+    meshio::write_atomic(
+        &out.join("pairs.json"),
+        serde_json::to_string_pretty(&file)?.as_bytes(),
+    )?;
+    meshio::write_atomic(
+        &out.join("summary.md"),
+        summary_markdown(meta, results).as_bytes(),
+    )?;
+    let thresholds: Vec<f64> = (0..=50).map(|i| i as f64 * 0.005).collect();
+    let mut curves = Vec::new();
+    for m in &meta.methods {
+        let ok: Vec<&MethodResult> = results
+            .iter()
+            .filter_map(|p| p.methods.get(m).and_then(|r| r.as_ref().ok()))
+            .collect();
+        if ok.is_empty() {
+            continue;
+        }
+        let mut avg = vec![0.0; thresholds.len()];
+        for r in &ok {
+            for (a, f) in avg.iter_mut().zip(&r.curve) {
+                *a += f / ok.len() as f64;
+            }
+        }
+        curves.push((
+            m.clone(),
+            eval::Curve {
+                thresholds: thresholds.clone(),
+                fraction: avg,
+            },
+        ));
+    }
+    let refs: Vec<(String, &eval::Curve)> = curves.iter().map(|(n, c)| (n.clone(), c)).collect();
+    let title = format!(
+        "{} ({} pairs{})",
+        meta.bench,
+        results.len(),
+        sym_note(results)
+    );
+    meshio::write_atomic(
+        &out.join("curves.svg"),
+        eval::svg::curves(&title, &refs).as_bytes(),
+    )?;
+    Ok(())
+}
+
+fn sym_note(results: &[PairResult]) -> &'static str {
+    let has_sym = results
+        .iter()
+        .flat_map(|p| p.methods.values())
+        .any(|r| r.as_ref().is_ok_and(|m| m.sym_mean.is_some()));
+    if has_sym {
+        ", symmetry allowed"
+    } else {
+        ", direct ground truth"
+    }
+}
+
+fn summary_markdown(meta: &Meta, results: &[PairResult]) -> String {
+    let mut s = format!(
+        "# {} — {} pairs\n\nCommand: `{}`  \nMachine: {}; {} pair(s) at a time, each single-threaded; wall clock {:.0} s.\n\nErrors are geodesic distances on the target divided by √(target area); \"sym-allowed\" is per pair the better of the direct and symmetric ground truth (equal to direct where the dataset has no symmetric truth). Seconds are per pair, all stages of the method (shared eigen/descriptor stages included), evaluation excluded.\n\n",
+        meta.bench,
+        results.len(),
+        meta.command,
+        meta.machine,
+        meta.threads,
+        meta.wall_seconds
+    );
+    s.push_str("| method | pairs ok | direct mean | sym-allowed mean | median (avg) | coverage | seconds / pair |\n|---|---|---|---|---|---|---|\n");
+    for m in &meta.methods {
+        let ok: Vec<&MethodResult> = results
+            .iter()
+            .filter_map(|p| p.methods.get(m).and_then(|r| r.as_ref().ok()))
+            .collect();
+        if ok.is_empty() {
+            s.push_str(&format!(
+                "| {m} | 0 / {} | – | – | – | – | – |\n",
+                results.len()
+            ));
+            continue;
+        }
+        let n = ok.len() as f64;
+        let avg = |f: &dyn Fn(&MethodResult) -> f64| ok.iter().map(|r| f(r)).sum::<f64>() / n;
+        let cov: Vec<f64> = ok.iter().filter_map(|r| r.coverage).collect();
+        s.push_str(&format!(
+            "| {m} | {} / {} | {:.4} | {:.4} | {:.4} | {} | {:.2} |\n",
+            ok.len(),
+            results.len(),
+            avg(&|r| r.direct_mean),
+            avg(&|r| r.best_mean),
+            avg(&|r| r.direct_median),
+            if cov.is_empty() {
+                "–".to_string()
+            } else {
+                format!("{:.3}", cov.iter().sum::<f64>() / cov.len() as f64)
+            },
+            avg(&|r| r.total_seconds),
+        ));
+    }
+    s.push_str("\n## Per pair (sym-allowed mean)\n\n| pair |");
+    for m in &meta.methods {
+        s.push_str(&format!(" {m} |"));
+    }
+    s.push_str("\n|---|");
+    for _ in &meta.methods {
+        s.push_str("---|");
+    }
+    s.push('\n');
+    for p in results {
+        s.push_str(&format!("| {}-{} |", p.source, p.target));
+        for m in &meta.methods {
+            match p.methods.get(m) {
+                Some(Ok(r)) => s.push_str(&format!(" {:.4} |", r.best_mean)),
+                Some(Err(e)) => s.push_str(&format!(
+                    " error: {} |",
+                    e.chars().take(40).collect::<String>()
+                )),
+                None => s.push_str(" – |"),
+            }
+        }
+        s.push('\n');
+    }
+    s
+}
+
+/// `cargo xtask merge DIR`: combines `DIR/shard-*/pairs.json` into `DIR/{pairs.json, summary.md,
+/// curves.svg}`.
+pub fn merge(dir: &Path) -> Result<()> {
+    let mut shards: Vec<PathBuf> = std::fs::read_dir(dir)?
+        .filter_map(|e| e.ok())
+        .map(|e| e.path())
+        .filter(|p| {
+            p.file_name()
+                .is_some_and(|n| n.to_string_lossy().starts_with("shard-"))
+        })
+        .collect();
+    shards.sort();
+    if shards.is_empty() {
+        bail!("no shard-*/ folders in {}", dir.display());
+    }
+    let mut all = Vec::new();
+    let mut meta: Option<Meta> = None;
+    let mut wall = 0.0f64;
+    for sh in &shards {
+        let f: PairsFile = serde_json::from_str(&std::fs::read_to_string(sh.join("pairs.json"))?)
+            .with_context(|| sh.display().to_string())?;
+        wall = wall.max(f.meta.wall_seconds);
+        meta.get_or_insert(f.meta);
+        all.extend(f.pairs);
+    }
+    all.sort_by(|a, b| (&a.source, &a.target).cmp(&(&b.source, &b.target)));
+    let mut meta = meta.context("no shards")?;
+    meta.shard = None;
+    meta.wall_seconds = wall;
+    meta.command = format!("{} (merged from {} shards)", meta.command, shards.len());
+    write_outputs(dir, &meta, &all)?;
+    eprintln!(
+        "merged {} pairs from {} shards into {}",
+        all.len(),
+        shards.len(),
+        dir.display()
+    );
+    Ok(())
+}
