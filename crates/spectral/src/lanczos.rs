@@ -498,6 +498,9 @@ fn cgs2(
     true
 }
 
+/// Rows per chunk of the in-place basis compression at a thick restart.
+const RESTART_CHUNK: usize = 256;
+
 /// See [`cgs2`]: second-pass corrections below this relative size are not applied.
 const REORTH_SKIP: f64 = 1e-14;
 
@@ -748,16 +751,25 @@ pub(crate) fn krylov_schur(
         stats.restarts = restarts;
         let t_rs = Instant::now();
         let p = prm.keep;
-        let mut kept = Mat::<f64>::zeros(n, p);
-        matmul(
-            kept.as_mut(),
-            Accum::Replace,
-            v.as_ref().subcols(0, m),
-            s.as_ref().subcols(0, p),
-            1.0,
-            par,
-        );
-        v.as_mut().subcols_mut(0, p).copy_from(kept.as_ref());
+        // V[:, :p] ← V[:, :m] S[:, :p], in place by row chunks (no n × p temporary).
+        let mut tmp = Mat::<f64>::zeros(RESTART_CHUNK.min(n), p);
+        let mut r0 = 0;
+        while r0 < n {
+            let rows = RESTART_CHUNK.min(n - r0);
+            matmul(
+                tmp.as_mut().subrows_mut(0, rows),
+                Accum::Replace,
+                v.as_ref().subrows(r0, rows).subcols(0, m),
+                s.as_ref().subcols(0, p),
+                1.0,
+                par,
+            );
+            v.as_mut()
+                .subrows_mut(r0, rows)
+                .subcols_mut(0, p)
+                .copy_from(tmp.as_ref().subrows(0, rows));
+            r0 += rows;
+        }
         let front = v.as_ref().subcols(m, b).to_owned();
         v.as_mut().subcols_mut(p, b).copy_from(front.as_ref());
         h.fill(0.0);

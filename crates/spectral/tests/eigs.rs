@@ -187,18 +187,19 @@ fn not_converged_is_reported() {
         other => panic!("expected NotConverged, got {other:?}"),
     }
     // the same request with a partial result allowed returns only converged pairs
-    let partial = basis(
-        &mesh,
-        50,
-        &EigOptions {
-            allow_partial: true,
-            tol: 1e-8,
-            ..opts.clone()
-        },
-    );
-    if let Ok(b) = partial {
-        assert!(b.k() <= 50);
-        assert!(b.residuals.iter().all(|&r| r <= 1e-8));
+    let popts = EigOptions {
+        allow_partial: true,
+        tol: 1e-8,
+        ..opts.clone()
+    };
+    match basis(&mesh, 50, &popts) {
+        Ok(b) => {
+            assert!(b.k() >= 1 && b.k() <= 50);
+            assert!(b.residuals.iter().all(|&r| r <= 1e-8));
+            assert!(b.orthonormality_error() <= 1e-10);
+        }
+        Err(SpectralError::NotConverged { converged, .. }) => assert_eq!(converged, 0),
+        Err(other) => panic!("{other:?}"),
     }
 }
 
