@@ -64,6 +64,9 @@ pub struct Args {
     /// Process only shard I of N (`I/N`, 0-based), for cluster schedulers; merge with `cargo xtask merge`.
     #[arg(long)]
     shard: Option<String>,
+    /// Score only N ground-truth points per pair, a seeded random subset (default: all).
+    #[arg(long)]
+    sample: Option<usize>,
     /// Output folder (default results/<bench>).
     #[arg(long)]
     out: Option<PathBuf>,
@@ -95,7 +98,8 @@ pub struct MethodResult {
     pub total_seconds: f64,
     /// Cumulative curve of the errors used for `best_mean` (t = 0 … 0.25 step 0.005).
     pub curve: Vec<f64>,
-    /// Seconds spent evaluating (not part of the method's time).
+    /// Seconds spent evaluating, the pair's shared evaluation divided by the methods (not part
+    /// of the method's time).
     pub eval_seconds: f64,
 }
 
@@ -235,6 +239,32 @@ fn load_pair(bench: Bench, root: &Path, s: &str, t: &str) -> Result<PairData> {
     }
 }
 
+/// Keeps `n` ground-truth pairs chosen by a seeded shuffle (the same for every method and run).
+fn subsample(p: &mut PairData, n: usize) {
+    let len = p.gt.len();
+    if n >= len {
+        return;
+    }
+    let mut idx: Vec<usize> = (0..len).collect();
+    let mut state = 0x5EED_u64;
+    for i in (1..len).rev() {
+        state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^= z >> 31;
+        idx.swap(i, (z % (i as u64 + 1)) as usize);
+    }
+    idx.truncate(n);
+    idx.sort_unstable();
+    let pick = |c: &Correspondence| Correspondence {
+        source: idx.iter().map(|&k| c.source[k]).collect(),
+        target: idx.iter().map(|&k| c.target[k]).collect(),
+    };
+    p.gt = pick(&p.gt);
+    p.sym = p.sym.as_ref().map(pick);
+}
+
 fn parse_shard(s: &str) -> Result<(usize, usize)> {
     let (i, n) = s.split_once('/').context("--shard takes I/N")?;
     let (i, n): (usize, usize) = (i.parse()?, n.parse()?);
@@ -248,35 +278,51 @@ fn run_pair(p: &PairData, methods: &[String]) -> PairResult {
     let mut out = std::collections::BTreeMap::new();
     let runs = crate::methods::run_all(&p.src, &p.tgt, methods);
     let ev = eval::Evaluator::new(&p.tgt);
-    for (name, r) in runs {
-        let res = r.and_then(|run| {
-            let t0 = Instant::now();
-            let e = eval::evaluate_pair(&ev, &p.src, &run.points, &p.gt, p.sym.as_ref())
-                .map_err(|e| e.to_string())?;
-            let curve = match (&e.symmetric, e.picked) {
-                (Some(s), eval::Picked::Symmetric) => s.curve.fraction.clone(),
-                _ => e.direct.curve.fraction.clone(),
-            };
-            let coverage = match &run.vertex_map {
-                Some(vm) => eval::map_quality(&p.src, &p.tgt, vm, None)
-                    .map(|q| Some(q.coverage_vertices))
-                    .map_err(|e| e.to_string())?,
-                None => None,
-            };
-            Ok(MethodResult {
-                direct_mean: e.direct.mean,
-                direct_median: e.direct.median,
-                sym_mean: e.symmetric.as_ref().map(|s| s.mean),
-                best_mean: e.best_mean,
-                picked: format!("{:?}", e.picked).to_lowercase(),
-                coverage,
-                total_seconds: run.seconds.values().sum(),
-                seconds: run.seconds,
-                curve,
-                eval_seconds: t0.elapsed().as_secs_f64(),
-            })
-        });
-        out.insert(name, res);
+    let ok: Vec<(&String, &crate::methods::Run)> = runs
+        .iter()
+        .filter_map(|(n, r)| r.as_ref().ok().map(|r| (n, r)))
+        .collect();
+    let maps: Vec<&[SurfacePoint]> = ok.iter().map(|(_, r)| r.points.as_slice()).collect();
+    let t0 = Instant::now();
+    let evals = eval::evaluate_maps(&ev, &p.src, &maps, &p.gt, p.sym.as_ref());
+    let eval_seconds = t0.elapsed().as_secs_f64();
+    for (name, r) in &runs {
+        if let Err(e) = r {
+            out.insert(name.clone(), Err(e.clone()));
+        }
+    }
+    match evals {
+        Err(e) => {
+            for (name, _) in &ok {
+                out.insert((*name).clone(), Err(format!("evaluation: {e}")));
+            }
+        }
+        Ok(evals) => {
+            for ((name, run), e) in ok.iter().zip(evals) {
+                let curve = match (&e.symmetric, e.picked) {
+                    (Some(s), eval::Picked::Symmetric) => s.curve.fraction.clone(),
+                    _ => e.direct.curve.fraction.clone(),
+                };
+                out.insert(
+                    (*name).clone(),
+                    Ok(MethodResult {
+                        direct_mean: e.direct.mean,
+                        direct_median: e.direct.median,
+                        sym_mean: e.symmetric.as_ref().map(|s| s.mean),
+                        best_mean: e.best_mean,
+                        picked: format!("{:?}", e.picked).to_lowercase(),
+                        coverage: run
+                            .vertex_map
+                            .as_ref()
+                            .and_then(|_| e.quality.as_ref().map(|q| q.coverage_vertices)),
+                        total_seconds: run.seconds.values().sum(),
+                        seconds: run.seconds.clone(),
+                        curve,
+                        eval_seconds: eval_seconds / ok.len().max(1) as f64,
+                    }),
+                );
+            }
+        }
     }
     PairResult {
         source: p.src_name.clone(),
@@ -328,7 +374,10 @@ pub fn run(bench: Bench, a: Args) -> Result<()> {
     pool.install(|| {
         mine.par_iter().for_each(|(k, (s, t))| {
             match load_pair(bench, &root, s, t) {
-                Ok(p) => {
+                Ok(mut p) => {
+                    if let Some(n) = a.sample {
+                        subsample(&mut p, n);
+                    }
                     let r = run_pair(&p, &a.methods);
                     bar.set_message(format!("{s}→{t}"));
                     results.lock().expect("no poisoning").push((*k, r));

@@ -100,40 +100,72 @@ impl<'a> Evaluator<'a> {
     /// [`EvalError::Mismatch`] for lists of different lengths, [`EvalError::BadPoint`] for a point
     /// not on the mesh, [`EvalError::ZeroArea`].
     pub fn errors(&self, predicted: &[SurfacePoint], truth: &[SurfacePoint]) -> Result<Vec<f64>> {
-        if predicted.len() != truth.len() {
+        Ok(self
+            .errors_many(&[predicted], truth)?
+            .pop()
+            .unwrap_or_default())
+    }
+
+    /// [`Evaluator::errors`] for several maps at once: `out[m][k]` is the error of
+    /// `predicted[m][k]`. One march per ground-truth point serves every map (it stops when the
+    /// farthest prediction is reached), so scoring five methods costs about one.
+    ///
+    /// # Errors
+    /// As [`Evaluator::errors`].
+    pub fn errors_many(
+        &self,
+        predicted: &[&[SurfacePoint]],
+        truth: &[SurfacePoint],
+    ) -> Result<Vec<Vec<f64>>> {
+        if let Some(p) = predicted.iter().find(|p| p.len() != truth.len()) {
             return Err(EvalError::Mismatch(format!(
                 "{} predicted points for {} ground-truth points",
-                predicted.len(),
+                p.len(),
                 truth.len()
             )));
         }
         if self.sqrt_area <= 0.0 {
             return Err(EvalError::ZeroArea);
         }
-        for list in [predicted, truth] {
+        for list in predicted.iter().copied().chain(std::iter::once(truth)) {
             for (index, p) in list.iter().enumerate() {
                 self.fm
                     .check_sources(std::slice::from_ref(p))
                     .map_err(|source| EvalError::BadPoint { index, source })?;
             }
         }
-        let out: Vec<f64> = truth
+        let per_point: Vec<Vec<f64>> = truth
             .par_iter()
-            .zip(predicted.par_iter())
+            .enumerate()
             .map_init(
-                || self.fm.workspace(),
-                |ws, (t, p)| {
-                    if same_point(self.mesh, t, p) {
-                        return 0.0;
-                    }
-                    self.fm
-                        .surface_distance(ws, t, p)
-                        .map(|d| d / self.sqrt_area)
-                        .unwrap_or(f64::INFINITY)
+                || (self.fm.workspace(), Vec::new()),
+                |(ws, targets), (k, t)| {
+                    targets.clear();
+                    targets.extend(predicted.iter().map(|p| p[k]));
+                    let d = if targets.iter().all(|p| same_point(self.mesh, t, p)) {
+                        vec![0.0; targets.len()]
+                    } else {
+                        self.fm
+                            .surface_distances_stopped(ws, t, targets)
+                            .unwrap_or_else(|_| vec![f64::INFINITY; targets.len()])
+                    };
+                    targets
+                        .iter()
+                        .zip(d)
+                        .map(|(p, d)| {
+                            if same_point(self.mesh, t, p) {
+                                0.0
+                            } else {
+                                d / self.sqrt_area
+                            }
+                        })
+                        .collect()
                 },
             )
             .collect();
-        Ok(out)
+        Ok((0..predicted.len())
+            .map(|m| per_point.iter().map(|row| row[m]).collect())
+            .collect())
     }
 
     /// Expected errors of a soft map: for ground-truth point k with predicted distribution
@@ -473,37 +505,67 @@ pub fn evaluate_pair(
     gt: &Correspondence,
     sym: Option<&Correspondence>,
 ) -> Result<PairEvaluation> {
-    let pred = predictions(map, gt, source.faces())?;
-    let direct = Summary::new(&ev.errors(&pred, &gt.target)?);
+    Ok(evaluate_maps(ev, source, &[map], gt, sym)?
+        .pop()
+        .expect("one map in, one evaluation out"))
+}
+
+/// [`evaluate_pair`] for several maps of the same pair, sharing the marches
+/// ([`Evaluator::errors_many`]).
+///
+/// # Errors
+/// As [`evaluate_pair`].
+pub fn evaluate_maps(
+    ev: &Evaluator<'_>,
+    source: &TriMesh,
+    maps: &[&[SurfacePoint]],
+    gt: &Correspondence,
+    sym: Option<&Correspondence>,
+) -> Result<Vec<PairEvaluation>> {
+    let score = |truth: &Correspondence| -> Result<Vec<Summary>> {
+        let preds = maps
+            .iter()
+            .map(|m| predictions(m, truth, source.faces()))
+            .collect::<Result<Vec<_>>>()?;
+        let refs: Vec<&[SurfacePoint]> = preds.iter().map(|p| p.as_slice()).collect();
+        Ok(ev
+            .errors_many(&refs, &truth.target)?
+            .iter()
+            .map(|e| Summary::new(e))
+            .collect())
+    };
+    let direct = score(gt)?;
     let symmetric = match sym {
-        Some(s) => {
-            let p = predictions(map, s, source.faces())?;
-            Some(Summary::new(&ev.errors(&p, &s.target)?))
-        }
+        Some(s) => Some(score(s)?),
         None => None,
     };
-    let (picked, best_mean) = match &symmetric {
-        Some(s) if s.mean < direct.mean => (Picked::Symmetric, s.mean),
-        _ => (Picked::Direct, direct.mean),
-    };
-    let vertex_map: Option<Vec<u32>> = map
-        .iter()
-        .map(|p| match p {
-            SurfacePoint::Vertex(v) => Some(*v),
-            _ => None,
-        })
-        .collect();
-    let quality = match vertex_map {
-        Some(vm) => Some(map_quality(source, ev.mesh(), &vm, None)?),
-        None => None,
-    };
-    Ok(PairEvaluation {
-        direct,
-        symmetric,
-        picked,
-        best_mean,
-        quality,
-    })
+    let mut out = Vec::with_capacity(maps.len());
+    for (m, d) in direct.into_iter().enumerate() {
+        let symmetric = symmetric.as_ref().map(|s| s[m].clone());
+        let (picked, best_mean) = match &symmetric {
+            Some(s) if s.mean < d.mean => (Picked::Symmetric, s.mean),
+            _ => (Picked::Direct, d.mean),
+        };
+        let vertex_map: Option<Vec<u32>> = maps[m]
+            .iter()
+            .map(|p| match p {
+                SurfacePoint::Vertex(v) => Some(*v),
+                _ => None,
+            })
+            .collect();
+        let quality = match vertex_map {
+            Some(vm) => Some(map_quality(source, ev.mesh(), &vm, None)?),
+            None => None,
+        };
+        out.push(PairEvaluation {
+            direct: d,
+            symmetric,
+            picked,
+            best_mean,
+            quality,
+        });
+    }
+    Ok(out)
 }
 
 /// A markdown table with one row per `(label, evaluation)`: direct mean and median,

@@ -107,6 +107,49 @@ impl FastMarching {
         Ok(self.finish_at(ws, Some(a), b))
     }
 
+    /// Distances (mesh units) from one source point to several target surface points, marching
+    /// only until every target's face corners are accepted (the multi-target form of
+    /// [`FastMarching::surface_distance`], same values): cost proportional to the region closer
+    /// to `source` than the farthest target. Used to score several maps with one march per
+    /// ground-truth point.
+    ///
+    /// # Errors
+    /// A bad point; the source has index 0 and target `k` index `k + 1` in the error.
+    pub fn surface_distances_stopped(
+        &self,
+        ws: &mut Workspace,
+        source: &SurfacePoint,
+        targets: &[SurfacePoint],
+    ) -> Result<Vec<f64>, GeodesicError> {
+        check_point(self.n_vertices(), self.n_faces(), 0, source)?;
+        let mut stop: Vec<u32> = Vec::with_capacity(3 * targets.len());
+        for (k, t) in targets.iter().enumerate() {
+            check_point(self.n_vertices(), self.n_faces(), k + 1, t)?;
+            match *t {
+                SurfacePoint::Vertex(v) => stop.push(v),
+                SurfacePoint::Face { face, .. } => {
+                    stop.extend_from_slice(&self.faces()[face as usize])
+                }
+            }
+        }
+        stop.sort_unstable();
+        stop.dedup();
+        ws.fit(self.n_vertices());
+        ws.begin(true);
+        self.seed(ws, source, 0);
+        self.run(
+            ws,
+            Stop {
+                radius: f64::INFINITY,
+                targets: &stop,
+            },
+        );
+        Ok(targets
+            .iter()
+            .map(|b| self.finish_at(ws, Some(source), b))
+            .collect())
+    }
+
     /// Distances (mesh units) from one source point to many target surface points: one full
     /// march from `source`, then the final update of [`FastMarching::surface_distance`] into each
     /// target. O(n log n + #targets).

@@ -207,3 +207,35 @@ fn farthest_point_sampling_rejects_bad_arguments() {
     all.sort_unstable();
     assert_eq!(all, (0..13).collect::<Vec<u32>>());
 }
+
+#[test]
+fn stopped_multi_target_distances_equal_single_queries() {
+    let m = meshio::primitives::icosphere(3);
+    let fm = geodesics::FastMarching::new(&m);
+    let mut ws = fm.workspace();
+    let src = meshio::SurfacePoint::Face {
+        face: 7,
+        bary: [0.2, 0.3, 0.5],
+    };
+    let targets = vec![
+        meshio::SurfacePoint::Vertex(100),
+        meshio::SurfacePoint::Face {
+            face: 300,
+            bary: [0.6, 0.2, 0.2],
+        },
+        meshio::SurfacePoint::Face {
+            face: 7,
+            bary: [0.5, 0.5, 0.0],
+        },
+    ];
+    let many = fm
+        .surface_distances_stopped(&mut ws, &src, &targets)
+        .unwrap();
+    for (t, d) in targets.iter().zip(&many) {
+        let single = fm.surface_distance(&mut ws, &src, t).unwrap();
+        assert!(
+            (single - d).abs() <= 1e-12 * single.max(1.0),
+            "{single} vs {d}"
+        );
+    }
+}
