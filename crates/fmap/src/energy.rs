@@ -28,8 +28,8 @@
 //! and CG stops after one iteration. Cost per CG iteration: O(q k³) for q operators.
 
 use faer::linalg::matmul::matmul;
-use faer::{Accum, Mat, MatRef, Par, Side};
 use faer::linalg::solvers::Solve;
+use faer::{Accum, Mat, MatMut, MatRef, Par, Side};
 use meshio::TriMesh;
 use serde::{Deserialize, Serialize};
 use spectral::Basis;
@@ -135,6 +135,75 @@ pub struct SolveStats {
 /// A pair of operators (`from`, `to`) of one commutativity term.
 type OpPair = (Mat<f64>, Mat<f64>);
 
+/// `[D1_1 … D1_q]`, `[D1_1ᵀ … D1_qᵀ]`, `[D2_1 … D2_q]`, `[D2_1ᵀ … D2_qᵀ]` and whether all the
+/// operators are symmetric (then the two cross terms coincide).
+#[derive(Clone, Debug)]
+struct Concat {
+    d1: Mat<f64>,
+    d1t: Mat<f64>,
+    d2: Mat<f64>,
+    d2t: Mat<f64>,
+    symmetric: bool,
+}
+
+impl Concat {
+    fn new(ops: &[OpPair]) -> Option<Self> {
+        if ops.is_empty() {
+            return None;
+        }
+        let (k1, k2, q) = (ops[0].0.nrows(), ops[0].1.nrows(), ops.len());
+        let mut c = Concat {
+            d1: Mat::zeros(k1, q * k1),
+            d1t: Mat::zeros(k1, q * k1),
+            d2: Mat::zeros(k2, q * k2),
+            d2t: Mat::zeros(k2, q * k2),
+            symmetric: true,
+        };
+        for (i, (a, b)) in ops.iter().enumerate() {
+            c.d1.as_mut().subcols_mut(i * k1, k1).copy_from(a.as_ref());
+            c.d1t
+                .as_mut()
+                .subcols_mut(i * k1, k1)
+                .copy_from(a.as_ref().transpose());
+            c.d2.as_mut().subcols_mut(i * k2, k2).copy_from(b.as_ref());
+            c.d2t
+                .as_mut()
+                .subcols_mut(i * k2, k2)
+                .copy_from(b.as_ref().transpose());
+            c.symmetric &= is_symmetric(a) && is_symmetric(b);
+        }
+        Some(c)
+    }
+
+    /// `Σ_i D2_i V D1_iᵀ + D2_iᵀ V D1_i`.
+    fn cross(&self, v: MatRef<'_, f64>, out: MatMut<'_, f64>, alpha: f64) {
+        let (k2, k1) = (v.nrows(), v.ncols());
+        let q = self.d1.ncols() / k1;
+        let mut out = out;
+        let mut stacked = Mat::<f64>::zeros(q * k2, k1);
+        let mut once = |d1: &Mat<f64>, d2: &Mat<f64>, out: MatMut<'_, f64>, a: f64| {
+            let t = mat_mul(v, d1.as_ref()); // k2 × q k1: blocks V·d1_i
+            for i in 0..q {
+                stacked
+                    .as_mut()
+                    .subrows_mut(i * k2, k2)
+                    .copy_from(t.as_ref().subcols(i * k1, k1));
+            }
+            matmul(out, Accum::Add, d2.as_ref(), stacked.as_ref(), a, Par::Seq);
+        };
+        if self.symmetric {
+            once(&self.d1, &self.d2, out.as_mut(), 2.0 * alpha);
+        } else {
+            once(&self.d1t, &self.d2, out.as_mut(), alpha);
+            once(&self.d1, &self.d2t, out.as_mut(), alpha);
+        }
+    }
+}
+
+fn is_symmetric(m: &Mat<f64>) -> bool {
+    (0..m.ncols()).all(|j| (0..j).all(|i| m[(i, j)] == m[(j, i)]))
+}
+
 /// The assembled quadratic energy of a functional map `X : from → to` (see the module docs).
 #[derive(Clone, Debug)]
 pub struct FmapProblem {
@@ -150,6 +219,9 @@ pub struct FmapProblem {
     orient: Vec<OpPair>,
     /// (S_from, S_to) per term.
     s_dcomm: Option<OpPair>,
+    /// Concatenated operators for the batched cross terms, per term.
+    cat_dcomm: Option<Concat>,
+    cat_orient: Option<Concat>,
     s_orient: Option<OpPair>,
     x0: Mat<f64>,
     fix_constant: bool,
@@ -243,7 +315,12 @@ impl FmapProblem {
         let w = w.map(|x| x / total);
         let mu = if opts.normalize_weights {
             let taus = canonical_taus(&a, &b, &dcomm, &orient, &mask);
-            [w[0] / taus[0], w[1] / taus[1], w[2] / taus[2], w[3] / taus[3]]
+            [
+                w[0] / taus[0],
+                w[1] / taus[1],
+                w[2] / taus[2],
+                w[3] / taus[3],
+            ]
         } else {
             [opts.w_descr, opts.w_lap, opts.w_dcomm, opts.w_orient]
         };
@@ -255,17 +332,34 @@ impl FmapProblem {
             let mut s1 = Mat::<f64>::zeros(k_from, k_from);
             let mut s2 = Mat::<f64>::zeros(k_to, k_to);
             for (d1, d2) in ops {
-                matmul(s1.as_mut(), Accum::Add, d1.as_ref(), d1.as_ref().transpose(), 1.0, Par::Seq);
-                matmul(s2.as_mut(), Accum::Add, d2.as_ref().transpose(), d2.as_ref(), 1.0, Par::Seq);
+                matmul(
+                    s1.as_mut(),
+                    Accum::Add,
+                    d1.as_ref(),
+                    d1.as_ref().transpose(),
+                    1.0,
+                    Par::Seq,
+                );
+                matmul(
+                    s2.as_mut(),
+                    Accum::Add,
+                    d2.as_ref().transpose(),
+                    d2.as_ref(),
+                    1.0,
+                    Par::Seq,
+                );
             }
             Some((s1, s2))
         };
         let s_dcomm = s_of(&dcomm);
         let s_orient = s_of(&orient);
+        let cat_dcomm = Concat::new(&dcomm);
+        let cat_orient = Concat::new(&orient);
         let mut x0 = Mat::<f64>::zeros(k_to, k_from);
         if opts.fix_constant {
             let sign = (from.basis.vectors[(0, 0)] * to.basis.vectors[(0, 0)]).signum();
-            let ratio = (to.basis.mass.iter().sum::<f64>() / from.basis.mass.iter().sum::<f64>()).sqrt();
+            let ratio =
+                (to.basis.mass.iter().sum::<f64>() / from.basis.mass.iter().sum::<f64>()).sqrt();
             x0[(0, 0)] = sign * ratio;
         }
         Ok(FmapProblem {
@@ -280,6 +374,8 @@ impl FmapProblem {
             orient,
             s_dcomm,
             s_orient,
+            cat_dcomm,
+            cat_orient,
             x0,
             fix_constant: opts.fix_constant,
             tol: opts.tol,
@@ -340,7 +436,14 @@ impl FmapProblem {
     pub fn gradient(&self, x: MatRef<'_, f64>) -> Mat<f64> {
         assert_eq!((x.nrows(), x.ncols()), (self.k_to, self.k_from));
         let mut g = self.apply_h(x);
-        matmul(g.as_mut(), Accum::Add, self.b.as_ref(), self.a.as_ref().transpose(), -self.mu[0], Par::Seq);
+        matmul(
+            g.as_mut(),
+            Accum::Add,
+            self.b.as_ref(),
+            self.a.as_ref().transpose(),
+            -self.mu[0],
+            Par::Seq,
+        );
         g
     }
 
@@ -348,7 +451,14 @@ impl FmapProblem {
     fn apply_h(&self, v: MatRef<'_, f64>) -> Mat<f64> {
         let mut out = Mat::<f64>::zeros(self.k_to, self.k_from);
         if self.mu[0] > 0.0 {
-            matmul(out.as_mut(), Accum::Add, v, self.aat.as_ref(), self.mu[0], Par::Seq);
+            matmul(
+                out.as_mut(),
+                Accum::Add,
+                v,
+                self.aat.as_ref(),
+                self.mu[0],
+                Par::Seq,
+            );
         }
         if self.mu[1] > 0.0 {
             for j in 0..self.k_from {
@@ -357,9 +467,9 @@ impl FmapProblem {
                 }
             }
         }
-        for (mu, ops, s) in [
-            (self.mu[2], &self.dcomm, &self.s_dcomm),
-            (self.mu[3], &self.orient, &self.s_orient),
+        for (mu, cat, s) in [
+            (self.mu[2], &self.cat_dcomm, &self.s_dcomm),
+            (self.mu[3], &self.cat_orient, &self.s_orient),
         ] {
             let Some((s1, s2)) = s else { continue };
             if mu <= 0.0 {
@@ -367,12 +477,9 @@ impl FmapProblem {
             }
             matmul(out.as_mut(), Accum::Add, v, s1.as_ref(), mu, Par::Seq);
             matmul(out.as_mut(), Accum::Add, s2.as_ref(), v, mu, Par::Seq);
-            for (d1, d2) in ops.iter() {
-                // − D2 V D1ᵀ − D2ᵀ V D1
-                let t = mat_mul(v, d1.as_ref().transpose());
-                matmul(out.as_mut(), Accum::Add, d2.as_ref(), t.as_ref(), -mu, Par::Seq);
-                let u = mat_mul(v, d1.as_ref());
-                matmul(out.as_mut(), Accum::Add, d2.as_ref().transpose(), u.as_ref(), -mu, Par::Seq);
+            if let Some(cat) = cat {
+                // − Σ D2 V D1ᵀ + D2ᵀ V D1
+                cat.cross(v, out.as_mut(), -mu);
             }
         }
         out
@@ -426,7 +533,10 @@ impl FmapProblem {
                     }
                 }
             }
-            let tr: f64 = (0..nf).map(|j| blk[(j, j)].abs()).sum::<f64>().max(f64::MIN_POSITIVE);
+            let tr: f64 = (0..nf)
+                .map(|j| blk[(j, j)].abs())
+                .sum::<f64>()
+                .max(f64::MIN_POSITIVE);
             let llt = match blk.llt(Side::Lower) {
                 Ok(l) => l,
                 Err(_) => {
@@ -455,7 +565,14 @@ impl FmapProblem {
         let mut x = self.x0.clone();
         if nf == 0 {
             let e = self.energy(x.as_ref());
-            return Ok((x, SolveStats { iterations: 0, relative_residual: 0.0, energy: e }));
+            return Ok((
+                x,
+                SolveStats {
+                    iterations: 0,
+                    relative_residual: 0.0,
+                    energy: e,
+                },
+            ));
         }
         let project = |m: &mut Mat<f64>| {
             if c0 == 1 {
@@ -469,7 +586,14 @@ impl FmapProblem {
         let bnorm = fro2(r.as_ref()).sqrt();
         if bnorm == 0.0 {
             let e = self.energy(x.as_ref());
-            return Ok((x, SolveStats { iterations: 0, relative_residual: 0.0, energy: e }));
+            return Ok((
+                x,
+                SolveStats {
+                    iterations: 0,
+                    relative_residual: 0.0,
+                    energy: e,
+                },
+            ));
         }
         let pre = self.preconditioner()?;
         let apply_pre = |r: &Mat<f64>| -> Mat<f64> {
@@ -516,7 +640,14 @@ impl FmapProblem {
             p = &z + &p * beta;
         }
         let e = self.energy(x.as_ref());
-        Ok((x, SolveStats { iterations, relative_residual: rel, energy: e }))
+        Ok((
+            x,
+            SolveStats {
+                iterations,
+                relative_residual: rel,
+                energy: e,
+            },
+        ))
     }
 }
 
@@ -603,7 +734,11 @@ fn canonical_taus(
             let pos = k2 * fro2(o1.as_ref()) + k1 * fro2(o2.as_ref());
             positive += pos;
             let tr = |o: &Mat<f64>| (0..o.nrows()).map(|i| o[(i, i)]).sum::<f64>();
-            total += if skew { pos } else { pos - 2.0 * tr(o1) * tr(o2) };
+            total += if skew {
+                pos
+            } else {
+                pos - 2.0 * tr(o1) * tr(o2)
+            };
         }
         let total = total.max(0.0);
         if total <= 1e-12 * positive {
@@ -611,5 +746,10 @@ fn canonical_taus(
         }
         total * m / (k1 * k2) / p_eff
     };
-    [tau_descr, tau_lap, op_tau(dcomm, false), op_tau(orient, true)]
+    [
+        tau_descr,
+        tau_lap,
+        op_tau(dcomm, false),
+        op_tau(orient, true),
+    ]
 }

@@ -83,11 +83,14 @@ pub enum P2pRule {
 /// Exact nearest neighbours: for each row of `query` (`n_q × d`), the index of the nearest row
 /// of `data` (`n_d × d`) in Euclidean distance (ties: smallest index).
 ///
-/// Blocked brute force: `‖x‖² − 2 qᵀx` from one GEMM per block of 256 queries (the data norms
-/// once), rayon-parallel over blocks, so O(n_q n_d d) flops at GEMM speed and O(256 n_d) extra
-/// memory per thread. In the 20–100 dimensions of spectral embeddings this beats k-d trees
-/// (which degrade to near brute force there) while being exact up to the rounding of the
-/// expansion (relative ~1e-15 of the squared norms). Deterministic.
+/// Blocked brute force in two passes per block of 256 queries: a single-precision GEMM screens
+/// the scores `‖x‖² − 2 qᵀx` (at twice the double-precision GEMM rate), every data row whose
+/// score is within a rigorous rounding bound of the best one is re-scored exactly in double
+/// precision (`Σ_c (q_c − x_c)²`, the same sum as a naive brute force), and the best of those
+/// wins. So the result equals the double-precision brute force, at GEMM speed: O(n_q n_d d)
+/// flops, O(256 n_d) extra memory per block, rayon-parallel over blocks, deterministic.
+/// In the 20–100 dimensions of spectral embeddings this beats k-d trees, which degrade to
+/// near brute force there.
 ///
 /// # Errors
 /// [`FmapError::InvalidArgument`] for different dimensions or empty `data`.
@@ -109,6 +112,12 @@ pub fn nearest_neighbors(query: MatRef<'_, f64>, data: MatRef<'_, f64>) -> Resul
     let norms: Vec<f64> = (0..nd)
         .map(|j| (0..d).map(|c| data[(j, c)] * data[(j, c)]).sum())
         .collect();
+    let norms32: Vec<f32> = norms.iter().map(|&v| v as f32).collect();
+    let max_norm = norms.iter().fold(0.0f64, |m, &v| m.max(v)).sqrt();
+    let data32 = Mat::<f32>::from_fn(nd, d, |i, j| data[(i, j)] as f32);
+    // data rows as contiguous columns for the exact re-scoring
+    let data_t = data.transpose().to_owned();
+    let u = f32::EPSILON as f64 * 0.5;
     const BLOCK: usize = 256;
     let nq = query.nrows();
     let n_blocks = nq.div_ceil(BLOCK);
@@ -117,26 +126,51 @@ pub fn nearest_neighbors(query: MatRef<'_, f64>, data: MatRef<'_, f64>) -> Resul
         .map(|b| {
             let start = b * BLOCK;
             let len = BLOCK.min(nq - start);
-            let qb = query.subrows(start, len);
+            let qb = Mat::<f32>::from_fn(len, d, |i, j| query[(start + i, j)] as f32);
             // g[j, r] = <data_j, query_r>: each query's scores are one contiguous column
-            let mut g = Mat::<f64>::zeros(nd, len);
+            let mut g = Mat::<f32>::zeros(nd, len);
             matmul(
                 g.as_mut(),
                 Accum::Replace,
-                data,
-                qb.transpose(),
-                1.0,
+                data32.as_ref(),
+                qb.as_ref().transpose(),
+                1.0f32,
                 Par::Seq,
             );
+            let mut cand: Vec<usize> = Vec::new();
             (0..len)
                 .map(|r| {
                     let col = g.col(r);
-                    let mut best = 0usize;
-                    let mut best_v = f64::INFINITY;
+                    let qrow = query.row(start + r);
+                    let qn: f64 = (0..d).map(|c| qrow[c] * qrow[c]).sum::<f64>().sqrt();
+                    let mut best_v = f32::INFINITY;
                     for j in 0..nd {
-                        let v = norms[j] - 2.0 * col[j];
+                        let v = norms32[j] - 2.0 * col[j];
                         if v < best_v {
                             best_v = v;
+                        }
+                    }
+                    // rigorous bound on |f32 score − exact score| (casts, dot product, norms)
+                    let e =
+                        4.0 * (d as f64 + 4.0) * u * (2.0 * qn * max_norm + max_norm * max_norm);
+                    let thr = best_v as f64 + 2.0 * e;
+                    cand.clear();
+                    for j in 0..nd {
+                        if ((norms32[j] - 2.0 * col[j]) as f64) <= thr {
+                            cand.push(j);
+                        }
+                    }
+                    let mut best = cand[0];
+                    let mut best_d = f64::INFINITY;
+                    for &j in &cand {
+                        let x = data_t.col(j);
+                        let mut s = 0.0;
+                        for c in 0..d {
+                            let t = qrow[c] - x[c];
+                            s += t * t;
+                        }
+                        if s < best_d {
+                            best_d = s;
                             best = j;
                         }
                     }
@@ -219,7 +253,12 @@ pub fn fmap_from_point_map(
         )));
     }
     let weighted = mass_weighted(src, k_src);
-    Ok(fmap_from_point_map_weighted(map, weighted.as_ref(), tgt, k_tgt))
+    Ok(fmap_from_point_map_weighted(
+        map,
+        weighted.as_ref(),
+        tgt,
+        k_tgt,
+    ))
 }
 
 /// `M Φ[:, :k]` (n × k).

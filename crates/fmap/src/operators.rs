@@ -20,16 +20,22 @@ pub fn multiplication_operators(basis: &Basis, k: usize, descr: MatRef<'_, f64>)
         }
     }
     let phit = phi.transpose().to_owned();
-    chunked(descr.ncols(), k, n, |q, yt| {
-        for i in 0..n {
-            let f = descr[(i, q)];
-            let src = phit.col(i);
-            let mut dst = yt.col_mut(i);
-            for c in 0..k {
-                dst[c] = f * src[c];
+    chunked(
+        descr.ncols(),
+        k,
+        n,
+        |q, yt| {
+            for i in 0..n {
+                let f = descr[(i, q)];
+                let src = phit.col(i);
+                let mut dst = yt.col_mut(i);
+                for c in 0..k {
+                    dst[c] = f * src[c];
+                }
             }
-        }
-    }, wt.as_ref())
+        },
+        wt.as_ref(),
+    )
 }
 
 /// Orientation operators `Φ[:, :k]ᵀ W(f_q) Φ[:, :k]` (k × k) of the columns of `descr` on
@@ -84,28 +90,42 @@ pub fn orientation_operators(
         .collect();
     let sign = if reversing { -1.0 } else { 1.0 };
     let phit: Mat<f64> = phi.transpose().to_owned();
-    chunked(descr.ncols(), k, n, |q, yt| {
-        yt.fill(0.0);
-        for fg in &faces {
-            let [a, b, c] = fg.v;
-            let (fa, fb, fc) = (descr[(a, q)], descr[(b, q)], descr[(c, q)]);
-            let grad = add(scale(fg.g2, fb - fa), scale(fg.g3, fc - fa));
-            let rot = cross(fg.nrm, grad);
-            let [jc1, jc2, jc3] = fg.jc;
-            let sij = [dot(jc2, rot) / 3.0, dot(jc3, rot) / 3.0, dot(jc1, rot) / 3.0];
-            let sji = [dot(jc1, rot) / 3.0, dot(jc2, rot) / 3.0, dot(jc3, rot) / 3.0];
-            let pairs = [(a, b), (b, c), (c, a)];
-            for (e, &(i, j)) in pairs.iter().enumerate() {
-                // W[i, j] += sij, W[j, i] += sji, W[i, i] -= sij, W[j, j] -= sji
-                let (s1, s2) = (sij[e] * sign, sji[e] * sign);
-                for col in 0..k {
-                    let (pi, pj) = (phit[(col, i)], phit[(col, j)]);
-                    yt[(col, i)] += s1 * (pj - pi);
-                    yt[(col, j)] += s2 * (pi - pj);
+    chunked(
+        descr.ncols(),
+        k,
+        n,
+        |q, yt| {
+            yt.fill(0.0);
+            for fg in &faces {
+                let [a, b, c] = fg.v;
+                let (fa, fb, fc) = (descr[(a, q)], descr[(b, q)], descr[(c, q)]);
+                let grad = add(scale(fg.g2, fb - fa), scale(fg.g3, fc - fa));
+                let rot = cross(fg.nrm, grad);
+                let [jc1, jc2, jc3] = fg.jc;
+                let sij = [
+                    dot(jc2, rot) / 3.0,
+                    dot(jc3, rot) / 3.0,
+                    dot(jc1, rot) / 3.0,
+                ];
+                let sji = [
+                    dot(jc1, rot) / 3.0,
+                    dot(jc2, rot) / 3.0,
+                    dot(jc3, rot) / 3.0,
+                ];
+                let pairs = [(a, b), (b, c), (c, a)];
+                for (e, &(i, j)) in pairs.iter().enumerate() {
+                    // W[i, j] += sij, W[j, i] += sji, W[i, i] -= sij, W[j, j] -= sji
+                    let (s1, s2) = (sij[e] * sign, sji[e] * sign);
+                    for col in 0..k {
+                        let (pi, pj) = (phit[(col, i)], phit[(col, j)]);
+                        yt[(col, i)] += s1 * (pj - pi);
+                        yt[(col, j)] += s2 * (pi - pj);
+                    }
                 }
             }
-        }
-    }, phit.as_ref())
+        },
+        phit.as_ref(),
+    )
 }
 
 /// Computes `left · Y_q` (k × k) for q in 0..count, where `fill(q, Yᵀ)` writes the transpose

@@ -11,7 +11,7 @@ use spectral::{Basis, EigOptions, WksOptions};
 use crate::energy::{FmapOptions, FmapProblem, ShapeData, SolveStats};
 use crate::error::{FmapError, Result};
 use crate::map::{FunctionalMap, P2pRule, point_map};
-use crate::refine::{IcpOptions, ZoomOutOptions, icp, zoomout};
+use crate::refine::{CpdOptions, IcpOptions, ZoomOutOptions, cpd, icp, zoomout};
 
 /// A shape prepared for matching: its unit-area copy, eigenbasis and descriptors.
 #[derive(Clone, Debug)]
@@ -91,9 +91,15 @@ impl Method {
 
     /// Parses [`Method::name`].
     pub fn from_name(s: &str) -> Option<Method> {
-        [Method::Fm, Method::FmIcp, Method::Idpc, Method::Cpd, Method::ZoomOut]
-            .into_iter()
-            .find(|m| m.name() == s)
+        [
+            Method::Fm,
+            Method::FmIcp,
+            Method::Idpc,
+            Method::Cpd,
+            Method::ZoomOut,
+        ]
+        .into_iter()
+        .find(|m| m.name() == s)
     }
 }
 
@@ -121,6 +127,8 @@ pub struct PipelineOptions {
     pub icp: IcpOptions,
     /// ZoomOut options (default to 100 in steps of 5).
     pub zoomout: ZoomOutOptions,
+    /// CPD options ([`CpdOptions::default`]).
+    pub cpd: CpdOptions,
 }
 
 impl Default for PipelineOptions {
@@ -140,6 +148,7 @@ impl Default for PipelineOptions {
             rule: P2pRule::PyFm,
             icp: IcpOptions::default(),
             zoomout: ZoomOutOptions::default(),
+            cpd: CpdOptions::default(),
         }
     }
 }
@@ -201,8 +210,16 @@ pub fn solve_fmap(
     k: usize,
     opts: &FmapOptions,
 ) -> Result<(FunctionalMap, SolveStats)> {
+    let t0 = Instant::now();
     let problem = FmapProblem::new(&tgt.data(), &src.data(), k, k, opts)?;
+    let t1 = t0.elapsed().as_secs_f64();
     let (x, stats) = problem.solve()?;
+    if std::env::var("FMAP_PROF").is_ok() {
+        eprintln!(
+            "assemble {t1:.3} solve {:.3}",
+            t0.elapsed().as_secs_f64() - t1
+        );
+    }
     Ok((FunctionalMap::from_pull_back(x.as_ref()), stats))
 }
 
@@ -248,7 +265,9 @@ pub fn match_prepared(
             r
         }
         Method::Cpd => {
-            return Err(FmapError::InvalidArgument("CPD not available yet".into()));
+            let r = cpd(&fm, &src.basis, &tgt.basis, opts.rule, &opts.cpd)?;
+            tm.refine = t.elapsed().as_secs_f64();
+            r
         }
     };
     Ok((fm, map, tm, stats))

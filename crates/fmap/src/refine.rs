@@ -1,6 +1,7 @@
 //! Refinements of a functional map / point map: ICP (Ovsjanikov et al. 2012) and ZoomOut
 //! (Melzi et al. 2019), both as pyFM implements them.
 
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use spectral::Basis;
 
@@ -93,7 +94,9 @@ pub fn zoomout(
     opts: &ZoomOutOptions,
 ) -> Result<(FunctionalMap, Vec<u32>)> {
     if opts.step == 0 {
-        return Err(FmapError::InvalidArgument("zoomout: step must be ≥ 1".into()));
+        return Err(FmapError::InvalidArgument(
+            "zoomout: step must be ≥ 1".into(),
+        ));
     }
     let (mut ks, mut kt) = (fm.k_source(), fm.k_target());
     let grow = opts.k_final.saturating_sub(ks.max(kt)) / opts.step;
@@ -111,13 +114,224 @@ pub fn zoomout(
         let map = point_map(&cur, src, tgt, opts.rule)?;
         ks += opts.step;
         kt += opts.step;
-        cur = fmap_from_point_map_weighted(
-            &map,
-            weighted_full.as_ref().subcols(0, ks),
-            tgt,
-            kt,
-        );
+        cur = fmap_from_point_map_weighted(&map, weighted_full.as_ref().subcols(0, ks), tgt, kt);
     }
     let map = point_map(&cur, src, tgt, opts.rule)?;
     Ok((cur, map))
+}
+
+/// Options of the coherent point drift refinement ([`cpd`]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CpdOptions {
+    /// EM iterations (default 15).
+    pub iterations: usize,
+    /// Outlier weight w of the uniform component (default 0.1).
+    pub outlier_weight: f64,
+    /// Posterior entries below this fraction of a target point's largest one are dropped
+    /// (default 1e-6): the posterior is kept sparse, computed in blocks.
+    pub truncation: f64,
+    /// Stop when σ² changes by less than this relative amount (default 1e-4).
+    pub tol: f64,
+}
+
+impl Default for CpdOptions {
+    fn default() -> Self {
+        CpdOptions {
+            iterations: 15,
+            outlier_weight: 0.1,
+            truncation: 1e-6,
+            tol: 1e-4,
+        }
+    }
+}
+
+/// Coherent point drift in the spectral embedding (Rodolà et al. 2015, "Point-wise map
+/// recovery and refinement from functional correspondence"), in the embedding of `rule`:
+///
+/// * [`P2pRule::PyFm`] (default): the source points `φ_src(i)` (rows of `Φ_src[:, :k_s]`) are a
+///   Gaussian mixture whose centroids are the transported target points `cᵀ φ_tgt(j)`;
+/// * [`P2pRule::Transport`]: the target points `φ_tgt(j)` are the mixture, with the
+///   transported source points `c φ_src(i)` as centroids.
+///
+/// Each mixture has an isotropic variance σ² and a uniform outlier component of weight `w`.
+/// EM alternates the posteriors (blocked over data points, one GEMM per block, truncated to a
+/// sparse set: no dense n × m matrix is stored) and the rigid M-step: the orthogonal map
+/// `T = U Vᵀ` of the SVD of `Σ P_dc x_d b_cᵀ` (Procrustes; an unconstrained affine step was
+/// measured to collapse the centroids), then σ² (EM-annealed, starting at the mean squared nearest-centroid
+/// distance). The point map is the nearest neighbour under `rule` of the refined map
+/// (= the largest posterior of each source point for `PyFm`; for `Transport`, the target point
+/// of largest posterior of each source centroid). Cost per iteration
+/// O(n_src n_tgt k + nnz k + k³).
+///
+/// # Errors
+/// [`FmapError::InvalidArgument`] for an `fm` larger than the bases or bad options;
+/// [`FmapError::LinearAlgebra`] when the M-step system cannot be factored.
+pub fn cpd(
+    fm: &FunctionalMap,
+    src: &Basis,
+    tgt: &Basis,
+    rule: P2pRule,
+    opts: &CpdOptions,
+) -> Result<(FunctionalMap, Vec<u32>)> {
+    if !(opts.outlier_weight >= 0.0 && opts.outlier_weight < 1.0) {
+        return Err(FmapError::InvalidArgument(format!(
+            "cpd: outlier weight must be in [0, 1), got {}",
+            opts.outlier_weight
+        )));
+    }
+    let (ks, kt) = (fm.k_source(), fm.k_target());
+    if ks > src.k() || kt > tgt.k() {
+        return Err(FmapError::InvalidArgument(
+            "cpd: map larger than the bases".into(),
+        ));
+    }
+    let phi_s = src.vectors.as_ref().subcols(0, ks);
+    let phi_t = tgt.vectors.as_ref().subcols(0, kt);
+    match rule {
+        P2pRule::PyFm => {
+            // data = source points, centroids = cᵀ φ_t(j): T = cᵀ (k_s × k_t)
+            let (t, _) = cpd_core(phi_s, phi_t, fm.c.transpose().to_owned(), opts)?;
+            let out = FunctionalMap::from_pull_back(t.as_ref());
+            let map = point_map(&out, src, tgt, rule)?;
+            Ok((out, map))
+        }
+        P2pRule::Transport => {
+            let (t, best) = cpd_core(phi_t, phi_s, fm.c.clone(), opts)?;
+            let out = FunctionalMap::new(t);
+            let x = crate::map::mat_mul(phi_s, out.c.as_ref().transpose());
+            let nn = crate::map::nearest_neighbors(x.as_ref(), phi_t)?;
+            let map = best
+                .iter()
+                .zip(nn)
+                .map(|(b, n)| if b.1 == u32::MAX { n } else { b.1 })
+                .collect();
+            Ok((out, map))
+        }
+    }
+}
+
+/// EM of [`cpd`]: data points `data` (n_d × k_d), centroids `base · tᵀ` (n_c × k_d) with
+/// `t` k_d × k_c. Returns the refined `t` and, per centroid, (largest posterior, data point).
+fn cpd_core(
+    data: faer::MatRef<'_, f64>,
+    base: faer::MatRef<'_, f64>,
+    mut t: faer::Mat<f64>,
+    opts: &CpdOptions,
+) -> Result<(faer::Mat<f64>, Vec<(f64, u32)>)> {
+    use faer::Mat;
+    let (nd, kd) = (data.nrows(), data.ncols());
+    let nc = base.nrows();
+    let d_norm: Vec<f64> = (0..nd)
+        .map(|j| (0..kd).map(|a| data[(j, a)].powi(2)).sum())
+        .collect();
+    let mut x = crate::map::mat_mul(base, t.as_ref().transpose()); // nc × kd centroids
+    let nn0 = crate::map::nearest_neighbors(data, x.as_ref())?;
+    let mut sigma2 = (0..nd)
+        .map(|j| {
+            let i = nn0[j] as usize;
+            (0..kd)
+                .map(|a| (x[(i, a)] - data[(j, a)]).powi(2))
+                .sum::<f64>()
+        })
+        .sum::<f64>()
+        / (nd as f64 * kd as f64);
+    sigma2 = sigma2.max(f64::MIN_POSITIVE);
+    let w = opts.outlier_weight;
+    let mut best: Vec<(f64, u32)> = vec![(0.0, u32::MAX); nc];
+    for _ in 0..opts.iterations.max(1) {
+        let log_c = if w > 0.0 {
+            0.5 * kd as f64 * (2.0 * std::f64::consts::PI * sigma2).ln()
+                + (w / (1.0 - w)).ln()
+                + (nc as f64 / nd as f64).ln()
+        } else {
+            f64::NEG_INFINITY
+        };
+        let x_norm: Vec<f64> = (0..nc)
+            .map(|i| (0..kd).map(|a| x[(i, a)].powi(2)).sum())
+            .collect();
+        let cut = opts.truncation.max(f64::MIN_POSITIVE).ln();
+        const BLOCK: usize = 256;
+        let blocks: Vec<Vec<(u32, u32, f64)>> = (0..nd.div_ceil(BLOCK))
+            .into_par_iter()
+            .map(|b| {
+                let start = b * BLOCK;
+                let len = BLOCK.min(nd - start);
+                let mut g = Mat::<f64>::zeros(nc, len);
+                faer::linalg::matmul::matmul(
+                    g.as_mut(),
+                    faer::Accum::Replace,
+                    x.as_ref(),
+                    data.subrows(start, len).transpose(),
+                    1.0,
+                    faer::Par::Seq,
+                );
+                let mut out = Vec::new();
+                let mut kept = Vec::new();
+                for r in 0..len {
+                    let j = start + r;
+                    let col = g.col(r);
+                    let mut dmin = f64::INFINITY;
+                    for i in 0..nc {
+                        dmin = dmin.min(x_norm[i] - 2.0 * col[i]);
+                    }
+                    // logit_i − max = −(d_i − d_min)/(2σ²) ≥ cut
+                    let lim = dmin - 2.0 * sigma2 * cut;
+                    let mx = -(dmin + d_norm[j]).max(0.0) / (2.0 * sigma2);
+                    let mut den = (log_c - mx).exp();
+                    kept.clear();
+                    for i in 0..nc {
+                        let v = x_norm[i] - 2.0 * col[i];
+                        if v <= lim {
+                            let e = (-(v - dmin) / (2.0 * sigma2)).exp();
+                            den += e;
+                            kept.push((i, e));
+                        }
+                    }
+                    for &(i, e) in &kept {
+                        out.push((j as u32, i as u32, e / den));
+                    }
+                }
+                out
+            })
+            .collect();
+        // M-step accumulators: z_i = Σ_j P_ij x_j (data), m_i = Σ_j P_ij
+        let mut z = Mat::<f64>::zeros(nc, kd);
+        let mut m = vec![0.0; nc];
+        best.iter_mut().for_each(|b| *b = (0.0, u32::MAX));
+        for &(j, i, p) in blocks.iter().flatten() {
+            let (i, j) = (i as usize, j as usize);
+            m[i] += p;
+            for a in 0..kd {
+                z[(i, a)] += p * data[(j, a)];
+            }
+            if p > best[i].0 {
+                best[i] = (p, j as u32);
+            }
+        }
+        let np: f64 = m.iter().sum();
+        if np <= 0.0 {
+            break;
+        }
+        // rigid (orthogonal) M-step: t = argmin Σ P_dc ‖x_d − t b_c‖² over orthogonal t
+        // = U Vᵀ of Zᵀ B (Procrustes), as for near-isometric shapes the map is orthogonal
+        let rhs = crate::map::mat_mul(z.as_ref().transpose(), base);
+        t = nearest_orthogonal(rhs.as_ref())?;
+        x = crate::map::mat_mul(base, t.as_ref().transpose());
+        let mut acc = 0.0;
+        for &(j, i, p) in blocks.iter().flatten() {
+            let (i, j) = (i as usize, j as usize);
+            let mut s = 0.0;
+            for a in 0..kd {
+                s += (data[(j, a)] - x[(i, a)]).powi(2);
+            }
+            acc += p * s;
+        }
+        let new_sigma2 = (acc / (np * kd as f64)).max(1e-12 * sigma2);
+        let change = (new_sigma2 - sigma2).abs() / sigma2;
+        sigma2 = new_sigma2;
+        if change < opts.tol {
+            break;
+        }
+    }
+    Ok((t, best))
 }

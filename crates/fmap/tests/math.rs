@@ -1,0 +1,239 @@
+//! Mathematical properties of the functional-map energy, solver, conversions and refinements.
+
+mod common;
+
+use common::{Lcg, blob, permuted_copy};
+use faer::Mat;
+use fmap::{
+    FmapOptions, FmapProblem, FunctionalMap, IcpOptions, Method, P2pRule, PipelineOptions,
+    PreparedShape, ShapeData, ZoomOutOptions, fmap_from_point_map, icp, match_shapes,
+    nearest_neighbors, point_map, solve_fmap, zoomout,
+};
+
+fn small_opts() -> PipelineOptions {
+    PipelineOptions {
+        n_eigen: 40,
+        k: 20,
+        k_zoomout_start: 10,
+        zoomout: ZoomOutOptions {
+            k_final: 30,
+            step: 5,
+            ..Default::default()
+        },
+        ..Default::default()
+    }
+}
+
+fn prepared_pair() -> (PreparedShape, PreparedShape, Vec<u32>) {
+    let m = blob(3);
+    let (copy, perm) = permuted_copy(&m, 7);
+    let opts = small_opts();
+    let (a, _, _) = PreparedShape::new(&m, &opts).unwrap();
+    let (b, _, _) = PreparedShape::new(&copy, &opts).unwrap();
+    (a, b, perm)
+}
+
+#[test]
+fn fm_on_isometric_copy_is_signed_identity_and_recovers_permutation() {
+    let (a, b, perm) = prepared_pair();
+    // distinct eigenvalues (the test relies on it)
+    for w in a.basis.eigenvalues[..21].windows(2) {
+        assert!(w[1] - w[0] > 1e-3 * w[1], "{w:?}");
+    }
+    for opts in [
+        PipelineOptions::default().fm_full,
+        PipelineOptions::default().fm_plain,
+    ] {
+        let (fm, stats) = solve_fmap(&a, &b, 20, &opts).unwrap();
+        assert!(stats.relative_residual < 1e-9);
+        for i in 0..20 {
+            for j in 0..20 {
+                let v = fm.c[(i, j)];
+                if i == j {
+                    assert!((v.abs() - 1.0).abs() < 1e-6, "C[{i},{i}] = {v}");
+                } else {
+                    assert!(v.abs() < 1e-6, "C[{i},{j}] = {v}");
+                }
+            }
+        }
+        let map = point_map(&fm, &a.basis, &b.basis, P2pRule::PyFm).unwrap();
+        assert_eq!(map, perm);
+        let map2 = point_map(&fm, &a.basis, &b.basis, P2pRule::Transport).unwrap();
+        assert_eq!(map2, perm);
+    }
+}
+
+#[test]
+fn zoomout_and_icp_keep_the_exact_permutation() {
+    let (a, b, perm) = prepared_pair();
+    let fm = fmap_from_point_map(&perm, &a.basis, &b.basis, 10, 10).unwrap();
+    let (z, zmap) = zoomout(&fm, &a.basis, &b.basis, &small_opts().zoomout).unwrap();
+    assert_eq!(z.k_source(), 30);
+    assert_eq!(zmap, perm);
+    let (_, imap) = icp(&fm, &a.basis, &b.basis, &IcpOptions::default()).unwrap();
+    assert_eq!(imap, perm);
+}
+
+#[test]
+fn zoomout_from_a_perturbed_map_recovers_the_permutation() {
+    let (a, b, perm) = prepared_pair();
+    // the true 10×10 map, rotated a little in the (1,2) and (3,4) planes
+    let mut fm = fmap_from_point_map(&perm, &a.basis, &b.basis, 10, 10).unwrap();
+    let (c, s) = (0.3f64.cos(), 0.3f64.sin());
+    let mut r = Mat::<f64>::identity(10, 10);
+    for p in [1, 3, 5, 7] {
+        r[(p, p)] = c;
+        r[(p + 1, p + 1)] = c;
+        r[(p, p + 1)] = -s;
+        r[(p + 1, p)] = s;
+    }
+    fm.c = &fm.c * &r;
+    let before = point_map(&fm, &a.basis, &b.basis, P2pRule::PyFm).unwrap();
+    let wrong = before.iter().zip(&perm).filter(|(a, b)| a != b).count();
+    assert!(
+        wrong > 20,
+        "the perturbation must break the initial map ({wrong} wrong)"
+    );
+    let (_, zmap) = zoomout(&fm, &a.basis, &b.basis, &small_opts().zoomout).unwrap();
+    let wrong = zmap.iter().zip(&perm).filter(|(a, b)| a != b).count();
+    assert_eq!(wrong, 0);
+}
+
+fn problem(k_from: usize, k_to: usize) -> (FmapProblem, PreparedShape, PreparedShape) {
+    let m = blob(2);
+    let m2 = m.map_positions(|p| [p[0] * 1.1, p[1], p[2] * 0.9]).unwrap();
+    let opts = PipelineOptions {
+        n_eigen: 30,
+        ..Default::default()
+    };
+    let (a, _, _) = PreparedShape::new(&m, &opts).unwrap();
+    let (b, _, _) = PreparedShape::new(&m2, &opts).unwrap();
+    let da = ShapeData {
+        basis: &a.basis,
+        mesh: &a.mesh,
+        descriptors: a.descriptors.as_ref(),
+    };
+    let db = ShapeData {
+        basis: &b.basis,
+        mesh: &b.mesh,
+        descriptors: b.descriptors.as_ref(),
+    };
+    let p = FmapProblem::new(&da, &db, k_from, k_to, &FmapOptions::default()).unwrap();
+    (p, a, b)
+}
+
+#[test]
+fn energy_gradient_matches_finite_differences() {
+    let (p, _, _) = problem(12, 9);
+    let mut rng = Lcg(3);
+    let x = Mat::<f64>::from_fn(9, 12, |_, _| rng.next() - 0.5);
+    let g = p.gradient(x.as_ref());
+    let h = 1e-4;
+    let mut worst = 0.0f64;
+    let gmax = (0..12)
+        .flat_map(|j| (0..9).map(move |i| (i, j)))
+        .fold(0.0f64, |m, (i, j)| m.max(g[(i, j)].abs()));
+    for j in 0..12 {
+        for i in 0..9 {
+            let mut xp = x.clone();
+            xp[(i, j)] += h;
+            let mut xm = x.clone();
+            xm[(i, j)] -= h;
+            let fd = (p.energy(xp.as_ref()) - p.energy(xm.as_ref())) / (2.0 * h);
+            worst = worst.max((fd - g[(i, j)]).abs());
+        }
+    }
+    // the energy is quadratic: central differences are exact up to rounding
+    assert!(worst < 1e-7 * gmax.max(1.0), "worst {worst}, |g| {gmax}");
+}
+
+#[test]
+fn solution_satisfies_the_normal_equations() {
+    let (p, _, _) = problem(15, 15);
+    let (x, stats) = p.solve().unwrap();
+    let g = p.gradient(x.as_ref());
+    let g0 = p.gradient(Mat::<f64>::zeros(15, 15).as_ref());
+    let norm = |m: &Mat<f64>, c0: usize| {
+        (c0..m.ncols())
+            .flat_map(|j| (0..m.nrows()).map(move |i| (i, j)))
+            .map(|(i, j)| m[(i, j)].powi(2))
+            .sum::<f64>()
+            .sqrt()
+    };
+    assert!(
+        norm(&g, 1) < 1e-9 * norm(&g0, 1),
+        "{} vs {}",
+        norm(&g, 1),
+        norm(&g0, 1)
+    );
+    // the fixed first column is ±e0
+    assert!((x[(0, 0)].abs() - 1.0).abs() < 1e-12);
+    assert!((1..15).all(|i| x[(i, 0)] == 0.0));
+    // and it is a minimum: any perturbation of the free columns increases the energy
+    let mut rng = Lcg(11);
+    for _ in 0..5 {
+        let mut y = x.clone();
+        for j in 1..15 {
+            for i in 0..15 {
+                y[(i, j)] += 1e-3 * (rng.next() - 0.5);
+            }
+        }
+        assert!(p.energy(y.as_ref()) > stats.energy);
+    }
+}
+
+#[test]
+fn nearest_neighbors_equal_brute_force() {
+    let mut rng = Lcg(5);
+    for d in [3usize, 30, 100] {
+        let data = Mat::<f64>::from_fn(700, d, |_, _| rng.next());
+        let query = Mat::<f64>::from_fn(530, d, |_, _| rng.next());
+        let nn = nearest_neighbors(query.as_ref(), data.as_ref()).unwrap();
+        for i in 0..530 {
+            let mut best = (f64::INFINITY, 0usize);
+            for j in 0..700 {
+                let s: f64 = (0..d).map(|c| (query[(i, c)] - data[(j, c)]).powi(2)).sum();
+                if s < best.0 {
+                    best = (s, j);
+                }
+            }
+            assert_eq!(nn[i] as usize, best.1, "d = {d}, query {i}");
+        }
+    }
+    // exact duplicates: ties go to the smallest index
+    let data = Mat::<f64>::from_fn(10, 4, |i, c| ((i % 5) * 10 + c) as f64);
+    let nn = nearest_neighbors(data.as_ref(), data.as_ref()).unwrap();
+    assert_eq!(nn, vec![0, 1, 2, 3, 4, 0, 1, 2, 3, 4]);
+}
+
+#[test]
+fn fmap_of_a_point_map_transfers_functions_like_the_map() {
+    let (a, b, perm) = prepared_pair();
+    // pushing target eigenfunctions through the pull-back equals composing with the map
+    let fm = fmap_from_point_map(&perm, &a.basis, &b.basis, 15, 15).unwrap();
+    let pb = fm.pull_back();
+    // exact isometric copy: the pull-back is orthogonal (signed identity)
+    let prod = &pb * pb.transpose();
+    for i in 0..15 {
+        for j in 0..15 {
+            let e = if i == j { 1.0 } else { 0.0 };
+            assert!((prod[(i, j)] - e).abs() < 1e-8);
+        }
+    }
+    let back = FunctionalMap::from_pull_back(pb.as_ref());
+    assert_eq!(back.c, fm.c);
+}
+
+#[test]
+fn pipeline_is_deterministic() {
+    let m = blob(3);
+    let (copy, _) = permuted_copy(&m, 9);
+    let copy = copy.map_positions(|p| [p[0] * 1.05, p[1], p[2]]).unwrap();
+    let opts = small_opts();
+    for method in [Method::Idpc, Method::ZoomOut, Method::FmIcp] {
+        let r1 = match_shapes(&m, &copy, method, &opts).unwrap();
+        let r2 = match_shapes(&m, &copy, method, &opts).unwrap();
+        assert_eq!(r1.map, r2.map);
+        assert_eq!(r1.fmap.c, r2.fmap.c);
+    }
+}
