@@ -8,8 +8,10 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 mod eigs;
+mod eval_cmd;
 mod geodesics_cmd;
 mod info;
+mod match_cmd;
 
 /// Dense correspondence between deformable 3-D shapes (spatial maps, functional maps).
 #[derive(Parser)]
@@ -39,6 +41,16 @@ enum Command {
         after_help = "Examples:\n  spatialmaps geodesics shape.off --source 0 --out d.txt\n  spatialmaps geodesics shape.off --source 0 --source 17 --radius 5.0 --out near.txt"
     )]
     Geodesics(geodesics_cmd::Args),
+    /// Match two meshes: a correspondence from every source vertex to the target.
+    #[command(
+        after_help = "Examples:\n  spatialmaps match cat0.off cat2.off --out out/\n  spatialmaps match scan1.ply scan2.ply --method fm-icp --on-bad-mesh repair --export --out out/"
+    )]
+    Match(match_cmd::Args),
+    /// Score a map against ground truth: normalized geodesic errors, curves, coverage.
+    #[command(
+        after_help = "Examples:\n  spatialmaps eval cat0.off cat2.off --map out/map.txt --gt-vts cat0.vts cat2.vts --sym cat2.sym.vts --json e.json --svg e.svg\n  spatialmaps eval a.off b.off --map theirs.txt --map-one-based --gt-identity --json -"
+    )]
+    Eval(eval_cmd::Args),
 }
 
 /// faer parallelism for a thread count (1 = sequential).
@@ -82,6 +94,8 @@ fn main() -> ExitCode {
         Command::Info(a) => info::run(a, cli.quiet),
         Command::Eigs(a) => eigs::run(a, cli.quiet),
         Command::Geodesics(a) => geodesics_cmd::run(a, cli.quiet),
+        Command::Eval(a) => eval_cmd::run(a, cli.quiet),
+        Command::Match(a) => match_cmd::run(a, cli.quiet),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,0 +1,343 @@
+//! `spatialmaps match SRC TGT --out DIR [--method …]`: validate, match, write the map.
+
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+use meshio::{MeshReport, RepairOptions, TriMesh};
+
+/// The matching methods of the command line.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum MethodArg {
+    /// Functional map (descriptors + Laplacian commutativity), nearest-neighbour point map.
+    Fm,
+    /// FM refined by ICP.
+    FmIcp,
+    /// Descriptor commutativity (Nogneng & Ovsjanikov 2017) with orientation preservation.
+    Idpc,
+    /// Coherent point drift refinement.
+    Cpd,
+    /// ZoomOut (Melzi et al. 2019).
+    Zoomout,
+}
+
+impl MethodArg {
+    fn fmap(self) -> fmap::Method {
+        match self {
+            MethodArg::Fm => fmap::Method::Fm,
+            MethodArg::FmIcp => fmap::Method::FmIcp,
+            MethodArg::Idpc => fmap::Method::Idpc,
+            MethodArg::Cpd => fmap::Method::Cpd,
+            MethodArg::Zoomout => fmap::Method::ZoomOut,
+        }
+    }
+}
+
+/// What to do with a mesh that has problems the pipeline cannot take (degenerate or duplicate
+/// faces, unreferenced vertices).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum OnBadMesh {
+    /// Stop with a message naming the problems (default).
+    Refuse,
+    /// Remove them (results still refer to the input's vertex ids).
+    Repair,
+}
+
+/// Arguments of `match`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Source mesh (each of its vertices gets a point on the target).
+    src: PathBuf,
+    /// Target mesh.
+    tgt: PathBuf,
+    /// Output folder: map.txt, report.json (and map.bary, PLYs when asked).
+    #[arg(long)]
+    out: PathBuf,
+    /// Matching method.
+    #[arg(long, value_enum, default_value_t = MethodArg::Zoomout)]
+    method: MethodArg,
+    /// Functional-map size for fm / fm-icp / idpc / cpd (default 75).
+    #[arg(long)]
+    k: Option<usize>,
+    /// Refuse or repair meshes with degenerate/duplicate faces or unreferenced vertices.
+    #[arg(long, value_enum, default_value_t = OnBadMesh::Refuse)]
+    on_bad_mesh: OnBadMesh,
+    /// Threads (default 1).
+    #[arg(long, default_value_t = 1)]
+    threads: usize,
+    /// JSON file of pipeline settings: n_eigen, k, k_zoomout_start, zoomout_k_final, zoomout_step.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Also write source.ply and target.ply coloured to show the map (the source by position, the
+    /// target by the source colours pulled through the map).
+    #[arg(long)]
+    export: bool,
+}
+
+/// A validated (possibly repaired) input mesh and the way back to the user's ids.
+struct Input {
+    mesh: TriMesh,
+    /// `vertex_map[new] = original`, identity when nothing was repaired.
+    vertex_map: Vec<u32>,
+    n_original: usize,
+    /// The mesh as read (before any repair).
+    original: TriMesh,
+    report: MeshReport,
+    repaired: bool,
+}
+
+fn load(path: &Path, on_bad: OnBadMesh, quiet: bool) -> Result<Input> {
+    let mesh = meshio::read_mesh(path)?;
+    let report = MeshReport::of(&mesh);
+    let blocking = report.degenerate_faces.count
+        + report.duplicate_faces.count
+        + report.unreferenced_vertices.count;
+    let n_original = mesh.n_vertices();
+    if blocking == 0 {
+        if !quiet && !report.problems().is_empty() {
+            eprintln!(
+                "note: {}: {} (matching anyway)",
+                path.display(),
+                report.problems().join("; ")
+            );
+        }
+        return Ok(Input {
+            vertex_map: (0..n_original as u32).collect(),
+            original: mesh.clone(),
+            mesh,
+            n_original,
+            report,
+            repaired: false,
+        });
+    }
+    match on_bad {
+        OnBadMesh::Refuse => bail!(
+            "{}: {} — rerun with --on-bad-mesh repair to remove them",
+            path.display(),
+            report.problems().join("; ")
+        ),
+        OnBadMesh::Repair => {
+            let rep = meshio::repair(&mesh, &RepairOptions::default())?;
+            if !quiet {
+                eprintln!(
+                    "repaired {}: {} → {} vertices, {} → {} faces",
+                    path.display(),
+                    mesh.n_vertices(),
+                    rep.mesh.n_vertices(),
+                    mesh.n_faces(),
+                    rep.mesh.n_faces()
+                );
+            }
+            Ok(Input {
+                mesh: rep.mesh,
+                vertex_map: rep.vertex_map,
+                original: mesh,
+                n_original,
+                report,
+                repaired: true,
+            })
+        }
+    }
+}
+
+/// A stage spinner on a terminal (nothing otherwise or with --quiet).
+struct Stages {
+    bar: Option<indicatif::ProgressBar>,
+    t0: Instant,
+}
+
+impl Stages {
+    fn new(quiet: bool) -> Stages {
+        let bar = (!quiet && std::io::stderr().is_terminal()).then(|| {
+            let b = indicatif::ProgressBar::new_spinner();
+            b.enable_steady_tick(std::time::Duration::from_millis(120));
+            b
+        });
+        Stages {
+            bar,
+            t0: Instant::now(),
+        }
+    }
+    fn stage(&self, msg: &str) {
+        if let Some(b) = &self.bar {
+            b.set_message(format!("[{:6.1}s] {msg}", self.t0.elapsed().as_secs_f64()));
+        }
+    }
+    fn done(self) {
+        if let Some(b) = self.bar {
+            b.finish_and_clear();
+        }
+    }
+}
+
+fn options(a: &Args) -> Result<fmap::PipelineOptions> {
+    let mut o = fmap::PipelineOptions::default();
+    if let Some(path) = &a.config {
+        let text = std::fs::read_to_string(path).with_context(|| path.display().to_string())?;
+        let v: serde_json::Value =
+            serde_json::from_str(&text).with_context(|| format!("{}: not JSON", path.display()))?;
+        let obj = v
+            .as_object()
+            .with_context(|| format!("{}: expected a JSON object", path.display()))?;
+        for (key, val) in obj {
+            let n = val.as_u64().with_context(|| {
+                format!("{}: `{key}` must be a positive integer", path.display())
+            })? as usize;
+            match key.as_str() {
+                "n_eigen" => o.n_eigen = n,
+                "k" => o.k = n,
+                "k_zoomout_start" => o.k_zoomout_start = n,
+                "zoomout_k_final" => o.zoomout.k_final = n,
+                "zoomout_step" => o.zoomout.step = n,
+                other => bail!("{}: unknown setting `{other}`", path.display()),
+            }
+        }
+    }
+    if let Some(k) = a.k {
+        o.k = k;
+    }
+    let need = o.k.max(o.zoomout.k_final).max(o.k_zoomout_start);
+    if need > o.n_eigen {
+        o.n_eigen = need;
+    }
+    Ok(o)
+}
+
+/// Colour of a point from its position in the unit cube of the bounding box (smooth, distinct
+/// across the shape).
+fn position_colors(mesh: &TriMesh) -> Vec<[u8; 3]> {
+    let b = mesh.bounding_box();
+    mesh.positions()
+        .iter()
+        .map(|p| {
+            [0, 1, 2].map(|k| {
+                let t = (p[k] - b.min[k]) / (b.max[k] - b.min[k]).max(f64::MIN_POSITIVE);
+                (40.0 + 215.0 * t.clamp(0.0, 1.0)).round() as u8
+            })
+        })
+        .collect()
+}
+
+/// Writes the two PLY files of `--export`: each target vertex takes the colour of the source
+/// vertex whose image is nearest to it (so every target vertex is coloured, and colours show
+/// where the map sends each part of the source).
+fn export(dir: &Path, src: &TriMesh, tgt: &TriMesh, map: &[u32]) -> Result<()> {
+    let cs = position_colors(src);
+    let images: Vec<[f64; 3]> = map.iter().map(|&t| tgt.positions()[t as usize]).collect();
+    let tree = kiddo::ImmutableKdTree::<f64, 3>::new_from_slice(&images).context("k-d tree")?;
+    let ct: Vec<[u8; 3]> = tgt
+        .positions()
+        .iter()
+        .map(|p| {
+            let nn = tree
+                .query(p)
+                .nearest_one::<kiddo::SquaredEuclidean<f64>>()
+                .execute();
+            cs[nn.item as usize]
+        })
+        .collect();
+    meshio::write_ply(
+        src,
+        Some(&cs),
+        meshio::PlyEncoding::BinaryLittleEndian,
+        dir.join("source.ply"),
+    )?;
+    meshio::write_ply(
+        tgt,
+        Some(&ct),
+        meshio::PlyEncoding::BinaryLittleEndian,
+        dir.join("target.ply"),
+    )?;
+    Ok(())
+}
+
+/// The map on the user's original ids: every original source vertex gets the (original) target
+/// vertex of the nearest kept source vertex.
+fn to_original_ids(src: &Input, tgt: &Input, map: &[u32]) -> Result<Vec<u32>> {
+    let back = |t: u32| tgt.vertex_map[t as usize];
+    if !src.repaired {
+        return Ok(map.iter().map(|&t| back(t)).collect());
+    }
+    // removed source vertices: nearest kept vertex in space
+    let original = src.original.positions();
+    let kept: Vec<[f64; 3]> = src.mesh.positions().to_vec();
+    let tree = kiddo::ImmutableKdTree::<f64, 3>::new_from_slice(&kept).context("k-d tree")?;
+    let mut inv = vec![None; src.n_original];
+    for (new, &old) in src.vertex_map.iter().enumerate() {
+        inv[old as usize] = Some(new);
+    }
+    Ok((0..src.n_original)
+        .map(|v| {
+            let new = inv[v].unwrap_or_else(|| {
+                tree.query(&original[v])
+                    .nearest_one::<kiddo::SquaredEuclidean<f64>>()
+                    .execute()
+                    .item as usize
+            });
+            back(map[new])
+        })
+        .collect())
+}
+
+/// Runs `match`.
+pub fn run(a: Args, quiet: bool) -> Result<()> {
+    let t_all = Instant::now();
+    std::fs::create_dir_all(&a.out).with_context(|| a.out.display().to_string())?;
+    let src = load(&a.src, a.on_bad_mesh, quiet)?;
+    let tgt = load(&a.tgt, a.on_bad_mesh, quiet)?;
+    let opts = options(&a)?;
+    let stages = Stages::new(quiet);
+    stages.stage("eigenbases and descriptors");
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(a.threads.max(1))
+        .build()?;
+    let res = pool.install(|| fmap::match_shapes(&src.mesh, &tgt.mesh, a.method.fmap(), &opts))?;
+    stages.stage("writing");
+    let map = to_original_ids(&src, &tgt, &res.map)?;
+    meshio::gt::write_vertex_map(a.out.join("map.txt"), &map)?;
+    if a.export {
+        export(&a.out, &src.original, &tgt.original, &map)?;
+    }
+    stages.done();
+    let tm = &res.timings;
+    let report = serde_json::json!({
+        "source": a.src.display().to_string(),
+        "target": a.tgt.display().to_string(),
+        "method": res.method.name(),
+        "map": "map.txt: line i = 0-based target vertex matched to source vertex i (input ids)",
+        "parameters": {
+            "n_eigen": opts.n_eigen,
+            "k": opts.k,
+            "k_zoomout_start": opts.k_zoomout_start,
+            "zoomout_k_final": opts.zoomout.k_final,
+            "zoomout_step": opts.zoomout.step,
+            "threads": a.threads,
+        },
+        "sparse_matches": res.matches.len(),
+        "timings_s": {
+            "eigen": tm.eigen,
+            "descriptors": tm.descriptors,
+            "matching": tm.matching,
+            "fm_solve": tm.fm_solve,
+            "p2p": tm.p2p,
+            "refine": tm.refine,
+            "total_pipeline": tm.total(),
+            "wall": t_all.elapsed().as_secs_f64(),
+        },
+        "source_mesh": {"vertices": src.n_original, "repaired": src.repaired, "problems": src.report.problems()},
+        "target_mesh": {"vertices": tgt.n_original, "repaired": tgt.repaired, "problems": tgt.report.problems()},
+    });
+    crate::write_json(&a.out.join("report.json"), &report)?;
+    if !quiet {
+        eprintln!(
+            "{}: {} → {} in {:.1} s; wrote {}",
+            res.method.name(),
+            a.src.display(),
+            a.tgt.display(),
+            t_all.elapsed().as_secs_f64(),
+            a.out.join("map.txt").display()
+        );
+    }
+    Ok(())
+}
