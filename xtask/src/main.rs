@@ -11,6 +11,7 @@ use clap::{Parser, Subcommand};
 mod bench;
 mod bench_eigs;
 mod methods;
+mod render;
 mod resample;
 
 #[derive(Parser)]
@@ -39,6 +40,8 @@ enum Task {
         #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
         args: Vec<String>,
     },
+    /// Render coloured PLYs (e.g. from `spatialmaps match --export`) side by side into a PNG.
+    Render(render::Args),
     /// Merge the shards of a sharded benchmark run (`DIR/shard-*/pairs.json`).
     Merge {
         /// The benchmark's output folder.
@@ -74,6 +77,7 @@ fn main() -> Result<()> {
         Task::BenchToscaR(a) => bench::run(bench::Bench::ToscaR, a),
         Task::BenchFaustR(a) => bench::run(bench::Bench::FaustR, a),
         Task::BenchEigs { args } => bench_eigs::run(&args),
+        Task::Render(a) => render::run(a),
         Task::Merge { dir } => bench::merge(&dir),
     }
 }

@@ -55,7 +55,8 @@ fn run_one(
 ) -> Result<Run, String> {
     let method = fmap::Method::from_name(name).ok_or_else(|| format!("unknown method {name}"))?;
     let t0 = Instant::now();
-    let (_, map, tm, _) = fmap::match_prepared(s, t, method, opts).map_err(|e| e.to_string())?;
+    let (_, map, _matches, tm, _) =
+        fmap::match_prepared(s, t, method, opts).map_err(|e| e.to_string())?;
     let wall = t0.elapsed().as_secs_f64();
     let mut seconds = BTreeMap::new();
     seconds.insert("eigen".to_string(), eig);
