@@ -8,7 +8,7 @@
 //! `OUT_DIR/<src>__<tgt>/map_<method>.txt` (line i = 0-based target vertex of source vertex i)
 //! and `OUT_DIR/timings.json` (seconds per stage, per pair and method). For single-thread
 //! timings run with `RAYON_NUM_THREADS=1`. Environment overrides for experiments:
-//! `FMAP_RULE=transport`, `FMAP_K`, `FMAP_K0`.
+//! `FMAP_RULE=transport`, `FMAP_K`, `FMAP_K0`, `FMAP_LANDMARKS=auto`.
 
 use std::fs;
 use std::path::PathBuf;
@@ -40,6 +40,9 @@ fn main() -> anyhow::Result<()> {
     if let Ok(k) = std::env::var("FMAP_K") {
         opts.k = k.parse()?;
     }
+    if std::env::var("FMAP_LANDMARKS").as_deref() == Ok("auto") {
+        opts.landmarks = fmap::Landmarks::Auto(fmap::MatcherOptions::default());
+    }
     if let Ok(k) = std::env::var("FMAP_K0") {
         opts.k_zoomout_start = k.parse()?;
     }
@@ -56,7 +59,7 @@ fn main() -> anyhow::Result<()> {
         fs::create_dir_all(&pair_dir)?;
         let mut per = serde_json::Map::new();
         for &m in &methods {
-            let (_, map, tm, st) = match_prepared(&ps, &pt, m, &opts)?;
+            let (_, map, _, tm, st) = match_prepared(&ps, &pt, m, &opts)?;
             meshio::gt::write_vertex_map(pair_dir.join(format!("map_{}.txt", m.name())), &map)?;
             let total = e1 + e2 + d1 + d2 + tm.total();
             println!(

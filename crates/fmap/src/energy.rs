@@ -272,7 +272,7 @@ impl FmapProblem {
             )));
         }
         let w = [opts.w_descr, opts.w_lap, opts.w_dcomm, opts.w_orient];
-        if w.iter().any(|x| !(*x >= 0.0)) || w.iter().sum::<f64>() <= 0.0 {
+        if w.iter().any(|x| x.is_nan() || *x < 0.0) || w.iter().sum::<f64>() <= 0.0 {
             return Err(FmapError::InvalidArgument(format!(
                 "weights must be ≥ 0 with a positive sum, got {w:?}"
             )));
@@ -619,7 +619,7 @@ impl FmapProblem {
             let mut hp = self.apply_h(p.as_ref());
             project(&mut hp);
             let php = dot(&p, &hp);
-            if !(php > 0.0) {
+            if php.is_nan() || php <= 0.0 {
                 if php.is_finite() {
                     break;
                 }

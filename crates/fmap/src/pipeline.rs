@@ -11,6 +11,7 @@ use spectral::{Basis, EigOptions, WksOptions};
 use crate::energy::{FmapOptions, FmapProblem, ShapeData, SolveStats};
 use crate::error::{FmapError, Result};
 use crate::map::{FunctionalMap, P2pRule, point_map};
+use crate::matching::{MatcherOptions, game_theoretic_matches};
 use crate::refine::{CpdOptions, IcpOptions, ZoomOutOptions, cpd, icp, zoomout};
 
 /// A shape prepared for matching: its unit-area copy, eigenbasis and descriptors.
@@ -103,6 +104,17 @@ impl Method {
     }
 }
 
+/// Where the sparse matches (landmarks) come from.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Landmarks {
+    /// No landmarks (the reference pipeline's setting).
+    None,
+    /// The game-theoretic matcher ([`game_theoretic_matches`]) on the WKS descriptors.
+    Auto(MatcherOptions),
+    /// User pairs (source vertex, target vertex), 0-based.
+    Given(Vec<(u32, u32)>),
+}
+
 /// Options of [`match_shapes`]; defaults follow the reference pipeline (see each field).
 #[derive(Clone, Debug)]
 pub struct PipelineOptions {
@@ -129,6 +141,11 @@ pub struct PipelineOptions {
     pub zoomout: ZoomOutOptions,
     /// CPD options ([`CpdOptions::default`]).
     pub cpd: CpdOptions,
+    /// Sparse matches entering every functional-map solve as landmark-conditioned WKS
+    /// descriptors (default [`Landmarks::None`]).
+    pub landmarks: Landmarks,
+    /// WKS of the landmark descriptors (default 20 energies, every 4th kept: 5 per landmark).
+    pub landmark_wks: WksOptions,
 }
 
 impl Default for PipelineOptions {
@@ -149,6 +166,12 @@ impl Default for PipelineOptions {
             icp: IcpOptions::default(),
             zoomout: ZoomOutOptions::default(),
             cpd: CpdOptions::default(),
+            landmarks: Landmarks::None,
+            landmark_wks: WksOptions {
+                n_energies: 20,
+                stride: 4,
+                ..WksOptions::default()
+            },
         }
     }
 }
@@ -223,6 +246,73 @@ pub fn solve_fmap(
     Ok((FunctionalMap::from_pull_back(x.as_ref()), stats))
 }
 
+/// Sparse matches per `opts.landmarks` (empty for [`Landmarks::None`]).
+///
+/// # Errors
+/// Matcher failures; [`FmapError::InvalidArgument`] for given pairs out of range.
+pub fn sparse_matches(
+    src: &PreparedShape,
+    tgt: &PreparedShape,
+    opts: &PipelineOptions,
+) -> Result<Vec<(u32, u32)>> {
+    match &opts.landmarks {
+        Landmarks::None => Ok(Vec::new()),
+        Landmarks::Auto(m) => game_theoretic_matches(
+            &src.mesh,
+            &tgt.mesh,
+            src.descriptors.as_ref(),
+            tgt.descriptors.as_ref(),
+            m,
+        ),
+        Landmarks::Given(p) => {
+            if let Some(bad) = p
+                .iter()
+                .find(|(a, b)| *a as usize >= src.basis.n() || *b as usize >= tgt.basis.n())
+            {
+                return Err(FmapError::InvalidArgument(format!(
+                    "landmark pair {bad:?} out of range"
+                )));
+            }
+            Ok(p.clone())
+        }
+    }
+}
+
+/// Copies of the shapes whose descriptors are the plain WKS followed by the landmark WKS of
+/// `matches`; returns them with the number of plain columns (operators use those only).
+///
+/// # Errors
+/// Descriptor failures.
+pub fn with_landmark_descriptors(
+    src: &PreparedShape,
+    tgt: &PreparedShape,
+    matches: &[(u32, u32)],
+    opts: &PipelineOptions,
+) -> Result<(PreparedShape, PreparedShape, usize)> {
+    let p = src.descriptors.ncols();
+    let ls: Vec<usize> = matches.iter().map(|m| m.0 as usize).collect();
+    let lt: Vec<usize> = matches.iter().map(|m| m.1 as usize).collect();
+    let aug = |s: &PreparedShape, l: &[usize]| -> Result<PreparedShape> {
+        let extra = spectral::wks_landmarks(&s.basis, l, &opts.landmark_wks)?;
+        let mut d = Mat::<f64>::zeros(s.basis.n(), p + extra.ncols());
+        d.as_mut()
+            .subcols_mut(0, p)
+            .copy_from(s.descriptors.as_ref());
+        d.as_mut()
+            .subcols_mut(p, extra.ncols())
+            .copy_from(extra.as_ref());
+        Ok(PreparedShape {
+            descriptors: d,
+            ..s.clone()
+        })
+    };
+    Ok((aug(src, &ls)?, aug(tgt, &lt)?, p))
+}
+
+/// Output of [`match_prepared`]: the functional map, the point map, the sparse matches, the
+/// stage timings and the solver record.
+pub type Prepared = (FunctionalMap, Vec<u32>, Vec<(u32, u32)>, Timings, SolveStats);
+
 /// Runs one method on prepared shapes (the timings of the eigen/descriptor stages are zero).
 ///
 /// # Errors
@@ -232,7 +322,7 @@ pub fn match_prepared(
     tgt: &PreparedShape,
     method: Method,
     opts: &PipelineOptions,
-) -> Result<(FunctionalMap, Vec<u32>, Timings, SolveStats)> {
+) -> Result<Prepared> {
     let mut tm = Timings::default();
     let (k, fm_opts) = match method {
         Method::Fm => (opts.k, &opts.fm_plain),
@@ -245,7 +335,19 @@ pub fn match_prepared(
         )));
     }
     let t = Instant::now();
-    let (fm, stats) = solve_fmap(src, tgt, k, fm_opts)?;
+    let matches = sparse_matches(src, tgt, opts)?;
+    tm.matching = t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    let (fm, stats) = if matches.is_empty() {
+        solve_fmap(src, tgt, k, fm_opts)?
+    } else {
+        let (s2, t2, p) = with_landmark_descriptors(src, tgt, &matches, opts)?;
+        let o = FmapOptions {
+            operator_descriptors: Some(p),
+            ..fm_opts.clone()
+        };
+        solve_fmap(&s2, &t2, k, &o)?
+    };
     tm.fm_solve = t.elapsed().as_secs_f64();
     let t = Instant::now();
     let (fm, map) = match method {
@@ -270,7 +372,7 @@ pub fn match_prepared(
             r
         }
     };
-    Ok((fm, map, tm, stats))
+    Ok((fm, map, matches, tm, stats))
 }
 
 /// The whole pipeline on two meshes (any units; both are area-normalized internally).
@@ -285,14 +387,14 @@ pub fn match_shapes(
 ) -> Result<MatchResult> {
     let (s, e1, d1) = PreparedShape::new(src, opts)?;
     let (t, e2, d2) = PreparedShape::new(tgt, opts)?;
-    let (fmap, map, mut timings, solve) = match_prepared(&s, &t, method, opts)?;
+    let (fmap, map, matches, mut timings, solve) = match_prepared(&s, &t, method, opts)?;
     timings.eigen = e1 + e2;
     timings.descriptors = d1 + d2;
     Ok(MatchResult {
         method,
         map,
         fmap,
-        matches: Vec::new(),
+        matches,
         source: s,
         target: t,
         timings,

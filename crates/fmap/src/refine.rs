@@ -210,6 +210,9 @@ pub fn cpd(
     }
 }
 
+/// The refined map and, per centroid, (largest posterior, data point).
+type CpdCore = (faer::Mat<f64>, Vec<(f64, u32)>);
+
 /// EM of [`cpd`]: data points `data` (n_d × k_d), centroids `base · tᵀ` (n_c × k_d) with
 /// `t` k_d × k_c. Returns the refined `t` and, per centroid, (largest posterior, data point).
 fn cpd_core(
@@ -217,7 +220,7 @@ fn cpd_core(
     base: faer::MatRef<'_, f64>,
     mut t: faer::Mat<f64>,
     opts: &CpdOptions,
-) -> Result<(faer::Mat<f64>, Vec<(f64, u32)>)> {
+) -> Result<CpdCore> {
     use faer::Mat;
     let (nd, kd) = (data.nrows(), data.ncols());
     let nc = base.nrows();

@@ -7,7 +7,7 @@ use meshio::TriMesh;
 pub struct Lcg(pub u64);
 impl Lcg {
     /// Next value.
-    pub fn next(&mut self) -> f64 {
+    pub fn uniform(&mut self) -> f64 {
         self.0 = self
             .0
             .wrapping_mul(6364136223846793005)
@@ -34,7 +34,7 @@ pub fn permuted_copy(m: &TriMesh, seed: u64) -> (TriMesh, Vec<u32>) {
     let mut rng = Lcg(seed);
     let mut perm: Vec<u32> = (0..n as u32).collect();
     for i in (1..n).rev() {
-        let j = (rng.next() * (i + 1) as f64) as usize;
+        let j = (rng.uniform() * (i + 1) as f64) as usize;
         perm.swap(i, j);
     }
     let (c, s) = (0.6f64.cos(), 0.6f64.sin());

@@ -126,7 +126,7 @@ fn problem(k_from: usize, k_to: usize) -> (FmapProblem, PreparedShape, PreparedS
 fn energy_gradient_matches_finite_differences() {
     let (p, _, _) = problem(12, 9);
     let mut rng = Lcg(3);
-    let x = Mat::<f64>::from_fn(9, 12, |_, _| rng.next() - 0.5);
+    let x = Mat::<f64>::from_fn(9, 12, |_, _| rng.uniform() - 0.5);
     let g = p.gradient(x.as_ref());
     let h = 1e-4;
     let mut worst = 0.0f64;
@@ -175,7 +175,7 @@ fn solution_satisfies_the_normal_equations() {
         let mut y = x.clone();
         for j in 1..15 {
             for i in 0..15 {
-                y[(i, j)] += 1e-3 * (rng.next() - 0.5);
+                y[(i, j)] += 1e-3 * (rng.uniform() - 0.5);
             }
         }
         assert!(p.energy(y.as_ref()) > stats.energy);
@@ -186,8 +186,8 @@ fn solution_satisfies_the_normal_equations() {
 fn nearest_neighbors_equal_brute_force() {
     let mut rng = Lcg(5);
     for d in [3usize, 30, 100] {
-        let data = Mat::<f64>::from_fn(700, d, |_, _| rng.next());
-        let query = Mat::<f64>::from_fn(530, d, |_, _| rng.next());
+        let data = Mat::<f64>::from_fn(700, d, |_, _| rng.uniform());
+        let query = Mat::<f64>::from_fn(530, d, |_, _| rng.uniform());
         let nn = nearest_neighbors(query.as_ref(), data.as_ref()).unwrap();
         for i in 0..530 {
             let mut best = (f64::INFINITY, 0usize);
