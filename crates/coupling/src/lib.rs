@@ -42,6 +42,7 @@
 //!     target_basis: basis.as_ref(),
 //!     fmap: c.as_ref(),
 //!     point_map: &init_map,
+//!     inverse_map: None,
 //!     source_descriptors: desc.as_ref(),
 //!     target_descriptors: desc.as_ref(),
 //! };
@@ -69,8 +70,8 @@ pub use error::{CouplingError, Result};
 pub use geometry::{GeodesicKernel, ShapeGeometry, SymCsr};
 pub use maps::{SubVertexRule, sub_vertex_map, vertex_map};
 pub use pipeline::{
-    InitOptions, Initialization, Problem, SpatialMap, SpatialMapOptions, SpatialMapReport,
-    StageTimings, SubVertexMethod, spatial_map,
+    Constraints, InitOptions, Initialization, Problem, SpatialMap, SpatialMapOptions, SpatialMapReport,
+    StageTimings, SubVertexMethod, spatial_map, spectral_inverse_map,
 };
 pub use support::{CountStats, Support, SupportOptions, SupportStats, build_support};
 pub use terms::{

@@ -35,6 +35,11 @@ pub struct Initialization<'a> {
     pub fmap: MatRef<'a, f64>,
     /// Initial point map: source vertex → target vertex (e.g. ZoomOut's), length n, 0-based.
     pub point_map: &'a [u32],
+    /// Inverse map: target vertex → source vertex, length m. `None`: computed as the nearest
+    /// neighbour of every target vertex `Ψ[a, :k_t]` among the transported source embedding
+    /// `(C Φ[b, :k_s]ᵀ)ᵀ` (the direction ZoomOut's point map uses, reversed), by blocked
+    /// dense products: O(m n k) time, O(block · n) memory.
+    pub inverse_map: Option<&'a [u32]>,
     /// Descriptors f_i on the source, n × q (e.g. WKS).
     pub source_descriptors: MatRef<'a, f64>,
     /// Corresponding descriptors g_i on the target, m × q.
@@ -52,8 +57,8 @@ pub struct InitOptions {
     /// `w` in target mean edge lengths: the initial mass is concentrated around the initial
     /// point map's images; `0` disables the proximity factor. Default `1.5`.
     pub proximity_edges: f64,
-    /// Sinkhorn options (default tol 1e-9, 5000 rounds; on failure the unscaled kernel is used
-    /// and the first FISTA step projects it exactly).
+    /// Sinkhorn options (default tol 1e-6, 300 rounds; the result is then projected exactly;
+    /// when Sinkhorn does not converge the unscaled kernel is projected).
     pub sinkhorn: SinkhornOptions,
 }
 
@@ -63,12 +68,28 @@ impl Default for InitOptions {
             floor: 0.05,
             proximity_edges: 1.5,
             sinkhorn: SinkhornOptions {
-                tol: 1e-9,
-                max_iter: 5000,
+                tol: 1e-6,
+                max_iter: 300,
                 ..SinkhornOptions::default()
             },
         }
     }
+}
+
+/// The constraint set of the optimization.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Constraints {
+    /// The transport polytope `U ≥ 0, U s_N = 1, Uᵀ s_M = 1` (eq. 20); fails with
+    /// [`CouplingError::Projection`] if the support admits no such coupling.
+    Full,
+    /// Columns exact (`U ≥ 0, Uᵀ s_M = 1`, the multi-simplex) and rows as the penalty
+    /// `gamma_rows Σ_a s_M[a] ((U s_N)_a − 1)²` (soft marginals): feasible on every support.
+    SoftRows,
+    /// Partial matching (§4.1, eq. 23): the multi-simplex plus the squared hinge (weight γ).
+    Partial,
+    /// [`Constraints::Full`] if the transport polytope on the support is non-empty (checked by
+    /// projecting the initial point), else [`Constraints::SoftRows`]. Default.
+    Auto,
 }
 
 /// Which sub-vertex extraction to use (see [`SubVertexRule`]).
@@ -106,9 +127,11 @@ pub struct SpatialMapOptions {
     pub beta2: f64,
     /// γ, weight of the squared hinge (eq. 22), used only when `partial`. Default `10.0`.
     pub gamma: f64,
-    /// Partial matching (§4.1): only the column constraints (multi-simplex, eq. 23) plus the
-    /// hinge. Default `false` (transport polytope, eq. 20).
-    pub partial: bool,
+    /// Which constraint set (default [`Constraints::Auto`]).
+    pub constraints: Constraints,
+    /// Weight of the soft row-marginal penalty `Σ_a s_M[a] ((U s_N)_a − 1)²` used by
+    /// [`Constraints::SoftRows`]. Default `1.0`.
+    pub gamma_rows: f64,
     /// Initial point (default [`InitOptions::default`]).
     pub init: InitOptions,
     /// FISTA options (default: [`FistaOptions::default`] with `max_iter = 100`, `tol_f = 1e-7`).
@@ -131,7 +154,8 @@ impl Default for SpatialMapOptions {
             beta1: 1000.0,
             beta2: 1000.0,
             gamma: 10.0,
-            partial: false,
+            constraints: Constraints::Auto,
+            gamma_rows: 1.0,
             init: InitOptions::default(),
             fista: FistaOptions {
                 max_iter: 100,
@@ -176,8 +200,13 @@ pub struct SpatialMapReport {
     pub iterations: usize,
     /// Why FISTA stopped.
     pub stop: StopReason,
-    /// Max constraint violation of the result (relative: right-hand sides are 1).
+    /// The constraint set actually used ([`Constraints::Auto`] resolved).
+    pub constraints: Constraints,
+    /// Max violation of the constraints that were enforced (relative: right-hand sides are 1).
     pub violation: f64,
+    /// Max violation of the full transport constraints (eq. 20), whatever was enforced: for
+    /// [`Constraints::SoftRows`] / [`Constraints::Partial`] the largest row-mass residual.
+    pub transport_violation: f64,
     /// `(term, weight)` pairs.
     pub weights: Vec<(String, f64)>,
     /// Kernel σ and R, variance cap ρ (target), area-normalized units.
@@ -259,6 +288,53 @@ fn normalized_descriptors(d: MatRef<'_, f64>, s: &[f64]) -> Vec<f64> {
     out
 }
 
+/// Rows per block of the nearest-neighbour products.
+const NN_BLOCK: usize = 256;
+
+/// For every target vertex `a`, the source vertex `b` minimizing `‖Ψ[a] − C Φ[b]ᵀ‖²`
+/// (ties: smallest b), by blocks of target rows against all source rows (one GEMM per block).
+/// O(m n k) time, O(NN_BLOCK · n) memory.
+pub fn spectral_inverse_map(
+    phi: MatRef<'_, f64>,
+    psi: MatRef<'_, f64>,
+    c: MatRef<'_, f64>,
+) -> Vec<u32> {
+    let (n, m) = (phi.nrows(), psi.nrows());
+    // transported source embedding X = Φ Cᵀ (n × k_t)
+    let mut x = Mat::<f64>::zeros(n, c.nrows());
+    matmul(x.as_mut(), Accum::Replace, phi, c.transpose(), 1.0, Par::Seq);
+    let xn: Vec<f64> = (0..n)
+        .map(|b| (0..x.ncols()).map(|j| x[(b, j)] * x[(b, j)]).sum())
+        .collect();
+    let mut out = vec![0u32; m];
+    let mut g = Mat::<f64>::zeros(NN_BLOCK.min(m), n);
+    let mut start = 0;
+    while start < m {
+        let len = NN_BLOCK.min(m - start);
+        let mut gb = g.as_mut().subrows_mut(0, len);
+        matmul(
+            gb.as_mut(),
+            Accum::Replace,
+            psi.subrows(start, len),
+            x.transpose(),
+            1.0,
+            Par::Seq,
+        );
+        for i in 0..len {
+            let mut best = (f64::INFINITY, 0u32);
+            for b in 0..n {
+                let d = xn[b] - 2.0 * gb[(i, b)];
+                if d < best.0 {
+                    best = (d, b as u32);
+                }
+            }
+            out[start + i] = best.1;
+        }
+        start += len;
+    }
+    out
+}
+
 fn validate(opts: &SpatialMapOptions) -> Result<()> {
     let bad = |name, reason| Err(CouplingError::InvalidOptions { name, reason });
     for (name, w) in [
@@ -267,6 +343,7 @@ fn validate(opts: &SpatialMapOptions) -> Result<()> {
         ("beta1", opts.beta1),
         ("beta2", opts.beta2),
         ("gamma", opts.gamma),
+        ("gamma_rows", opts.gamma_rows),
     ] {
         if !(w >= 0.0 && w.is_finite()) {
             return bad(name, "weights must be finite and >= 0");
@@ -399,12 +476,21 @@ impl Problem {
             1.0,
             Par::Seq,
         );
+        let inverse = match init.inverse_map {
+            Some(q) => q.to_vec(),
+            None => spectral_inverse_map(
+                init.source_basis.subcols(0, ks),
+                init.target_basis.subcols(0, kt),
+                init.fmap,
+            ),
+        };
         let support = build_support(
             &source,
             &target,
             init.source_basis.subcols(0, ks),
             psi_c.as_ref(),
             init.point_map,
+            &inverse,
             &opts.support,
         )?;
         timings.support = t.elapsed().as_secs_f64();
@@ -459,7 +545,7 @@ impl Problem {
                 )?),
             );
         }
-        if opts.partial && opts.gamma > 0.0 {
+        if opts.constraints == Constraints::Partial && opts.gamma > 0.0 {
             energy.push(
                 opts.gamma,
                 Box::new(HingeTerm::new(pattern.clone(), s_n.clone(), s_m.clone())?),
@@ -509,7 +595,7 @@ impl Problem {
     }
 }
 
-/// Computes the spatial map (paper §4, eq. 20, or eq. 23 with `opts.partial`) from `src` to
+/// Computes the spatial map (paper §4, eq. 20, or eq. 23, see [`Constraints`]) from `src` to
 /// `tgt`: builds the support from the spectral initialization (§4.2), the energy
 /// `w_data E_data + α E_dist + β₁ V_M + β₂ V_N (+ γ H)`, the initial point (U₀ on the support
 /// made positive and Sinkhorn-scaled), minimizes with FISTA over the transport polytope (or the
@@ -539,42 +625,79 @@ pub fn spatial_map(
     let t = Instant::now();
     let s_n = problem.source.areas.clone();
     let s_m = problem.target.areas.clone();
+    let pattern = problem.pattern.clone();
     let kernel = problem.initial_kernel(&opts.init);
-    let x0 = if opts.partial {
-        // column normalization is the exact multi-simplex scaling of a positive kernel
-        let mut x = kernel;
-        let rows = problem.pattern.row_idx();
-        for b in 0..problem.pattern.ncols() {
-            let r = problem.pattern.col_range(b);
+    let column_normalized = |mut x: Vec<f64>| {
+        let rows = pattern.row_idx();
+        for b in 0..pattern.ncols() {
+            let r = pattern.col_range(b);
             let s: f64 = r.clone().map(|q| x[q] * s_m[rows[q] as usize]).sum();
             for q in r {
                 x[q] /= s;
             }
         }
         x
-    } else {
-        match sinkhorn_scale(&problem.pattern, &s_n, &s_m, &kernel, &opts.init.sinkhorn) {
+    };
+    let mut constraints = opts.constraints;
+    let mut transport = None;
+    let mut x0 = kernel.clone();
+    if matches!(constraints, Constraints::Full | Constraints::Auto) {
+        let mut proj =
+            TransportProjection::new(pattern.clone(), s_n.clone(), s_m.clone(), opts.transport)?;
+        x0 = match sinkhorn_scale(&pattern, &s_n, &s_m, &kernel, &opts.init.sinkhorn) {
             Ok(r) => r.values,
-            Err(optim::ProjectionError::NotConverged { .. }) => kernel,
+            Err(optim::ProjectionError::NotConverged { .. }) => kernel.clone(),
+            Err(e) => return Err(e.into()),
+        };
+        let mut x = vec![0.0; x0.len()];
+        match proj.project(&x0, &mut x) {
+            Ok(_) => {
+                x0 = x;
+                constraints = Constraints::Full;
+                transport = Some(proj);
+            }
+            Err(
+                e @ (optim::ProjectionError::Infeasible { .. }
+                | optim::ProjectionError::NotConverged { .. }),
+            ) => {
+                if constraints == Constraints::Full {
+                    return Err(e.into());
+                }
+                constraints = Constraints::SoftRows;
+            }
             Err(e) => return Err(e.into()),
         }
-    };
+    }
+    if constraints != Constraints::Full {
+        x0 = column_normalized(kernel);
+    }
+    if constraints == Constraints::SoftRows && opts.gamma_rows > 0.0 {
+        problem.energy.push(
+            opts.gamma_rows,
+            Box::new(HingeTerm::two_sided(
+                pattern.clone(),
+                s_n.clone(),
+                s_m.clone(),
+            )?),
+        );
+    }
     timings.init = t.elapsed().as_secs_f64();
 
     let t = Instant::now();
-    let pattern = problem.pattern.clone();
-    let (res, violation) = if opts.partial {
-        let mut proj = MultiSimplexProjection::new(pattern.clone(), s_m.clone())?;
-        let res = fista(&mut problem.energy, &mut proj, &x0, &opts.fista, progress)?;
-        let v = proj.violation(&res.x);
-        (res, v)
-    } else {
-        let mut proj =
-            TransportProjection::new(pattern.clone(), s_n.clone(), s_m.clone(), opts.transport)?;
-        let res = fista(&mut problem.energy, &mut proj, &x0, &opts.fista, progress)?;
-        let v = proj.violation(&res.x);
-        (res, v)
+    let (res, violation) = match transport {
+        Some(mut proj) => {
+            let res = fista(&mut problem.energy, &mut proj, &x0, &opts.fista, progress)?;
+            let v = proj.violation(&res.x);
+            (res, v)
+        }
+        None => {
+            let mut proj = MultiSimplexProjection::new(pattern.clone(), s_m.clone())?;
+            let res = fista(&mut problem.energy, &mut proj, &x0, &opts.fista, progress)?;
+            let v = proj.violation(&res.x);
+            (res, v)
+        }
     };
+    let row_residual = optim::transport_polytope_violation(&pattern, &s_n, &s_m, &res.x);
     timings.optimize = t.elapsed().as_secs_f64();
 
     let t = Instant::now();
@@ -601,7 +724,9 @@ pub fn spatial_map(
         energy: res.energy,
         iterations: res.iterations,
         stop: res.stop,
+        constraints,
         violation,
+        transport_violation: row_residual,
         weights: problem
             .energy
             .weights()

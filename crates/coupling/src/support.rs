@@ -1,7 +1,6 @@
 //! The fixed sparse support of `U` (§4.2) and the spectral initial values `U₀ = Ψ C Φᵀ` on it.
 
 use faer::MatRef;
-use meshio::SurfacePoint;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{CouplingError, Result};
@@ -22,10 +21,15 @@ pub struct SupportOptions {
     /// Every column also keeps its `top_t` largest `U₀ = Ψ C Φᵀ` entries among the candidates.
     /// Default `8`.
     pub top_t: usize,
-    /// Every row keeps at least `row_min` entries: the largest `U₀` entries among the source
-    /// vertices within `r` (source edges) of `q(a)`, the source vertex whose initial image is
-    /// geodesically nearest to `a` (the inverse of the initial map on its image, extended to
-    /// the whole target by the geodesic Voronoi cells of the images). Default `4`.
+    /// Every row `a` keeps the source ball `B_N(q(a), row_factor · r)` around its inverse
+    /// image `q(a)` (the nearest neighbour of `a` in the spectral embedding, see
+    /// [`crate::Initialization::inverse_map`]; `r` in source edges). This makes the support
+    /// "onto" in both directions, which the transport polytope needs (Hall's condition: a
+    /// target region that no column reaches with enough source area makes it empty).
+    /// Default `1.0`.
+    pub row_factor: f64,
+    /// Every row keeps at least `row_min` entries (topped up with the largest `U₀` entries
+    /// among the source vertices within `r` of `q(a)`). Default `4`.
     pub row_min: usize,
 }
 
@@ -35,6 +39,7 @@ impl Default for SupportOptions {
             radius_edges: 3.0,
             candidate_factor: 1.6,
             top_t: 8,
+            row_factor: 1.0,
             row_min: 4,
         }
     }
@@ -86,7 +91,8 @@ pub struct SupportStats {
     pub radius_target: f64,
     /// Ball radius on the source (area-normalized units).
     pub radius_source: f64,
-    /// Rows that had fewer than `row_min` entries after the column rule and were completed.
+    /// Rows that had fewer than `row_min` entries after the column and row balls and were
+    /// topped up.
     pub rows_completed: usize,
     /// Target vertices hit by the initial point map (its coverage, as a fraction).
     pub initial_coverage: f64,
@@ -124,8 +130,9 @@ fn row_major(m: MatRef<'_, f64>) -> Vec<f64> {
 
 /// Builds the support (rule: see [`SupportOptions`]): for every source vertex `b`, the target
 /// ball `B_M(p(b), r)`, plus the `top_t` largest `U₀` entries within `candidate_factor · r`;
-/// then every row gets at least `row_min` entries (the pair `(a, q(a))` always). The initial
-/// map's pairs `(p(b), b)` are in by construction, and so are the inverse pairs `(a, q(a))`.
+/// for every target vertex `a` the source ball `B_N(q(a), row_factor · r)` and at least
+/// `row_min` entries. The initial map's pairs `(p(b), b)` and the inverse pairs `(a, q(a))`
+/// are in by construction.
 /// `U₀` is only evaluated on candidates, as `(Ψ C)[a, :] · Φ[b, :]`: O(nnz_cand · k).
 ///
 /// `phi` is n × k_s, `psi_c = Ψ C` is m × k_s. Both geometries must have local distances with
@@ -140,6 +147,7 @@ pub fn build_support(
     phi: MatRef<'_, f64>,
     psi_c: MatRef<'_, f64>,
     point_map: &[u32],
+    inverse_map: &[u32],
     opts: &SupportOptions,
 ) -> Result<Support> {
     let n = src.mesh.n_vertices();
@@ -156,6 +164,15 @@ pub fn build_support(
             reason: format!(
                 "source vertex {b} maps to {} but the target has {m} vertices",
                 point_map[b]
+            ),
+        });
+    }
+    if inverse_map.len() != m || inverse_map.iter().any(|&b| b as usize >= n) {
+        return Err(CouplingError::InvalidInput {
+            what: "inverse_map",
+            reason: format!(
+                "{} entries for {m} target vertices, or an entry ≥ n = {n}",
+                inverse_map.len()
             ),
         });
     }
@@ -219,52 +236,42 @@ pub fn build_support(
             }
         }
     }
-    // rows: counts, inverse map q(a) by geodesic Voronoi cells of the images
+    // rows: the ball B_N(q(a), row_factor · r) around the inverse image, always; and at least
+    // row_min entries (the largest U₀ among the source vertices within r of q(a))
     let mut count = vec![0usize; m];
     for &(a, _) in &entries {
         count[a] += 1;
     }
-    let mut rep = vec![u32::MAX; m];
-    for (b, &a) in point_map.iter().enumerate() {
-        if rep[a as usize] == u32::MAX {
-            rep[a as usize] = b as u32;
-        }
+    let mut hit = vec![false; m];
+    for &a in point_map {
+        hit[a as usize] = true;
     }
-    let images: Vec<u32> = (0..m as u32).filter(|&a| rep[a as usize] != u32::MAX).collect();
-    let initial_coverage = images.len() as f64 / m.max(1) as f64;
+    let initial_coverage = hit.iter().filter(|&&h| h).count() as f64 / m.max(1) as f64;
+    let r_row = opts.row_factor * r_n;
     let mut rows_completed = 0;
-    if opts.row_min > 0 {
-        let sources: Vec<SurfacePoint> = images.iter().map(|&a| SurfacePoint::Vertex(a)).collect();
-        let mut ws = tgt.solver.workspace();
-        tgt.solver
-            .march(&mut ws, &sources, None)
-            .map_err(|source| CouplingError::Geodesics {
-                which: "target",
-                source,
-            })?;
-        let mut rowc: Vec<(f64, usize)> = Vec::new();
-        for a in 0..m {
-            let qa = match ws.nearest_source(a as u32) {
-                Some(s) => rep[images[s as usize] as usize] as usize,
-                // a vertex in a component that no image reaches: left to the column rule (an
-                // empty row makes the full problem infeasible, reported by the projection)
-                None => continue,
-            };
-            // the inverse pair (a, q(a)) is always in
-            entries.push((a, qa));
-            if count[a] >= opts.row_min {
+    let mut rowc: Vec<(f64, usize)> = Vec::new();
+    for a in 0..m {
+        let qa = inverse_map[a] as usize;
+        entries.push((a, qa));
+        let (cols, ds) = src.distances.row(qa);
+        rowc.clear();
+        let mut added = 1;
+        for (&b, &d) in cols.iter().zip(ds) {
+            if b == qa {
                 continue;
             }
-            rows_completed += 1;
-            let (cols, ds) = src.distances.row(qa);
-            rowc.clear();
-            for (&b, &d) in cols.iter().zip(ds) {
-                if d <= r_n && b != qa {
-                    rowc.push((u0_of(a, b), b));
-                }
+            if d <= r_row {
+                entries.push((a, b));
+                added += 1;
+            } else if d <= r_n {
+                rowc.push((u0_of(a, b), b));
             }
+        }
+        let need = opts.row_min.saturating_sub(count[a] + added);
+        if need > 0 {
+            rows_completed += 1;
             rowc.sort_unstable_by(|x, y| y.0.total_cmp(&x.0).then(x.1.cmp(&y.1)));
-            for &(_, b) in rowc.iter().take(opts.row_min.saturating_sub(1)) {
+            for &(_, b) in rowc.iter().take(need) {
                 entries.push((a, b));
             }
         }

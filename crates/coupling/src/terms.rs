@@ -516,13 +516,18 @@ impl Term for VarianceTerm {
 ///
 /// `H = Σ_a s_M[a] (r_a − 1)_+²`,  `∂H/∂U_ab = 2 s_M[a] s_N[b] (r_a − 1)_+`.
 ///
-/// Used with the multi-simplex constraints of eq. 23 (columns only). Cost O(nnz).
+/// Used with the multi-simplex constraints of eq. 23 (columns only). With `two_sided` it is the
+/// quadratic penalty `Σ_a s_M[a] (r_a − 1)²` of **soft row marginals** (named `"row_mass"`):
+/// the full problem of eq. 20 with the row constraints `U s_N = 1` relaxed into a penalty,
+/// which is feasible on any support with non-empty columns (used when the transport polytope
+/// on the support is empty). Cost O(nnz).
 #[derive(Debug, Clone)]
 pub struct HingeTerm {
     pattern: Arc<SparsePattern>,
     s_n: Vec<f64>,
     s_m: Vec<f64>,
     r: Vec<f64>,
+    two_sided: bool,
 }
 
 impl HingeTerm {
@@ -538,13 +543,24 @@ impl HingeTerm {
             s_n,
             s_m,
             r: vec![0.0; m],
+            two_sided: false,
         })
+    }
+
+    /// The two-sided variant `Σ_a s_M[a] (r_a − 1)²` (soft row marginals).
+    ///
+    /// # Errors
+    /// As [`HingeTerm::new`].
+    pub fn two_sided(pattern: Arc<SparsePattern>, s_n: Vec<f64>, s_m: Vec<f64>) -> Result<Self> {
+        let mut t = Self::new(pattern, s_n, s_m)?;
+        t.two_sided = true;
+        Ok(t)
     }
 }
 
 impl Term for HingeTerm {
     fn name(&self) -> &'static str {
-        "hinge"
+        if self.two_sided { "row_mass" } else { "hinge" }
     }
 
     fn eval_add(&mut self, u: &[f64], scale: f64, grad: &mut [f64]) -> f64 {
@@ -557,7 +573,11 @@ impl Term for HingeTerm {
         }
         let mut e = 0.0;
         for a in 0..self.r.len() {
-            let h = (self.r[a] - 1.0).max(0.0);
+            let h = if self.two_sided {
+                self.r[a] - 1.0
+            } else {
+                (self.r[a] - 1.0).max(0.0)
+            };
             e += self.s_m[a] * h * h;
             self.r[a] = 2.0 * self.s_m[a] * h;
         }

@@ -1,0 +1,201 @@
+//! End-to-end properties of the spatial map on synthetic pairs with known truth.
+
+use coupling::{Constraints, Initialization, SpatialMapOptions, spatial_map};
+use faer::Mat;
+use meshio::{SurfacePoint, TriMesh, primitives};
+
+/// A copy of `mesh` with vertex `i` moved to id `perm[i]`.
+fn permuted(mesh: &TriMesh, perm: &[u32]) -> TriMesh {
+    let mut pos = vec![[0.0; 3]; mesh.n_vertices()];
+    for (i, p) in mesh.positions().iter().enumerate() {
+        pos[perm[i] as usize] = *p;
+    }
+    let faces = mesh
+        .faces()
+        .iter()
+        .map(|f| f.map(|v| perm[v as usize]))
+        .collect();
+    TriMesh::new(pos, faces).unwrap()
+}
+
+struct Pair {
+    src: TriMesh,
+    tgt: TriMesh,
+    perm: Vec<u32>,
+    init_map: Vec<u32>,
+    basis_s: Mat<f64>,
+    basis_t: Mat<f64>,
+    desc_s: Mat<f64>,
+    desc_t: Mat<f64>,
+}
+
+fn pair() -> Pair {
+    let src = primitives::icosphere(3);
+    let n = src.n_vertices();
+    // a deterministic permutation: multiplication by a unit mod n
+    let perm: Vec<u32> = (0..n).map(|i| ((i * 7 + 3) % n) as u32).collect();
+    let tgt = permuted(&src, &perm);
+    // the truth, every 4th vertex moved to a neighbour (one ring off)
+    let init_map: Vec<u32> = (0..n)
+        .map(|b| {
+            if b % 4 == 0 {
+                perm[src.topology().neighbors(b)[0] as usize]
+            } else {
+                perm[b]
+            }
+        })
+        .collect();
+    let f = |m: &TriMesh, i: usize, j: usize| {
+        let p = m.positions()[i];
+        // coordinates and a few smooth functions of them, as corresponding descriptors
+        [p[0], p[1], p[2], p[0] * p[1], p[1] * p[2], p[2] * p[0]][j]
+    };
+    let basis = |m: &TriMesh| {
+        Mat::<f64>::from_fn(m.n_vertices(), 4, |i, j| {
+            if j == 0 { 1.0 } else { m.positions()[i][j - 1] }
+        })
+    };
+    Pair {
+        basis_s: basis(&src),
+        basis_t: basis(&tgt),
+        desc_s: Mat::from_fn(n, 6, |i, j| f(&src, i, j)),
+        desc_t: Mat::from_fn(n, 6, |i, j| f(&tgt, i, j)),
+        src,
+        tgt,
+        perm,
+        init_map,
+    }
+}
+
+fn options() -> SpatialMapOptions {
+    SpatialMapOptions {
+        constraints: Constraints::Full,
+        ..SpatialMapOptions::default()
+    }
+}
+
+#[test]
+fn recovers_a_permutation_from_a_perturbed_map() {
+    let p = pair();
+    let c = Mat::<f64>::identity(4, 4);
+    let init = Initialization {
+        source_basis: p.basis_s.as_ref(),
+        target_basis: p.basis_t.as_ref(),
+        fmap: c.as_ref(),
+        point_map: &p.init_map,
+        inverse_map: None,
+        source_descriptors: p.desc_s.as_ref(),
+        target_descriptors: p.desc_t.as_ref(),
+    };
+    let map = spatial_map(&p.src, &p.tgt, &init, &options(), None).unwrap();
+    let n = p.src.n_vertices();
+    let wrong_init = (0..n).filter(|&b| p.init_map[b] != p.perm[b]).count();
+    assert!(wrong_init > n / 5);
+    let wrong = (0..n).filter(|&b| map.vertex_map[b] != p.perm[b]).count();
+    assert!(wrong <= n / 100, "{wrong} of {n} vertices wrong (initially {wrong_init})");
+    // the sub-vertex map lands on the right vertex
+    let faces = p.tgt.faces();
+    let wrong_sub = (0..n)
+        .filter(|&b| map.sub_vertex_map[b].nearest_vertex(faces) != p.perm[b])
+        .count();
+    assert!(wrong_sub <= n / 100, "{wrong_sub} sub-vertex points off");
+    // feasibility and monotonicity
+    assert_eq!(map.report.constraints, Constraints::Full);
+    assert!(map.report.violation <= 1e-9, "violation {}", map.report.violation);
+    assert!(map.report.energy <= map.report.initial_energy);
+    for w in map.report.log.windows(2) {
+        assert!(w[1].violation <= 1e-9);
+    }
+    // the soft map's columns are distributions
+    let omega = map.soft_map().unwrap();
+    let vals = omega.val();
+    let cp = omega.symbolic().col_ptr();
+    for b in 0..n {
+        let s: f64 = vals[cp[b]..cp[b + 1]].iter().sum();
+        assert!((s - 1.0).abs() <= 1e-9, "column {b} sums to {s}");
+    }
+    // the sub-vertex points are valid surface points
+    for sp in &map.sub_vertex_map {
+        sp.check(p.tgt.n_vertices(), p.tgt.n_faces()).unwrap();
+        if let SurfacePoint::Face { bary, .. } = sp {
+            assert!(bary.iter().all(|&w| w >= -1e-12));
+        }
+    }
+}
+
+#[test]
+fn soft_rows_and_partial_modes_keep_columns_exact() {
+    let p = pair();
+    let c = Mat::<f64>::identity(4, 4);
+    let init = Initialization {
+        source_basis: p.basis_s.as_ref(),
+        target_basis: p.basis_t.as_ref(),
+        fmap: c.as_ref(),
+        point_map: &p.init_map,
+        inverse_map: None,
+        source_descriptors: p.desc_s.as_ref(),
+        target_descriptors: p.desc_t.as_ref(),
+    };
+    for mode in [Constraints::SoftRows, Constraints::Partial] {
+        let opts = SpatialMapOptions {
+            constraints: mode,
+            ..SpatialMapOptions::default()
+        };
+        let map = spatial_map(&p.src, &p.tgt, &init, &opts, None).unwrap();
+        assert_eq!(map.report.constraints, mode);
+        assert!(map.report.violation <= 1e-9, "{mode:?}: {}", map.report.violation);
+        assert!(map.report.energy <= map.report.initial_energy);
+    }
+}
+
+#[test]
+fn spatial_map_is_deterministic() {
+    let p = pair();
+    let c = Mat::<f64>::identity(4, 4);
+    let init = Initialization {
+        source_basis: p.basis_s.as_ref(),
+        target_basis: p.basis_t.as_ref(),
+        fmap: c.as_ref(),
+        point_map: &p.init_map,
+        inverse_map: None,
+        source_descriptors: p.desc_s.as_ref(),
+        target_descriptors: p.desc_t.as_ref(),
+    };
+    let mut opts = options();
+    opts.fista.max_iter = 20;
+    let mut calls = 0usize;
+    let mut cb = |_: &optim::IterLog| calls += 1;
+    let a = spatial_map(&p.src, &p.tgt, &init, &opts, Some(&mut cb)).unwrap();
+    let b = spatial_map(&p.src, &p.tgt, &init, &opts, None).unwrap();
+    assert_eq!(calls, a.report.log.len());
+    assert_eq!(a.coupling, b.coupling);
+    assert_eq!(a.vertex_map, b.vertex_map);
+    assert_eq!(a.sub_vertex_map, b.sub_vertex_map);
+    assert!(serde_json::to_string(&a.report).unwrap().contains("\"iter\""));
+}
+
+#[test]
+fn bad_inputs_are_typed_errors() {
+    let p = pair();
+    let c = Mat::<f64>::identity(4, 4);
+    let short = vec![0u32; 3];
+    let init = Initialization {
+        source_basis: p.basis_s.as_ref(),
+        target_basis: p.basis_t.as_ref(),
+        fmap: c.as_ref(),
+        point_map: &short,
+        inverse_map: None,
+        source_descriptors: p.desc_s.as_ref(),
+        target_descriptors: p.desc_t.as_ref(),
+    };
+    let e = spatial_map(&p.src, &p.tgt, &init, &options(), None).unwrap_err();
+    assert!(matches!(e, coupling::CouplingError::InvalidInput { what: "point_map", .. }), "{e}");
+    let mut opts = options();
+    opts.beta1 = -1.0;
+    let init = Initialization {
+        point_map: &p.init_map,
+        ..init
+    };
+    let e = spatial_map(&p.src, &p.tgt, &init, &opts, None).unwrap_err();
+    assert!(matches!(e, coupling::CouplingError::InvalidOptions { .. }), "{e}");
+}
