@@ -7,6 +7,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+mod demo;
 mod eigs;
 mod eval_cmd;
 mod geodesics_cmd;
@@ -26,6 +27,11 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Run the whole pipeline on a built-in pair with known correspondence and print the errors.
+    #[command(
+        after_help = "Examples:\n  spatialmaps demo\n  spatialmaps demo --out /tmp/demo --subdivisions 3"
+    )]
+    Demo(demo::Args),
     /// Validate a mesh and print its report (counts of every problem, with examples).
     #[command(
         after_help = "Examples:\n  spatialmaps info shape.off\n  spatialmaps info scan.ply --json > report.json"
@@ -92,6 +98,7 @@ fn main() -> ExitCode {
     };
     let result = match cli.command {
         Command::Info(a) => info::run(a, cli.quiet),
+        Command::Demo(a) => demo::run(a, cli.quiet),
         Command::Eigs(a) => eigs::run(a, cli.quiet),
         Command::Geodesics(a) => geodesics_cmd::run(a, cli.quiet),
         Command::Eval(a) => eval_cmd::run(a, cli.quiet),

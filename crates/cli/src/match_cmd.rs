@@ -222,7 +222,7 @@ fn position_colors(mesh: &TriMesh) -> Vec<[u8; 3]> {
 /// Writes the two PLY files of `--export`: each target vertex takes the colour of the source
 /// vertex whose image is nearest to it (so every target vertex is coloured, and colours show
 /// where the map sends each part of the source).
-fn export(dir: &Path, src: &TriMesh, tgt: &TriMesh, map: &[u32]) -> Result<()> {
+pub fn export(dir: &Path, src: &TriMesh, tgt: &TriMesh, map: &[u32]) -> Result<()> {
     let cs = position_colors(src);
     let images: Vec<[f64; 3]> = map.iter().map(|&t| tgt.positions()[t as usize]).collect();
     let tree = kiddo::ImmutableKdTree::<f64, 3>::new_from_slice(&images).context("k-d tree")?;

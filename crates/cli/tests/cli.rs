@@ -138,3 +138,153 @@ fn geodesics_writes_one_distance_per_vertex() {
     assert!((lines[1].parse::<f64>().unwrap() - 0.25).abs() < 1e-12);
     assert_eq!(lines[24], "inf", "the far corner is beyond the radius");
 }
+
+#[test]
+fn demo_runs_end_to_end_and_beats_a_loose_bound() {
+    let d = tmp("demo");
+    let out = bin()
+        .args([
+            "--quiet",
+            "demo",
+            "--subdivisions",
+            "3",
+            "--out",
+            d.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("report.json")).unwrap()).unwrap();
+    let methods = v["methods"].as_array().unwrap();
+    let zo = methods.iter().find(|m| m["method"] == "zoomout").unwrap();
+    let err = zo["mean_error"].as_f64().unwrap();
+    assert!(err < 0.05, "ZoomOut on the demo pair: {err}");
+    assert!(err >= v["vertex_map_floor_mean"].as_f64().unwrap() * 0.5);
+    for f in [
+        "source.off",
+        "target.off",
+        "ground_truth.bary",
+        "map_zoomout.txt",
+        "source.ply",
+        "target.ply",
+    ] {
+        assert!(d.join(f).exists(), "{f}");
+    }
+    // the map file has one in-range line per source vertex
+    let map = std::fs::read_to_string(d.join("map_zoomout.txt")).unwrap();
+    assert_eq!(
+        map.lines().count(),
+        v["vertices"][0].as_u64().unwrap() as usize
+    );
+}
+
+#[test]
+fn match_then_eval_as_a_user_would() {
+    let d = tmp("match");
+    let (src, tgt, gt) = meshio::primitives::demo_pair(3);
+    let (s, t) = (d.join("a.ply"), d.join("b.obj"));
+    meshio::write_mesh(&src, &s).unwrap();
+    meshio::write_mesh(&tgt, &t).unwrap();
+    let topo = tgt.topology();
+    meshio::gt::write_bary_map(d.join("gt.bary"), &gt.target, tgt.faces(), |v| {
+        topo.vertex_faces(v as usize).first().copied()
+    })
+    .unwrap();
+    let o = d.join("out");
+    let st = bin()
+        .args([
+            "--quiet",
+            "match",
+            s.to_str().unwrap(),
+            t.to_str().unwrap(),
+            "--out",
+            o.to_str().unwrap(),
+            "--export",
+        ])
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(o.join("report.json")).unwrap()).unwrap();
+    assert!(report["timings_s"]["eigen"].as_f64().unwrap() > 0.0);
+    let j = d.join("e.json");
+    let st = bin()
+        .args([
+            "--quiet",
+            "eval",
+            s.to_str().unwrap(),
+            t.to_str().unwrap(),
+            "--map",
+            o.join("map.txt").to_str().unwrap(),
+            "--gt-bary",
+            d.join("gt.bary").to_str().unwrap(),
+            "--gt-zero-based",
+            "--json",
+            j.to_str().unwrap(),
+            "--svg",
+            d.join("e.svg").to_str().unwrap(),
+        ])
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let e: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&j).unwrap()).unwrap();
+    assert!(e["mean"].as_f64().unwrap() < 0.05, "{}", e["mean"]);
+    assert!(e["coverage"].as_f64().unwrap() > 0.5);
+    assert!(
+        std::fs::read_to_string(d.join("e.svg"))
+            .unwrap()
+            .contains("<svg")
+    );
+}
+
+#[test]
+fn match_on_a_shared_pair_is_accurate() {
+    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/FAUST_r");
+    if !data.exists() {
+        eprintln!("SKIPPED: ../shared/data/FAUST_r not found");
+        return;
+    }
+    let d = tmp("shared");
+    let s = data.join("off/tr_reg_000.off");
+    let t = data.join("off/tr_reg_001.off");
+    let st = bin()
+        .args([
+            "--quiet",
+            "match",
+            s.to_str().unwrap(),
+            t.to_str().unwrap(),
+            "--out",
+            d.to_str().unwrap(),
+        ])
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let j = d.join("e.json");
+    let st = bin()
+        .args([
+            "--quiet",
+            "eval",
+            s.to_str().unwrap(),
+            t.to_str().unwrap(),
+            "--map",
+            d.join("map.txt").to_str().unwrap(),
+            "--gt-vts",
+            data.join("corres/tr_reg_000.vts").to_str().unwrap(),
+            data.join("corres/tr_reg_001.vts").to_str().unwrap(),
+            "--sym",
+            data.join("corres/tr_reg_001.sym.vts").to_str().unwrap(),
+            "--json",
+            j.to_str().unwrap(),
+        ])
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let e: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&j).unwrap()).unwrap();
+    // the pyFM reference reaches 0.0148 on this pair; a loose bound guards against regressions
+    assert!(e["mean"].as_f64().unwrap() < 0.04, "{}", e["mean"]);
+}

@@ -196,30 +196,33 @@ fn rotate_about(p: [f64; 3], axis: [f64; 3], angle: f64) -> [f64; 3] {
     [0, 1, 2].map(|i| p[i] * c + kxp[i] * s + k[i] * kdp * (1.0 - c))
 }
 
-/// A synthetic "creature": a sphere with five limbs (two arms, two legs, a head), given as a
+/// A synthetic "creature": a sphere with six limbs (two arms, two legs, a head, a nose), given as a
 /// map from the unit sphere, so that two poses of it are in **exact** correspondence through
 /// the sphere parameter.
 #[derive(Clone, Debug)]
 pub struct Creature {
-    /// Bend angle of each limb (radians) about its joint; 0 = rest pose.
-    pub bend: [f64; 5],
+    /// Bend angle of each limb (radians) about its joint; 0 = rest pose. Limbs: right arm,
+    /// left arm, right leg, left leg, head, nose (all of different lengths, so the shape has no
+    /// intrinsic symmetry).
+    pub bend: [f64; 6],
 }
 
-const LIMBS: [[f64; 3]; 5] = [
+const LIMBS: [[f64; 3]; 6] = [
     [1.0, 0.0, 0.25],   // right arm
-    [-1.0, 0.0, 0.25],  // left arm
+    [-1.0, 0.1, 0.3],   // left arm (shorter, see LIMB_LENGTH: no mirror symmetry)
     [0.35, 0.0, -1.0],  // right leg
-    [-0.35, 0.0, -1.0], // left leg
+    [-0.35, 0.1, -1.0], // left leg
     [0.0, 0.0, 1.0],    // head
+    [0.0, 1.0, 0.6],    // a "nose" in front: no front-back symmetry either
 ];
-const LIMB_LENGTH: [f64; 5] = [1.3, 1.3, 1.5, 1.5, 0.5];
+const LIMB_LENGTH: [f64; 6] = [1.3, 0.95, 1.5, 1.2, 0.5, 0.35];
 const LIMB_WIDTH: f64 = 0.55; // angular half-width of a limb at its base, radians
 
 impl Creature {
     /// The surface point of parameter `u` (a unit vector).
     pub fn point(&self, u: [f64; 3]) -> [f64; 3] {
         let mut p = u;
-        for k in 0..5 {
+        for k in 0..LIMBS.len() {
             let d = vec3::scale(LIMBS[k], 1.0 / vec3::norm(LIMBS[k]));
             let ang = vec3::dot(u, d).clamp(-1.0, 1.0).acos();
             if ang >= LIMB_WIDTH {
@@ -271,9 +274,9 @@ impl Creature {
 /// vertex, the target surface point with the same sphere parameter (found on the target's
 /// parameter mesh, the chart being exact up to the piecewise-linear interpolation of a face).
 pub fn demo_pair(subdivisions: u32) -> (TriMesh, TriMesh, crate::Correspondence) {
-    let rest = Creature { bend: [0.0; 5] };
+    let rest = Creature { bend: [0.0; 6] };
     let posed = Creature {
-        bend: [0.9, -0.7, 0.5, -0.4, 0.3],
+        bend: [1.2, -1.0, 0.8, -0.7, 0.5, 0.0],
     };
     let (src, src_params) = rest.mesh(subdivisions, 1);
     let (tgt, tgt_params) = posed.mesh(subdivisions, 2);

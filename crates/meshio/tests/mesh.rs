@@ -344,8 +344,8 @@ fn demo_pair_is_a_clean_near_isometric_pair_with_exact_truth() {
     }
     // the head (unbent pose difference small) stays close
     let (a, b) = (
-        primitives::Creature { bend: [0.0; 5] },
-        primitives::Creature { bend: [0.0; 5] },
+        primitives::Creature { bend: [0.0; 6] },
+        primitives::Creature { bend: [0.0; 6] },
     );
     assert_eq!(a.point([0.0, 0.0, 1.0]), b.point([0.0, 0.0, 1.0]));
 }
