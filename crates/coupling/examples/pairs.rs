@@ -121,8 +121,13 @@ fn zoomout(ms: &TriMesh, mt: &TriMesh, cache: Option<PathBuf>) -> anyhow::Result
 
 fn apply(opts: &mut SpatialMapOptions, spec: &str) -> anyhow::Result<()> {
     for kv in spec.split(',').filter(|s| !s.trim().is_empty()) {
-        let (k, v) = kv.split_once('=').with_context(|| format!("bad option {kv}"))?;
-        let x = || v.parse::<f64>().with_context(|| format!("bad value in {kv}"));
+        let (k, v) = kv
+            .split_once('=')
+            .with_context(|| format!("bad option {kv}"))?;
+        let x = || {
+            v.parse::<f64>()
+                .with_context(|| format!("bad value in {kv}"))
+        };
         match k.trim() {
             "w_data" => opts.w_data = x()?,
             "alpha" => opts.alpha = x()?,
@@ -233,8 +238,10 @@ fn main() -> anyhow::Result<()> {
         let (s, t) = (it.next().context("pair")?, it.next().context("pair")?);
         let ms = meshio::read_mesh(dir.join("off").join(format!("{s}.off")))?;
         let mt = meshio::read_mesh(dir.join("off").join(format!("{t}.off")))?;
-        let va = meshio::gt::read_vts(dir.join("corres").join(format!("{s}.vts")), ms.n_vertices())?;
-        let vb = meshio::gt::read_vts(dir.join("corres").join(format!("{t}.vts")), mt.n_vertices())?;
+        let va =
+            meshio::gt::read_vts(dir.join("corres").join(format!("{s}.vts")), ms.n_vertices())?;
+        let vb =
+            meshio::gt::read_vts(dir.join("corres").join(format!("{t}.vts")), mt.n_vertices())?;
         let z = zoomout(
             &ms,
             &mt,
@@ -260,8 +267,11 @@ fn main() -> anyhow::Result<()> {
                 target_descriptors: z.g.as_ref(),
             };
             let sm = spatial_map(&ms, &mt, &init, &opts, None)?;
-            let sp_points: Vec<SurfacePoint> =
-                sm.vertex_map.iter().map(|&v| SurfacePoint::Vertex(v)).collect();
+            let sp_points: Vec<SurfacePoint> = sm
+                .vertex_map
+                .iter()
+                .map(|&v| SurfacePoint::Vertex(v))
+                .collect();
             let e_sv = mean(&errors(&ev, &sp_points, &va, &vb)?);
             let e_ss = mean(&errors(&ev, &sm.sub_vertex_map, &va, &vb)?);
             let q_sp = eval::map_quality(&ms, &mt, &sm.vertex_map, None)?;
@@ -316,7 +326,10 @@ fn main() -> anyhow::Result<()> {
             a[0], a[1], a[2], a[3], a[4], a[5], wins[ci]
         );
     }
-    fs::write(out.join("report.json"), serde_json::to_string_pretty(&report)?)?;
+    fs::write(
+        out.join("report.json"),
+        serde_json::to_string_pretty(&report)?,
+    )?;
     Ok(())
 }
 

@@ -70,10 +70,8 @@ pub use error::{CouplingError, Result};
 pub use geometry::{GeodesicKernel, ShapeGeometry, SymCsr};
 pub use maps::{SubVertexRule, sub_vertex_map, vertex_map};
 pub use pipeline::{
-    Constraints, InitOptions, Initialization, Problem, SpatialMap, SpatialMapOptions, SpatialMapReport,
-    StageTimings, SubVertexMethod, spatial_map, spectral_inverse_map,
+    Constraints, InitOptions, Initialization, Problem, SpatialMap, SpatialMapOptions,
+    SpatialMapReport, StageTimings, SubVertexMethod, spatial_map, spectral_inverse_map,
 };
 pub use support::{CountStats, Support, SupportOptions, SupportStats, build_support};
-pub use terms::{
-    DataTerm, DistortionTerm, Energy, HingeTerm, Term, VarianceSide, VarianceTerm,
-};
+pub use terms::{DataTerm, DistortionTerm, Energy, HingeTerm, Term, VarianceSide, VarianceTerm};

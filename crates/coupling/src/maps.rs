@@ -106,8 +106,8 @@ pub fn sub_vertex_map(
                         if w <= 0.0 {
                             continue;
                         }
-                        let inside = a == star
-                            || dist.get(star, a).is_some_and(|d| d <= cluster_radius);
+                        let inside =
+                            a == star || dist.get(star, a).is_some_and(|d| d <= cluster_radius);
                         if inside {
                             total += w;
                             mean = vec3::add(mean, vec3::scale(pos[a], w));

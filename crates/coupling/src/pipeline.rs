@@ -112,7 +112,7 @@ pub struct SpatialMapOptions {
     /// shape. Must be ≥ `support.candidate_factor`. Default `2.0` (the support diameter).
     pub distance_factor: f64,
     /// Cut-off R of the Gaussian kernel of eq. 24 in mean edge lengths (mean of the two
-    /// shapes', so both shapes use the same R and σ). Default `2.5`.
+    /// shapes', so both shapes use the same R and σ). Default `1.5`.
     pub kernel_radius_edges: f64,
     /// σ = `kernel_sigma_ratio` · R. Default `0.5`.
     pub kernel_sigma_ratio: f64,
@@ -120,10 +120,10 @@ pub struct SpatialMapOptions {
     pub w_data: f64,
     /// α, weight of the kernel distortion term (eq. 14 with eq. 24). Default `1.0`.
     pub alpha: f64,
-    /// β₁, weight of the target variance V_M (eq. 18). Default `1000.0` (the variances are in
-    /// area-normalized units, ≈ (support radius)² ≈ 2·10⁻³ at the start).
+    /// β₁, weight of the target variance V_M (eq. 18). Default `1e4` (the variances are in
+    /// area-normalized units, ≈ 10⁻³ at the start; tuned on the first 6 TOSCA_r pairs).
     pub beta1: f64,
-    /// β₂, weight of the source variance V_N (eq. 19). Default `1000.0`.
+    /// β₂, weight of the source variance V_N (eq. 19). Default `1e4`.
     pub beta2: f64,
     /// γ, weight of the squared hinge (eq. 22), used only when `partial`. Default `10.0`.
     pub gamma: f64,
@@ -134,7 +134,7 @@ pub struct SpatialMapOptions {
     pub gamma_rows: f64,
     /// Initial point (default [`InitOptions::default`]).
     pub init: InitOptions,
-    /// FISTA options (default: [`FistaOptions::default`] with `max_iter = 100`, `tol_f = 1e-7`).
+    /// FISTA options (default: [`FistaOptions::default`] with `max_iter = 60`, `tol_f = 1e-7`).
     pub fista: FistaOptions,
     /// Transport projection options (default [`TransportOptions::default`]).
     pub transport: TransportOptions,
@@ -147,18 +147,18 @@ impl Default for SpatialMapOptions {
         Self {
             support: SupportOptions::default(),
             distance_factor: 2.0,
-            kernel_radius_edges: 2.5,
+            kernel_radius_edges: 1.5,
             kernel_sigma_ratio: 0.5,
             w_data: 1.0,
             alpha: 1.0,
-            beta1: 1000.0,
-            beta2: 1000.0,
+            beta1: 1e4,
+            beta2: 1e4,
             gamma: 10.0,
             constraints: Constraints::Auto,
             gamma_rows: 1.0,
             init: InitOptions::default(),
             fista: FistaOptions {
-                max_iter: 100,
+                max_iter: 60,
                 tol_f: 1e-7,
                 ..FistaOptions::default()
             },
@@ -279,7 +279,10 @@ fn normalized_descriptors(d: MatRef<'_, f64>, s: &[f64]) -> Vec<f64> {
     let (n, q) = (d.nrows(), d.ncols());
     let mut out = vec![0.0; n * q];
     for j in 0..q {
-        let nrm: f64 = (0..n).map(|x| s[x] * d[(x, j)] * d[(x, j)]).sum::<f64>().sqrt();
+        let nrm: f64 = (0..n)
+            .map(|x| s[x] * d[(x, j)] * d[(x, j)])
+            .sum::<f64>()
+            .sqrt();
         let inv = if nrm > 0.0 { 1.0 / nrm } else { 0.0 };
         for x in 0..n {
             out[x * q + j] = d[(x, j)] * inv;
@@ -302,7 +305,14 @@ pub fn spectral_inverse_map(
     let (n, m) = (phi.nrows(), psi.nrows());
     // transported source embedding X = Φ Cᵀ (n × k_t)
     let mut x = Mat::<f64>::zeros(n, c.nrows());
-    matmul(x.as_mut(), Accum::Replace, phi, c.transpose(), 1.0, Par::Seq);
+    matmul(
+        x.as_mut(),
+        Accum::Replace,
+        phi,
+        c.transpose(),
+        1.0,
+        Par::Seq,
+    );
     let xn: Vec<f64> = (0..n)
         .map(|b| (0..x.ncols()).map(|j| x[(b, j)] * x[(b, j)]).sum())
         .collect();

@@ -13,13 +13,13 @@ use optim::SparsePattern;
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct SupportOptions {
     /// Radius `r` of the geodesic ball around the initial image `p(b)` kept in column `b`, in
-    /// target mean edge lengths. Default `3.0` (≈ 30 target vertices).
+    /// target mean edge lengths. Default `2.0` (≈ 13 target vertices; tuned, see the crate docs).
     pub radius_edges: f64,
     /// Candidates for the spectral top-t entries are the target vertices within
     /// `candidate_factor · r` of `p(b)`. Default `1.6`.
     pub candidate_factor: f64,
     /// Every column also keeps its `top_t` largest `U₀ = Ψ C Φᵀ` entries among the candidates.
-    /// Default `8`.
+    /// Default `6`.
     pub top_t: usize,
     /// Every row `a` keeps the source ball `B_N(q(a), row_factor · r)` around its inverse
     /// image `q(a)` (the nearest neighbour of `a` in the spectral embedding, see
@@ -36,9 +36,9 @@ pub struct SupportOptions {
 impl Default for SupportOptions {
     fn default() -> Self {
         Self {
-            radius_edges: 3.0,
+            radius_edges: 2.0,
             candidate_factor: 1.6,
-            top_t: 8,
+            top_t: 6,
             row_factor: 1.0,
             row_min: 4,
         }
@@ -203,7 +203,8 @@ pub fn build_support(
     let r_m = opts.radius_edges * tgt.mean_edge;
     let r_n = opts.radius_edges * src.mean_edge;
     let r_cand = opts.candidate_factor * r_m;
-    if r_cand > tgt.distances.radius() * (1.0 + 1e-12) || r_n > src.distances.radius() * (1.0 + 1e-12)
+    if r_cand > tgt.distances.radius() * (1.0 + 1e-12)
+        || r_n > src.distances.radius() * (1.0 + 1e-12)
     {
         return Err(CouplingError::InvalidOptions {
             name: "support radius",

@@ -105,8 +105,12 @@ impl DataTerm {
             for p in pattern.col_range(b) {
                 let a = rows[p] as usize;
                 let ga = &g[a * q..(a + 1) * q];
-                let delta: f64 =
-                    fb.iter().zip(ga).map(|(x, y)| (x - y) * (x - y)).sum::<f64>() / q as f64;
+                let delta: f64 = fb
+                    .iter()
+                    .zip(ga)
+                    .map(|(x, y)| (x - y) * (x - y))
+                    .sum::<f64>()
+                    / q as f64;
                 w[p] = s_m[a] * s_n[b] * s_n[b] * delta;
             }
         }

@@ -49,7 +49,9 @@ fn setup(seed: u64, density: f64) -> Setup {
         }
     }
     let pattern = Arc::new(SparsePattern::from_entries(m, n, &entries).unwrap());
-    let u = (0..pattern.nnz()).map(|_| 0.1 + 100.0 * rng.next()).collect();
+    let u = (0..pattern.nnz())
+        .map(|_| 0.1 + 100.0 * rng.next())
+        .collect();
     let q = 3;
     let f = (0..n * q).map(|_| rng.next() - 0.5).collect();
     let g = (0..m * q).map(|_| rng.next() - 0.5).collect();
@@ -150,11 +152,22 @@ fn variance_of_two_point_column_is_exact() {
     let s = setup(1, 0.0);
     let (m, n) = (s.tgt.mesh.n_vertices(), s.src.mesh.n_vertices());
     let (cols, ds) = s.tgt.distances.row(0);
-    let (a2, d) = cols.iter().zip(ds).find(|&(&c, _)| c != 0).map(|(&c, &d)| (c, d)).unwrap();
+    let (a2, d) = cols
+        .iter()
+        .zip(ds)
+        .find(|&(&c, _)| c != 0)
+        .map(|(&c, &d)| (c, d))
+        .unwrap();
     let pattern = SparsePattern::from_entries(m, n, &[(0, 0), (a2, 0), (1, 1)]).unwrap();
     let sm = &s.tgt.areas;
-    let mut t =
-        VarianceTerm::new(VarianceSide::Target, &pattern, &s.src.areas, sm, &s.tgt.distances).unwrap();
+    let mut t = VarianceTerm::new(
+        VarianceSide::Target,
+        &pattern,
+        &s.src.areas,
+        sm,
+        &s.tgt.distances,
+    )
+    .unwrap();
     // Ω_00 = Ω_a2,0 = 1/2
     let u = vec![0.5 / sm[0], 0.5 / sm[a2], 1.0 / sm[1]];
     let v = t.value(&u);

@@ -92,7 +92,10 @@ fn recovers_a_permutation_from_a_perturbed_map() {
     let wrong_init = (0..n).filter(|&b| p.init_map[b] != p.perm[b]).count();
     assert!(wrong_init > n / 5);
     let wrong = (0..n).filter(|&b| map.vertex_map[b] != p.perm[b]).count();
-    assert!(wrong <= n / 100, "{wrong} of {n} vertices wrong (initially {wrong_init})");
+    assert!(
+        wrong <= n / 100,
+        "{wrong} of {n} vertices wrong (initially {wrong_init})"
+    );
     // the sub-vertex map lands on the right vertex
     let faces = p.tgt.faces();
     let wrong_sub = (0..n)
@@ -101,7 +104,11 @@ fn recovers_a_permutation_from_a_perturbed_map() {
     assert!(wrong_sub <= n / 100, "{wrong_sub} sub-vertex points off");
     // feasibility and monotonicity
     assert_eq!(map.report.constraints, Constraints::Full);
-    assert!(map.report.violation <= 1e-9, "violation {}", map.report.violation);
+    assert!(
+        map.report.violation <= 1e-9,
+        "violation {}",
+        map.report.violation
+    );
     assert!(map.report.energy <= map.report.initial_energy);
     for w in map.report.log.windows(2) {
         assert!(w[1].violation <= 1e-9);
@@ -143,7 +150,11 @@ fn soft_rows_and_partial_modes_keep_columns_exact() {
         };
         let map = spatial_map(&p.src, &p.tgt, &init, &opts, None).unwrap();
         assert_eq!(map.report.constraints, mode);
-        assert!(map.report.violation <= 1e-9, "{mode:?}: {}", map.report.violation);
+        assert!(
+            map.report.violation <= 1e-9,
+            "{mode:?}: {}",
+            map.report.violation
+        );
         assert!(map.report.energy <= map.report.initial_energy);
     }
 }
@@ -171,7 +182,11 @@ fn spatial_map_is_deterministic() {
     assert_eq!(a.coupling, b.coupling);
     assert_eq!(a.vertex_map, b.vertex_map);
     assert_eq!(a.sub_vertex_map, b.sub_vertex_map);
-    assert!(serde_json::to_string(&a.report).unwrap().contains("\"iter\""));
+    assert!(
+        serde_json::to_string(&a.report)
+            .unwrap()
+            .contains("\"iter\"")
+    );
 }
 
 #[test]
@@ -189,7 +204,16 @@ fn bad_inputs_are_typed_errors() {
         target_descriptors: p.desc_t.as_ref(),
     };
     let e = spatial_map(&p.src, &p.tgt, &init, &options(), None).unwrap_err();
-    assert!(matches!(e, coupling::CouplingError::InvalidInput { what: "point_map", .. }), "{e}");
+    assert!(
+        matches!(
+            e,
+            coupling::CouplingError::InvalidInput {
+                what: "point_map",
+                ..
+            }
+        ),
+        "{e}"
+    );
     let mut opts = options();
     opts.beta1 = -1.0;
     let init = Initialization {
@@ -197,5 +221,8 @@ fn bad_inputs_are_typed_errors() {
         ..init
     };
     let e = spatial_map(&p.src, &p.tgt, &init, &opts, None).unwrap_err();
-    assert!(matches!(e, coupling::CouplingError::InvalidOptions { .. }), "{e}");
+    assert!(
+        matches!(e, coupling::CouplingError::InvalidOptions { .. }),
+        "{e}"
+    );
 }
