@@ -311,10 +311,13 @@ fn run_pair(p: &PairData, methods: &[String]) -> PairResult {
                         sym_mean: e.symmetric.as_ref().map(|s| s.mean),
                         best_mean: e.best_mean,
                         picked: format!("{:?}", e.picked).to_lowercase(),
-                        coverage: run
-                            .vertex_map
-                            .as_ref()
-                            .and_then(|_| e.quality.as_ref().map(|q| q.coverage_vertices)),
+                        coverage: match (&e.quality, &run.vertex_map) {
+                            (Some(q), _) => Some(q.coverage_vertices),
+                            (None, Some(vm)) => eval::map_quality(&p.src, &p.tgt, vm, None)
+                                .ok()
+                                .map(|q| q.coverage_vertices),
+                            (None, None) => None,
+                        },
                         total_seconds: run.seconds.values().sum(),
                         seconds: run.seconds.clone(),
                         curve,
