@@ -81,7 +81,8 @@ pub enum P2pRule {
 }
 
 /// Exact nearest neighbours: for each row of `query` (`n_q × d`), the index of the nearest row
-/// of `data` (`n_d × d`) in Euclidean distance (ties: smallest index).
+/// of `data` (`n_d × d`) in Euclidean distance (ties: smallest index), equal to a naive
+/// double-precision brute force.
 ///
 /// Blocked brute force in two passes per block of 256 queries: a single-precision GEMM screens
 /// the scores `‖x‖² − 2 qᵀx` (at twice the double-precision GEMM rate), every data row whose
@@ -89,8 +90,10 @@ pub enum P2pRule {
 /// precision (`Σ_c (q_c − x_c)²`, the same sum as a naive brute force), and the best of those
 /// wins. So the result equals the double-precision brute force, at GEMM speed: O(n_q n_d d)
 /// flops, O(256 n_d) extra memory per block, rayon-parallel over blocks, deterministic.
-/// In the 20–100 dimensions of spectral embeddings this beats k-d trees, which degrade to
-/// near brute force there.
+/// Measured alternatives: a cluster-pruned exact search (farthest-point centres, triangle
+/// inequality bounds) was 6× slower on the 5k-vertex TOSCA_r pairs at k = 20–100, because the
+/// high-frequency embedding is too rough for the bounds to prune; k-d trees (kiddo) target
+/// low dimensions.
 ///
 /// # Errors
 /// [`FmapError::InvalidArgument`] for different dimensions or empty `data`.
@@ -140,23 +143,25 @@ pub fn nearest_neighbors(query: MatRef<'_, f64>, data: MatRef<'_, f64>) -> Resul
             let mut cand: Vec<usize> = Vec::new();
             (0..len)
                 .map(|r| {
-                    let col = g.col(r);
+                    let col = g.col_as_slice(r);
                     let qrow = query.row(start + r);
                     let qn: f64 = (0..d).map(|c| qrow[c] * qrow[c]).sum::<f64>().sqrt();
-                    let mut best_v = f32::INFINITY;
-                    for j in 0..nd {
-                        let v = norms32[j] - 2.0 * col[j];
-                        if v < best_v {
-                            best_v = v;
-                        }
-                    }
+                    // branch-free min (vectorizes)
+                    let best_v = col
+                        .iter()
+                        .zip(&norms32)
+                        .fold(f32::INFINITY, |m, (&g, &nn)| {
+                            let v = nn - 2.0 * g;
+                            if v < m { v } else { m }
+                        });
                     // rigorous bound on |f32 score − exact score| (casts, dot product, norms)
                     let e =
                         4.0 * (d as f64 + 4.0) * u * (2.0 * qn * max_norm + max_norm * max_norm);
                     let thr = best_v as f64 + 2.0 * e;
+                    let thr = (thr + thr.abs() * 1e-6) as f32; // rounding up
                     cand.clear();
                     for j in 0..nd {
-                        if ((norms32[j] - 2.0 * col[j]) as f64) <= thr {
+                        if norms32[j] - 2.0 * col[j] <= thr {
                             cand.push(j);
                         }
                     }

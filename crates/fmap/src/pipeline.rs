@@ -311,7 +311,13 @@ pub fn with_landmark_descriptors(
 
 /// Output of [`match_prepared`]: the functional map, the point map, the sparse matches, the
 /// stage timings and the solver record.
-pub type Prepared = (FunctionalMap, Vec<u32>, Vec<(u32, u32)>, Timings, SolveStats);
+pub type Prepared = (
+    FunctionalMap,
+    Vec<u32>,
+    Vec<(u32, u32)>,
+    Timings,
+    SolveStats,
+);
 
 /// Runs one method on prepared shapes (the timings of the eigen/descriptor stages are zero).
 ///

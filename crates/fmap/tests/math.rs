@@ -200,6 +200,35 @@ fn nearest_neighbors_equal_brute_force() {
             assert_eq!(nn[i] as usize, best.1, "d = {d}, query {i}");
         }
     }
+    // larger data on a curve (near-ties between neighbours) and random
+    for curve in [true, false] {
+        let d = 40;
+        let data = Mat::<f64>::from_fn(2600, d, |i, c| {
+            if curve {
+                ((i as f64) * 0.003 * (c + 1) as f64).sin()
+            } else {
+                rng.uniform()
+            }
+        });
+        let query = Mat::<f64>::from_fn(300, d, |i, c| {
+            if curve {
+                ((i as f64 * 8.7 + 0.5) * 0.003 * (c + 1) as f64).sin() + 0.01 * rng.uniform()
+            } else {
+                rng.uniform()
+            }
+        });
+        let nn = nearest_neighbors(query.as_ref(), data.as_ref()).unwrap();
+        for i in 0..300 {
+            let mut best = (f64::INFINITY, 0usize);
+            for j in 0..2600 {
+                let s: f64 = (0..d).map(|c| (query[(i, c)] - data[(j, c)]).powi(2)).sum();
+                if s < best.0 {
+                    best = (s, j);
+                }
+            }
+            assert_eq!(nn[i] as usize, best.1, "curve {curve}, query {i}");
+        }
+    }
     // exact duplicates: ties go to the smallest index
     let data = Mat::<f64>::from_fn(10, 4, |i, c| ((i % 5) * 10 + c) as f64);
     let nn = nearest_neighbors(data.as_ref(), data.as_ref()).unwrap();
