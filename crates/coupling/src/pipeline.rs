@@ -652,30 +652,34 @@ pub fn spatial_map(
     let mut transport = None;
     let mut x0 = kernel.clone();
     if matches!(constraints, Constraints::Full | Constraints::Auto) {
-        let mut proj =
-            TransportProjection::new(pattern.clone(), s_n.clone(), s_m.clone(), opts.transport)?;
-        x0 = match sinkhorn_scale(&pattern, &s_n, &s_m, &kernel, &opts.init.sinkhorn) {
-            Ok(r) => r.values,
-            Err(optim::ProjectionError::NotConverged { .. }) => kernel.clone(),
-            Err(e) => return Err(e.into()),
-        };
-        let mut x = vec![0.0; x0.len()];
-        match proj.project(&x0, &mut x) {
-            Ok(_) => {
+        // any failure to find a feasible point on the support (empty row, unbalanced
+        // component, Hall obstruction, no convergence) sends Auto to SoftRows
+        let attempt =
+            (|| -> std::result::Result<(TransportProjection, Vec<f64>), optim::ProjectionError> {
+                let mut proj = TransportProjection::new(
+                    pattern.clone(),
+                    s_n.clone(),
+                    s_m.clone(),
+                    opts.transport,
+                )?;
+                let start = match sinkhorn_scale(&pattern, &s_n, &s_m, &kernel, &opts.init.sinkhorn)
+                {
+                    Ok(r) => r.values,
+                    Err(optim::ProjectionError::NotConverged { .. }) => kernel.clone(),
+                    Err(e) => return Err(e),
+                };
+                let mut x = vec![0.0; start.len()];
+                proj.project(&start, &mut x)?;
+                Ok((proj, x))
+            })();
+        match attempt {
+            Ok((proj, x)) => {
                 x0 = x;
                 constraints = Constraints::Full;
                 transport = Some(proj);
             }
-            Err(
-                e @ (optim::ProjectionError::Infeasible { .. }
-                | optim::ProjectionError::NotConverged { .. }),
-            ) => {
-                if constraints == Constraints::Full {
-                    return Err(e.into());
-                }
-                constraints = Constraints::SoftRows;
-            }
-            Err(e) => return Err(e.into()),
+            Err(e) if constraints == Constraints::Full => return Err(e.into()),
+            Err(_) => constraints = Constraints::SoftRows,
         }
     }
     if constraints != Constraints::Full {
