@@ -383,6 +383,10 @@ pub fn run(bench: Bench, a: Args) -> Result<()> {
                     }
                     let r = run_pair(&p, &a.methods);
                     bar.set_message(format!("{s}→{t}"));
+                    if bar.is_hidden() {
+                        // no terminal: one line per pair instead of the bar
+                        eprintln!("[{}/{}] {s}→{t} done", bar.position() + 1, mine.len());
+                    }
                     results.lock().expect("no poisoning").push((*k, r));
                 }
                 Err(e) => failures

@@ -20,6 +20,9 @@ pub enum MethodArg {
     Cpd,
     /// ZoomOut (Melzi et al. 2019).
     Zoomout,
+    /// The spatial map (this project's paper): a sparse bijective soft map optimized from ZoomOut,
+    /// with sub-vertex correspondences (map.bary).
+    Spatial,
 }
 
 impl MethodArg {
@@ -29,7 +32,7 @@ impl MethodArg {
             MethodArg::FmIcp => fmap::Method::FmIcp,
             MethodArg::Idpc => fmap::Method::Idpc,
             MethodArg::Cpd => fmap::Method::Cpd,
-            MethodArg::Zoomout => fmap::Method::ZoomOut,
+            MethodArg::Zoomout | MethodArg::Spatial => fmap::Method::ZoomOut,
         }
     }
 }
@@ -69,6 +72,17 @@ pub struct Args {
     /// JSON file of pipeline settings: n_eigen, k, k_zoomout_start, zoomout_k_final, zoomout_step.
     #[arg(long)]
     config: Option<PathBuf>,
+    /// Landmarks: a file of lines `source_vertex target_vertex` (0-based, input ids) used as
+    /// landmark-conditioned descriptors in every functional-map solve.
+    #[arg(long, conflicts_with = "auto_landmarks")]
+    landmarks: Option<PathBuf>,
+    /// Find ≈200 sparse landmarks automatically (game-theoretic matcher) and use them.
+    #[arg(long)]
+    auto_landmarks: bool,
+    /// The source is a part of the target (spatial map only): relax the target-side marginal
+    /// (paper §4.1, eq. 21–23).
+    #[arg(long)]
+    partial: bool,
     /// Also write source.ply and target.ply coloured to show the map (the source by position, the
     /// target by the source colours pulled through the map).
     #[arg(long)]
@@ -83,6 +97,8 @@ struct Input {
     n_original: usize,
     /// The mesh as read (before any repair).
     original: TriMesh,
+    /// `face_map[new] = original` face, identity when nothing was repaired.
+    face_map: Vec<u32>,
     report: MeshReport,
     repaired: bool,
 }
@@ -105,6 +121,7 @@ fn load(path: &Path, on_bad: OnBadMesh, quiet: bool) -> Result<Input> {
         return Ok(Input {
             vertex_map: (0..n_original as u32).collect(),
             original: mesh.clone(),
+            face_map: (0..mesh.n_faces() as u32).collect(),
             mesh,
             n_original,
             report,
@@ -132,6 +149,7 @@ fn load(path: &Path, on_bad: OnBadMesh, quiet: bool) -> Result<Input> {
             Ok(Input {
                 mesh: rep.mesh,
                 vertex_map: rep.vertex_map,
+                face_map: rep.face_map,
                 original: mesh,
                 n_original,
                 report,
@@ -169,6 +187,48 @@ impl Stages {
             b.finish_and_clear();
         }
     }
+}
+
+fn read_landmarks(path: &Path, src: &Input, tgt: &Input) -> Result<Vec<(u32, u32)>> {
+    let text = std::fs::read_to_string(path).with_context(|| path.display().to_string())?;
+    let inv = |inp: &Input| {
+        let mut m = vec![None; inp.n_original];
+        for (new, &old) in inp.vertex_map.iter().enumerate() {
+            m[old as usize] = Some(new as u32);
+        }
+        m
+    };
+    let (is, it) = (inv(src), inv(tgt));
+    let mut out = Vec::new();
+    for (k, line) in text.lines().enumerate() {
+        let line = line.split('#').next().unwrap_or("").trim();
+        if line.is_empty() {
+            continue;
+        }
+        let v: Vec<&str> = line.split_whitespace().collect();
+        let parse = |t: Option<&&str>| t.and_then(|t| t.parse::<usize>().ok());
+        let (Some(a), Some(b)) = (parse(v.first()), parse(v.get(1))) else {
+            bail!(
+                "{}:{}: expected `source_vertex target_vertex`",
+                path.display(),
+                k + 1
+            );
+        };
+        let (Some(Some(na)), Some(Some(nb))) = (is.get(a), it.get(b)) else {
+            bail!(
+                "{}:{}: vertex out of range or removed by repair ({} source, {} target vertices)",
+                path.display(),
+                k + 1,
+                src.n_original,
+                tgt.n_original
+            );
+        };
+        out.push((*na, *nb));
+    }
+    if out.is_empty() {
+        bail!("{}: no landmark pairs", path.display());
+    }
+    Ok(out)
 }
 
 fn options(a: &Args) -> Result<fmap::PipelineOptions> {
@@ -252,31 +312,37 @@ pub fn export(dir: &Path, src: &TriMesh, tgt: &TriMesh, map: &[u32]) -> Result<(
     Ok(())
 }
 
-/// The map on the user's original ids: every original source vertex gets the (original) target
-/// vertex of the nearest kept source vertex.
-fn to_original_ids(src: &Input, tgt: &Input, map: &[u32]) -> Result<Vec<u32>> {
-    let back = |t: u32| tgt.vertex_map[t as usize];
+/// For every original source vertex, the kept (repaired-mesh) vertex that stands for it: itself,
+/// or for a removed vertex the nearest kept vertex in space.
+fn kept_index_of_original(src: &Input) -> Result<Vec<u32>> {
     if !src.repaired {
-        return Ok(map.iter().map(|&t| back(t)).collect());
+        return Ok((0..src.n_original as u32).collect());
     }
-    // removed source vertices: nearest kept vertex in space
     let original = src.original.positions();
-    let kept: Vec<[f64; 3]> = src.mesh.positions().to_vec();
-    let tree = kiddo::ImmutableKdTree::<f64, 3>::new_from_slice(&kept).context("k-d tree")?;
+    let tree = kiddo::ImmutableKdTree::<f64, 3>::new_from_slice(src.mesh.positions())
+        .context("k-d tree")?;
     let mut inv = vec![None; src.n_original];
     for (new, &old) in src.vertex_map.iter().enumerate() {
-        inv[old as usize] = Some(new);
+        inv[old as usize] = Some(new as u32);
     }
     Ok((0..src.n_original)
         .map(|v| {
-            let new = inv[v].unwrap_or_else(|| {
+            inv[v].unwrap_or_else(|| {
                 tree.query(&original[v])
                     .nearest_one::<kiddo::SquaredEuclidean<f64>>()
                     .execute()
-                    .item as usize
-            });
-            back(map[new])
+                    .item as u32
+            })
         })
+        .collect())
+}
+
+/// The map on the user's original ids: every original source vertex gets the (original) target
+/// vertex of the kept source vertex that stands for it.
+fn to_original_ids(src: &Input, tgt: &Input, map: &[u32]) -> Result<Vec<u32>> {
+    Ok(kept_index_of_original(src)?
+        .iter()
+        .map(|&k| tgt.vertex_map[map[k as usize] as usize])
         .collect())
 }
 
@@ -286,15 +352,79 @@ pub fn run(a: Args, quiet: bool) -> Result<()> {
     std::fs::create_dir_all(&a.out).with_context(|| a.out.display().to_string())?;
     let src = load(&a.src, a.on_bad_mesh, quiet)?;
     let tgt = load(&a.tgt, a.on_bad_mesh, quiet)?;
-    let opts = options(&a)?;
+    let mut opts = options(&a)?;
+    if let Some(path) = &a.landmarks {
+        opts.landmarks = fmap::Landmarks::Given(read_landmarks(path, &src, &tgt)?);
+    } else if a.auto_landmarks {
+        opts.landmarks = fmap::Landmarks::Auto(fmap::MatcherOptions::default());
+    }
+    if a.partial && a.method != MethodArg::Spatial {
+        bail!("--partial needs --method spatial");
+    }
     let stages = Stages::new(quiet);
     stages.stage("eigenbases and descriptors");
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(a.threads.max(1))
         .build()?;
     let res = pool.install(|| fmap::match_shapes(&src.mesh, &tgt.mesh, a.method.fmap(), &opts))?;
+    let mut spatial_report = serde_json::Value::Null;
+    let mut vertex_map = res.map.clone();
+    if a.method == MethodArg::Spatial {
+        stages.stage("spatial map (FISTA)");
+        let init = coupling::Initialization {
+            source_basis: res.source.basis.vectors.as_ref(),
+            target_basis: res.target.basis.vectors.as_ref(),
+            fmap: res.fmap.c.as_ref(),
+            point_map: &res.map,
+            inverse_map: None,
+            source_descriptors: res.source.descriptors.as_ref(),
+            target_descriptors: res.target.descriptors.as_ref(),
+        };
+        let mut so = coupling::SpatialMapOptions::default();
+        if a.partial {
+            so.constraints = coupling::Constraints::Partial;
+        }
+        let bar = stages.bar.clone();
+        let mut progress = |l: &optim::IterLog| {
+            if let Some(b) = &bar {
+                b.set_message(format!(
+                    "spatial map: iteration {} energy {:.4e}",
+                    l.iter, l.energy
+                ));
+            }
+        };
+        let sm = pool.install(|| {
+            coupling::spatial_map(
+                &res.source.mesh,
+                &res.target.mesh,
+                &init,
+                &so,
+                Some(&mut progress),
+            )
+        })?;
+        // sub-vertex map on the input ids: faces of the (repaired) target → original faces;
+        // removed source vertices take the point of the nearest kept vertex
+        let pts: Vec<meshio::SurfacePoint> = kept_index_of_original(&src)?
+            .iter()
+            .map(|&v| match sm.sub_vertex_map[v as usize] {
+                meshio::SurfacePoint::Face { face, bary } => meshio::SurfacePoint::Face {
+                    face: tgt.face_map[face as usize],
+                    bary,
+                },
+                meshio::SurfacePoint::Vertex(t) => {
+                    meshio::SurfacePoint::Vertex(tgt.vertex_map[t as usize])
+                }
+            })
+            .collect();
+        let topo = tgt.original.topology();
+        meshio::gt::write_bary_map(a.out.join("map.bary"), &pts, tgt.original.faces(), |v| {
+            topo.vertex_faces(v as usize).first().copied()
+        })?;
+        spatial_report = serde_json::to_value(&sm.report)?;
+        vertex_map = sm.vertex_map.clone();
+    }
     stages.stage("writing");
-    let map = to_original_ids(&src, &tgt, &res.map)?;
+    let map = to_original_ids(&src, &tgt, &vertex_map)?;
     meshio::gt::write_vertex_map(a.out.join("map.txt"), &map)?;
     if a.export {
         export(&a.out, &src.original, &tgt.original, &map)?;
@@ -304,7 +434,8 @@ pub fn run(a: Args, quiet: bool) -> Result<()> {
     let report = serde_json::json!({
         "source": a.src.display().to_string(),
         "target": a.tgt.display().to_string(),
-        "method": res.method.name(),
+        "method": if a.method == MethodArg::Spatial { "spatial" } else { res.method.name() },
+        "spatial_map": spatial_report,
         "map": "map.txt: line i = 0-based target vertex matched to source vertex i (input ids)",
         "parameters": {
             "n_eigen": opts.n_eigen,
@@ -332,7 +463,11 @@ pub fn run(a: Args, quiet: bool) -> Result<()> {
     if !quiet {
         eprintln!(
             "{}: {} → {} in {:.1} s; wrote {}",
-            res.method.name(),
+            if a.method == MethodArg::Spatial {
+                "spatial"
+            } else {
+                res.method.name()
+            },
             a.src.display(),
             a.tgt.display(),
             t_all.elapsed().as_secs_f64(),
