@@ -257,12 +257,14 @@ fn subsample(p: &mut PairData, n: usize) {
     }
     idx.truncate(n);
     idx.sort_unstable();
-    let pick = |c: &Correspondence| Correspondence {
-        source: idx.iter().map(|&k| c.source[k]).collect(),
-        target: idx.iter().map(|&k| c.target[k]).collect(),
-    };
-    p.gt = pick(&p.gt);
-    p.sym = p.sym.as_ref().map(pick);
+    fn pick(c: &Correspondence, idx: &[usize]) -> Correspondence {
+        Correspondence {
+            source: idx.iter().map(|&k| c.source[k]).collect(),
+            target: idx.iter().map(|&k| c.target[k]).collect(),
+        }
+    }
+    p.gt = pick(&p.gt, &idx);
+    p.sym = p.sym.as_ref().map(|s| pick(s, &idx));
 }
 
 fn parse_shard(s: &str) -> Result<(usize, usize)> {

@@ -331,7 +331,7 @@ fn kept_index_of_original(src: &Input) -> Result<Vec<u32>> {
                 tree.query(&original[v])
                     .nearest_one::<kiddo::SquaredEuclidean<f64>>()
                     .execute()
-                    .item as u32
+                    .item
             })
         })
         .collect())
