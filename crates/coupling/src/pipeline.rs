@@ -84,11 +84,12 @@ pub enum Constraints {
     Full,
     /// Columns exact (`U ≥ 0, Uᵀ s_M = 1`, the multi-simplex) and rows as the penalty
     /// `gamma_rows Σ_a s_M[a] ((U s_N)_a − 1)²` (soft marginals): feasible on every support.
+    /// Default (see [`SpatialMapOptions::constraints`] for the measurements).
     SoftRows,
     /// Partial matching (§4.1, eq. 23): the multi-simplex plus the squared hinge (weight γ).
     Partial,
     /// [`Constraints::Full`] if the transport polytope on the support is non-empty (checked by
-    /// projecting the initial point), else [`Constraints::SoftRows`]. Default.
+    /// projecting the initial point), else [`Constraints::SoftRows`].
     Auto,
 }
 
@@ -127,14 +128,29 @@ pub struct SpatialMapOptions {
     pub beta2: f64,
     /// γ, weight of the squared hinge (eq. 22), used only when `partial`. Default `10.0`.
     pub gamma: f64,
-    /// Which constraint set (default [`Constraints::Auto`]).
+    /// Which constraint set. Default [`Constraints::SoftRows`]. Tuning (ZoomOut cached,
+    /// `RAYON_NUM_THREADS=1`, 150 iterations): on TOSCA_r cat0-cat2, cat2-cat4,
+    /// centaur0-centaur2 and FAUST_r tr_reg_002-007, 000-004, 000-001, `Full` (reached by
+    /// `Auto` only on centaur and FAUST, the support being infeasible on the cats) cost
+    /// 75–120 s per pair at 60 iterations, ended with *lower* vertex coverage than ZoomOut
+    /// (0.562 vs 0.633 on centaur, 0.598 vs 0.701 on tr_reg_002-007) and at 150 iterations
+    /// aborted once with a stalled projection; `SoftRows` took 12–14 s and gave coverage
+    /// 0.75–0.81 with errors at or below ZoomOut's.
     pub constraints: Constraints,
     /// Weight of the soft row-marginal penalty `Σ_a s_M[a] ((U s_N)_a − 1)²` used by
-    /// [`Constraints::SoftRows`]. Default `1.0`.
+    /// [`Constraints::SoftRows`]. Default `1.0`. Tried 1, 1e2, 1e3, 1e4, 1e5 (β = 1e4, 60
+    /// iterations, TOSCA_r cat0-cat2, cat2-cat4): larger values balance the rows better (max
+    /// row residual 1.8 → 0.36) but keep `U` blurred (variances stay ≈ their initial 1.4e-3),
+    /// and the arg-max vertex map collapses: coverage 0.59 → 0.46 → 0.28 → 0.23 → 0.22 and
+    /// errors rise (sub-vertex 0.0431 → 0.0489 on cat0-cat2).
     pub gamma_rows: f64,
     /// Initial point (default [`InitOptions::default`]).
     pub init: InitOptions,
-    /// FISTA options (default: [`FistaOptions::default`] with `max_iter = 60`, `tol_f = 1e-7`).
+    /// FISTA options (default: [`FistaOptions::default`] with `max_iter = 150`, `tol_f = 1e-7`).
+    /// 150 iterations: the energy has plateaued by then (cat0-cat2: 32.4 at the start, 2.40 at
+    /// 50, 0.96 at 100, 0.91 at 125, 0.88 at 150) and so has coverage (cats, `SoftRows`:
+    /// 0.22 at 0, 0.35 at 20, 0.59 at 60, 0.77 at 150, 0.79 at 300 iterations); 60 iterations
+    /// stop mid-way, with coverage below ZoomOut's and errors above it on every pair tried.
     pub fista: FistaOptions,
     /// Transport projection options (default [`TransportOptions::default`]).
     pub transport: TransportOptions,
@@ -154,11 +170,11 @@ impl Default for SpatialMapOptions {
             beta1: 1e4,
             beta2: 1e4,
             gamma: 10.0,
-            constraints: Constraints::Auto,
+            constraints: Constraints::SoftRows,
             gamma_rows: 1.0,
             init: InitOptions::default(),
             fista: FistaOptions {
-                max_iter: 60,
+                max_iter: 150,
                 tol_f: 1e-7,
                 ..FistaOptions::default()
             },
