@@ -108,6 +108,27 @@ pub fn simplify(mesh: &TriMesh, target: usize) -> Result<(TriMesh, Vec<u32>)> {
     best.context("simplification produced nothing")
 }
 
+/// The `.off` files of a folder, sorted, with their stems.
+fn off_files(dir: &Path) -> Result<Vec<(String, PathBuf)>> {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(dir)?
+        .filter_map(|e| e.ok())
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|x| x == "off"))
+        .collect();
+    files.sort();
+    Ok(files
+        .into_iter()
+        .map(|f| {
+            let name = f
+                .file_stem()
+                .unwrap_or_default()
+                .to_string_lossy()
+                .into_owned();
+            (name, f)
+        })
+        .collect())
+}
+
 fn list_meshes(data: &Path, dataset: &str) -> Result<Vec<(String, String, PathBuf)>> {
     let mut out = Vec::new();
     match dataset {
@@ -120,35 +141,13 @@ fn list_meshes(data: &Path, dataset: &str) -> Result<Vec<(String, String, PathBu
                 .collect();
             classes.sort();
             for c in classes {
-                let mut files: Vec<_> = std::fs::read_dir(root.join(&c))?
-                    .filter_map(|e| e.ok())
-                    .map(|e| e.path())
-                    .filter(|p| p.extension().is_some_and(|x| x == "off"))
-                    .collect();
-                files.sort();
-                for f in files {
-                    let name = f
-                        .file_stem()
-                        .unwrap_or_default()
-                        .to_string_lossy()
-                        .into_owned();
+                for (name, f) in off_files(&root.join(&c))? {
                     out.push((name, c.clone(), f));
                 }
             }
         }
         "SCAPE" => {
-            let mut files: Vec<_> = std::fs::read_dir(data.join("SCAPE/off"))?
-                .filter_map(|e| e.ok())
-                .map(|e| e.path())
-                .filter(|p| p.extension().is_some_and(|x| x == "off"))
-                .collect();
-            files.sort();
-            for f in files {
-                let name = f
-                    .file_stem()
-                    .unwrap_or_default()
-                    .to_string_lossy()
-                    .into_owned();
+            for (name, f) in off_files(&data.join("SCAPE/off"))? {
                 out.push((name, "scape".to_string(), f));
             }
         }

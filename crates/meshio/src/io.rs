@@ -283,6 +283,23 @@ pub(crate) fn parse_f64(tok: &str, lines: &Lines<'_>, what: &str) -> Result<f64>
         .map_err(|_| lines.error(format!("cannot read {what} from `{}`", clip(tok))))
 }
 
+/// Parses the first three tokens of `t` as a position; `what` names the record in the error
+/// ("vertex 12", "vertex record").
+pub(crate) fn parse_xyz<'a>(
+    t: &mut impl Iterator<Item = &'a str>,
+    lines: &Lines<'_>,
+    what: &str,
+) -> Result<[f64; 3]> {
+    let mut p = [0.0; 3];
+    for (k, c) in p.iter_mut().enumerate() {
+        let tok = t
+            .next()
+            .ok_or_else(|| lines.error(format!("{what} has {k} coordinates, expected 3")))?;
+        *c = parse_f64(tok, lines, "a coordinate")?;
+    }
+    Ok(p)
+}
+
 /// Parses an integer token, naming it in the error.
 pub(crate) fn parse_i64(tok: &str, lines: &Lines<'_>, what: &str) -> Result<i64> {
     tok.parse::<i64>()

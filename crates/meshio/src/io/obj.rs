@@ -8,7 +8,7 @@
 
 use std::path::Path;
 
-use super::{Format, Lines, RawMesh, parse_f64, parse_i64};
+use super::{Format, Lines, RawMesh, parse_i64, parse_xyz};
 use crate::error::Result;
 use crate::mesh::TriMesh;
 
@@ -28,13 +28,7 @@ pub(super) fn read(bytes: &[u8], path: &Path) -> Result<RawMesh> {
         let mut t = l.split_whitespace();
         match t.next() {
             Some("v") => {
-                let mut p = [0.0; 3];
-                for (k, c) in p.iter_mut().enumerate() {
-                    let tok = t.next().ok_or_else(|| {
-                        lines.error(format!("vertex record with {k} coordinates, expected 3"))
-                    })?;
-                    *c = parse_f64(tok, &lines, "a coordinate")?;
-                }
+                let p = parse_xyz(&mut t, &lines, "vertex record")?;
                 positions.push(p);
                 vertex_lines.push(lines.line() as u32);
             }
