@@ -61,12 +61,16 @@ pub fn run(a: Args, quiet: bool) -> Result<()> {
     let ev = eval::Evaluator::new(&tgt);
     let mut rows = Vec::new();
     let mut maps: Vec<(String, Vec<u32>)> = Vec::new();
+    let mut zoomout: Option<(faer::Mat<f64>, Vec<u32>, f64)> = None;
     for (method, name) in METHODS {
         let t0 = Instant::now();
         let r = fmap::match_prepared(&s, &t, method, &opts);
         let secs = t0.elapsed().as_secs_f64() + shared;
         match r {
-            Ok((_, map, ..)) => {
+            Ok((fm, map, ..)) => {
+                if method == fmap::Method::ZoomOut {
+                    zoomout = Some((fm.c.clone(), map.clone(), secs));
+                }
                 meshio::gt::write_vertex_map(a.out.join(format!("map_{name}.txt")), &map)?;
                 let pts: Vec<SurfacePoint> = map.iter().map(|&v| SurfacePoint::Vertex(v)).collect();
                 let e = eval::evaluate_pair(&ev, &src, &pts, &gt, None)?;
@@ -80,6 +84,59 @@ pub fn run(a: Args, quiet: bool) -> Result<()> {
                 maps.push((name.to_string(), map));
             }
             Err(err) => rows.push(serde_json::json!({"method": name, "error": err.to_string()})),
+        }
+    }
+    // the spatial map, from ZoomOut: sub-vertex points and its vertex map
+    if let Some((c, zo_map, zo_secs)) = &zoomout {
+        let t0 = Instant::now();
+        let init = coupling::Initialization {
+            source_basis: s.basis.vectors.as_ref(),
+            target_basis: t.basis.vectors.as_ref(),
+            fmap: c.as_ref(),
+            point_map: zo_map,
+            inverse_map: None,
+            source_descriptors: s.descriptors.as_ref(),
+            target_descriptors: t.descriptors.as_ref(),
+        };
+        match coupling::spatial_map(
+            &s.mesh,
+            &t.mesh,
+            &init,
+            &coupling::SpatialMapOptions::default(),
+            None,
+        ) {
+            Ok(sm) => {
+                let secs = zo_secs + t0.elapsed().as_secs_f64();
+                let vtx: Vec<SurfacePoint> = sm
+                    .vertex_map
+                    .iter()
+                    .map(|&v| SurfacePoint::Vertex(v))
+                    .collect();
+                let es = eval::evaluate_maps(&ev, &src, &[&sm.sub_vertex_map, &vtx], &gt, None)?;
+                let cov = es[1].quality.as_ref().map(|q| q.coverage_vertices);
+                for (label, e) in [
+                    ("spatial (sub-vertex)", &es[0]),
+                    ("spatial (vertex map)", &es[1]),
+                ] {
+                    rows.push(serde_json::json!({
+                        "method": label,
+                        "mean_error": e.direct.mean,
+                        "median_error": e.direct.median,
+                        "coverage": cov,
+                        "seconds": secs,
+                    }));
+                }
+                meshio::gt::write_vertex_map(a.out.join("map_spatial.txt"), &sm.vertex_map)?;
+                meshio::gt::write_bary_map(
+                    a.out.join("map_spatial.bary"),
+                    &sm.sub_vertex_map,
+                    tgt.faces(),
+                    |v| topo.vertex_faces(v as usize).first().copied(),
+                )?;
+            }
+            Err(err) => {
+                rows.push(serde_json::json!({"method": "spatial", "error": err.to_string()}))
+            }
         }
     }
     // the quantization floor: the best any vertex-to-vertex map can do on this pair
