@@ -57,8 +57,8 @@ pub struct Args {
     /// Output folder: map.txt, report.json (and map.bary, PLYs when asked).
     #[arg(long)]
     out: PathBuf,
-    /// Matching method.
-    #[arg(long, value_enum, default_value_t = MethodArg::Zoomout)]
+    /// Matching method (default: the spatial map, initialized from ZoomOut).
+    #[arg(long, value_enum, default_value_t = MethodArg::Spatial)]
     method: MethodArg,
     /// Functional-map size for fm / fm-icp / idpc / cpd (default 75).
     #[arg(long)]

@@ -212,6 +212,13 @@ fn match_then_eval_as_a_user_would() {
     let report: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(o.join("report.json")).unwrap()).unwrap();
     assert!(report["timings_s"]["eigen"].as_f64().unwrap() > 0.0);
+    assert_eq!(
+        report["method"], "spatial",
+        "the spatial map is the default"
+    );
+    assert!(report["spatial_map"]["iterations"].as_u64().unwrap() > 0);
+    let bary = std::fs::read_to_string(o.join("map.bary")).unwrap();
+    assert_eq!(bary.lines().count(), src.n_vertices());
     let j = d.join("e.json");
     let st = bin()
         .args([
@@ -285,6 +292,7 @@ fn match_on_a_shared_pair_is_accurate() {
         .unwrap();
     assert!(st.success());
     let e: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&j).unwrap()).unwrap();
-    // the pyFM reference reaches 0.0148 on this pair; a loose bound guards against regressions
+    // the default (spatial) method; the pyFM reference's ZoomOut reaches 0.0148 on this pair,
+    // ours 0.0146 and the spatial map 0.0141; a loose bound guards against regressions
     assert!(e["mean"].as_f64().unwrap() < 0.04, "{}", e["mean"]);
 }
