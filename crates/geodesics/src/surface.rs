@@ -88,23 +88,7 @@ impl FastMarching {
         a: &SurfacePoint,
         b: &SurfacePoint,
     ) -> Result<f64, GeodesicError> {
-        check_point(self.n_vertices(), self.n_faces(), 0, a)?;
-        check_point(self.n_vertices(), self.n_faces(), 1, b)?;
-        let targets: Vec<u32> = match *b {
-            SurfacePoint::Vertex(v) => vec![v],
-            SurfacePoint::Face { face, .. } => self.faces()[face as usize].to_vec(),
-        };
-        ws.fit(self.n_vertices());
-        ws.begin(true);
-        self.seed(ws, a, 0);
-        self.run(
-            ws,
-            Stop {
-                radius: f64::INFINITY,
-                targets: &targets,
-            },
-        );
-        Ok(self.finish_at(ws, Some(a), b))
+        Ok(self.surface_distances_stopped(ws, a, std::slice::from_ref(b))?[0])
     }
 
     /// Distances (mesh units) from one source point to several target surface points, marching
