@@ -212,12 +212,11 @@ fn load_pair(bench: Bench, root: &Path, s: &str, t: &str) -> Result<PairData> {
                 );
             }
             let loc_path = root.join(format!("{t}.loc"));
-            let n_full = std::fs::read_to_string(&loc_path)?.lines().count();
-            let loc = gt::read_bary_map(&loc_path, Base::Zero, n_full, tgt.n_faces())?;
+            let loc = gt::read_bary_points(&loc_path, Base::Zero, tgt.n_faces())?;
             let target = orig
                 .iter()
                 .map(|&v| {
-                    loc.target.get(v as usize).copied().with_context(|| {
+                    loc.get(v as usize).copied().with_context(|| {
                         format!("{s}.orig names full-resolution vertex {v}, beyond {t}.loc")
                     })
                 })

@@ -142,13 +142,13 @@ impl<'a> Evaluator<'a> {
                 |(ws, targets), (k, t)| {
                     targets.clear();
                     targets.extend(predicted.iter().map(|p| p[k]));
-                    let d = if targets.iter().all(|p| same_point(self.mesh, t, p)) {
-                        vec![0.0; targets.len()]
-                    } else {
-                        self.fm
-                            .surface_distances_stopped(ws, t, targets)
-                            .unwrap_or_else(|_| vec![f64::INFINITY; targets.len()])
-                    };
+                    if targets.iter().all(|p| same_point(self.mesh, t, p)) {
+                        return vec![0.0; targets.len()];
+                    }
+                    let d = self
+                        .fm
+                        .surface_distances_stopped(ws, t, targets)
+                        .unwrap_or_else(|_| vec![f64::INFINITY; targets.len()]);
                     targets
                         .iter()
                         .zip(d)

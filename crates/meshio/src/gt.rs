@@ -187,6 +187,35 @@ pub fn read_bary_map(
     n_target_faces: usize,
 ) -> Result<Correspondence> {
     let path = path.as_ref();
+    let target = read_bary_points(path, base, n_target_faces)?;
+    if target.len() != n_source {
+        return Err(corr_err(
+            path,
+            0,
+            format!(
+                "{} lines for a source mesh of {n_source} vertices",
+                target.len()
+            ),
+        ));
+    }
+    Ok(Correspondence {
+        source: (0..n_source as u32).map(SurfacePoint::Vertex).collect(),
+        target,
+    })
+}
+
+/// The points of a barycentric file (lines `face w0 w1 w2`, see [`read_bary_map`]) without a
+/// line-count check: for files indexed by something other than a mesh's vertices (e.g. the
+/// resampled benchmarks' `.loc`, one line per full-resolution vertex).
+///
+/// # Errors
+/// As [`read_bary_map`], except the line count.
+pub fn read_bary_points(
+    path: impl AsRef<Path>,
+    base: Base,
+    n_target_faces: usize,
+) -> Result<Vec<SurfacePoint>> {
+    let path = path.as_ref();
     let text = read_text(path)?;
     let mut target = Vec::new();
     for (line, rec) in records(&text) {
@@ -233,20 +262,7 @@ pub fn read_bary_map(
         };
         target.push(p);
     }
-    if target.len() != n_source {
-        return Err(corr_err(
-            path,
-            0,
-            format!(
-                "{} lines for a source mesh of {n_source} vertices",
-                target.len()
-            ),
-        ));
-    }
-    Ok(Correspondence {
-        source: (0..n_source as u32).map(SurfacePoint::Vertex).collect(),
-        target,
-    })
+    Ok(target)
 }
 
 /// Writes a vertex map, line i = the 0-based target vertex of source vertex i (atomically).
