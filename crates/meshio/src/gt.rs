@@ -4,6 +4,7 @@
 //! | format | meaning | function |
 //! |---|---|---|
 //! | same vertex ids (TOSCA, SCAPE) | vertex i ↔ vertex i | [`identity`] |
+//! | same vertex ids, a sub-vertex point | face point carried to another pose by its corner ids | [`same_id_position`] |
 //! | `.vts` / `.sym.vts` (TOSCA_r, FAUST_r) | one **1-based** vertex per line; `A.vts[k] ↔ B.vts[k]` | [`read_vts`], [`from_vts`] |
 //! | SHREC'19 `i_j.txt` | line v: **1-based** vertex of j matching vertex v of i | [`read_vertex_list_map`] |
 //! | SHREC'16 `baryc_gt` | line v: **1-based** triangle and three weights | [`read_bary_map`] |
@@ -308,4 +309,94 @@ pub fn write_bary_map(
         let _ = writeln!(s, "{f} {:?} {:?} {:?}", w[0], w[1], w[2]);
     }
     crate::io::write_atomic(path, s.as_bytes())
+}
+
+/// The position of a surface point of a reference mesh **carried by vertex ids** to another mesh
+/// with the same vertex ids ("same id = same point", TOSCA and SCAPE): `Σ_k w_k · target[c_k]`,
+/// where `c_k` are the point's corner vertices in `reference_faces` and `w_k` its weights. The
+/// reference and target may have different face lists (SCAPE's edge flips): the carried point is
+/// then the same convex combination of the same vertices, which lies on or next to the target
+/// surface. O(1).
+///
+/// # Errors
+/// [`MeshError::Correspondence`] for a face outside `reference_faces` or a vertex outside
+/// `target_positions`.
+pub fn same_id_position(
+    point: &SurfacePoint,
+    reference_faces: &[[u32; 3]],
+    target_positions: &[[f64; 3]],
+) -> Result<[f64; 3]> {
+    let here = Path::new("<same-id point>");
+    if let SurfacePoint::Face { face, .. } = *point
+        && face as usize >= reference_faces.len()
+    {
+        return Err(corr_err(
+            here,
+            0,
+            format!(
+                "face {face} out of range (the reference mesh has {} faces)",
+                reference_faces.len()
+            ),
+        ));
+    }
+    let mut x = [0.0; 3];
+    for (v, w) in point.vertex_weights(reference_faces) {
+        let p = target_positions.get(v as usize).ok_or_else(|| {
+            corr_err(
+                here,
+                0,
+                format!(
+                    "vertex {v} out of range (the target mesh has {} vertices)",
+                    target_positions.len()
+                ),
+            )
+        })?;
+        for k in 0..3 {
+            x[k] += w * p[k];
+        }
+    }
+    Ok(x)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn same_id_position_is_the_same_convex_combination_on_the_target() {
+        let faces = [[0, 1, 2], [0, 2, 3]];
+        // the target: the reference's vertices moved (another pose), same ids
+        let target = [
+            [0.0, 0.0, 0.0],
+            [2.0, 0.0, 0.0],
+            [0.0, 4.0, 0.0],
+            [1.0, 1.0, 8.0],
+        ];
+        let p = SurfacePoint::Face {
+            face: 1,
+            bary: [0.25, 0.25, 0.5],
+        };
+        let x = same_id_position(&p, &faces, &target).unwrap();
+        assert_eq!(x, [0.5, 1.5, 4.0]);
+        let v = same_id_position(&SurfacePoint::Vertex(1), &faces, &target).unwrap();
+        assert_eq!(v, [2.0, 0.0, 0.0]);
+    }
+
+    #[test]
+    fn same_id_position_rejects_out_of_range_ids() {
+        let faces = [[0, 1, 2]];
+        let target = [[0.0; 3], [1.0, 0.0, 0.0]];
+        let bad_face = SurfacePoint::Face {
+            face: 1,
+            bary: [1.0, 0.0, 0.0],
+        };
+        assert!(same_id_position(&bad_face, &faces, &target).is_err());
+        // vertex 2 exists in the reference face but not in the (smaller) target
+        let p = SurfacePoint::Face {
+            face: 0,
+            bary: [0.0, 0.0, 1.0],
+        };
+        assert!(same_id_position(&p, &faces, &target).is_err());
+        assert!(same_id_position(&SurfacePoint::Vertex(5), &faces, &target).is_err());
+    }
 }
