@@ -102,6 +102,47 @@ impl Method {
         .into_iter()
         .find(|m| m.name() == s)
     }
+
+    /// The functional-map solve this method starts from ([`initial_fmap`]). Methods with the
+    /// same value start from the same map: [`Method::Idpc`], [`Method::FmIcp`] and
+    /// [`Method::Cpd`] all refine the `k`-sized [`PipelineOptions::fm_full`] map.
+    pub fn initial_solve(&self) -> InitialSolve {
+        match self {
+            Method::Fm => InitialSolve::Plain,
+            Method::ZoomOut => InitialSolve::ZoomOutStart,
+            Method::FmIcp | Method::Idpc | Method::Cpd => InitialSolve::Full,
+        }
+    }
+
+    /// Whether [`refine_fmap`] refines the map (ICP, CPD, ZoomOut: its time is
+    /// [`Timings::refine`]) rather than only converting it to a point map ([`Timings::p2p`]).
+    pub fn refines(&self) -> bool {
+        !matches!(self, Method::Fm | Method::Idpc)
+    }
+}
+
+/// Which functional-map solve a [`Method`] starts from (see [`Method::initial_solve`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+pub enum InitialSolve {
+    /// Size [`PipelineOptions::k`], energy [`PipelineOptions::fm_plain`] ([`Method::Fm`]).
+    Plain,
+    /// Size [`PipelineOptions::k`], energy [`PipelineOptions::fm_full`] ([`Method::Idpc`],
+    /// [`Method::FmIcp`], [`Method::Cpd`]).
+    Full,
+    /// Size [`PipelineOptions::k_zoomout_start`], energy [`PipelineOptions::fm_full`]
+    /// ([`Method::ZoomOut`]).
+    ZoomOutStart,
+}
+
+impl InitialSolve {
+    /// The map size `k` and the energy of this solve under `opts`.
+    pub fn size_and_energy<'a>(&self, opts: &'a PipelineOptions) -> (usize, &'a FmapOptions) {
+        match self {
+            InitialSolve::Plain => (opts.k, &opts.fm_plain),
+            InitialSolve::Full => (opts.k, &opts.fm_full),
+            InitialSolve::ZoomOutStart => (opts.k_zoomout_start, &opts.fm_full),
+        }
+    }
 }
 
 /// Where the sparse matches (landmarks) come from.
@@ -319,7 +360,76 @@ pub type Prepared = (
     SolveStats,
 );
 
-/// Runs one method on prepared shapes (the timings of the eigen/descriptor stages are zero).
+fn check_size(src: &PreparedShape, tgt: &PreparedShape, k: usize) -> Result<()> {
+    if k > src.basis.k() || k > tgt.basis.k() {
+        return Err(FmapError::InvalidArgument(format!(
+            "k = {k} exceeds the computed eigenpairs"
+        )));
+    }
+    Ok(())
+}
+
+/// The functional map `method` starts from: the [`Method::initial_solve`] solve (size and
+/// energy from `opts`), with the sparse `matches` (from [`sparse_matches`]; empty for none)
+/// entering as landmark-conditioned descriptors.
+///
+/// The first half of [`match_prepared`]; [`refine_fmap`] is the second. Methods with the same
+/// [`Method::initial_solve`] can share one result (IDPC, FM+ICP and CPD share the `k = 75`
+/// map by default). Cost: one [`FmapProblem`] assembly and CG solve.
+///
+/// # Errors
+/// [`FmapError::InvalidArgument`] when the size exceeds the computed eigenpairs; descriptor
+/// and solver failures.
+pub fn initial_fmap(
+    src: &PreparedShape,
+    tgt: &PreparedShape,
+    solve: InitialSolve,
+    matches: &[(u32, u32)],
+    opts: &PipelineOptions,
+) -> Result<(FunctionalMap, SolveStats)> {
+    let (k, fm_opts) = solve.size_and_energy(opts);
+    check_size(src, tgt, k)?;
+    if matches.is_empty() {
+        solve_fmap(src, tgt, k, fm_opts)
+    } else {
+        let (s2, t2, p) = with_landmark_descriptors(src, tgt, matches, opts)?;
+        let o = FmapOptions {
+            operator_descriptors: Some(p),
+            ..fm_opts.clone()
+        };
+        solve_fmap(&s2, &t2, k, &o)
+    }
+}
+
+/// Finishes `method` from its initial functional map `initial` (from [`initial_fmap`] with
+/// [`Method::initial_solve`]): the point map for [`Method::Fm`] / [`Method::Idpc`] (the map is
+/// returned unchanged), [`icp`], [`cpd`] or [`zoomout`] otherwise. Returns the final
+/// functional map and the point map (`map[i]` = target vertex of source vertex `i`).
+///
+/// `match_prepared(s, t, method, opts)` is exactly `sparse_matches`, `initial_fmap` and this.
+///
+/// # Errors
+/// As [`point_map`], [`icp`], [`cpd`], [`zoomout`] (e.g. a map larger than the bases).
+pub fn refine_fmap(
+    src: &PreparedShape,
+    tgt: &PreparedShape,
+    initial: FunctionalMap,
+    method: Method,
+    opts: &PipelineOptions,
+) -> Result<(FunctionalMap, Vec<u32>)> {
+    match method {
+        Method::Fm | Method::Idpc => {
+            let map = point_map(&initial, &src.basis, &tgt.basis, opts.rule)?;
+            Ok((initial, map))
+        }
+        Method::FmIcp => icp(&initial, &src.basis, &tgt.basis, &opts.icp),
+        Method::ZoomOut => zoomout(&initial, &src.basis, &tgt.basis, &opts.zoomout),
+        Method::Cpd => cpd(&initial, &src.basis, &tgt.basis, opts.rule, &opts.cpd),
+    }
+}
+
+/// Runs one method on prepared shapes (the timings of the eigen/descriptor stages are zero):
+/// [`sparse_matches`], [`initial_fmap`], [`refine_fmap`].
 ///
 /// # Errors
 /// As the stages.
@@ -330,54 +440,21 @@ pub fn match_prepared(
     opts: &PipelineOptions,
 ) -> Result<Prepared> {
     let mut tm = Timings::default();
-    let (k, fm_opts) = match method {
-        Method::Fm => (opts.k, &opts.fm_plain),
-        Method::ZoomOut => (opts.k_zoomout_start, &opts.fm_full),
-        _ => (opts.k, &opts.fm_full),
-    };
-    if k > src.basis.k() || k > tgt.basis.k() {
-        return Err(FmapError::InvalidArgument(format!(
-            "k = {k} exceeds the computed eigenpairs"
-        )));
-    }
+    let solve = method.initial_solve();
+    check_size(src, tgt, solve.size_and_energy(opts).0)?;
     let t = Instant::now();
     let matches = sparse_matches(src, tgt, opts)?;
     tm.matching = t.elapsed().as_secs_f64();
     let t = Instant::now();
-    let (fm, stats) = if matches.is_empty() {
-        solve_fmap(src, tgt, k, fm_opts)?
-    } else {
-        let (s2, t2, p) = with_landmark_descriptors(src, tgt, &matches, opts)?;
-        let o = FmapOptions {
-            operator_descriptors: Some(p),
-            ..fm_opts.clone()
-        };
-        solve_fmap(&s2, &t2, k, &o)?
-    };
+    let (fm, stats) = initial_fmap(src, tgt, solve, &matches, opts)?;
     tm.fm_solve = t.elapsed().as_secs_f64();
     let t = Instant::now();
-    let (fm, map) = match method {
-        Method::Fm | Method::Idpc => {
-            let map = point_map(&fm, &src.basis, &tgt.basis, opts.rule)?;
-            tm.p2p = t.elapsed().as_secs_f64();
-            (fm, map)
-        }
-        Method::FmIcp => {
-            let r = icp(&fm, &src.basis, &tgt.basis, &opts.icp)?;
-            tm.refine = t.elapsed().as_secs_f64();
-            r
-        }
-        Method::ZoomOut => {
-            let r = zoomout(&fm, &src.basis, &tgt.basis, &opts.zoomout)?;
-            tm.refine = t.elapsed().as_secs_f64();
-            r
-        }
-        Method::Cpd => {
-            let r = cpd(&fm, &src.basis, &tgt.basis, opts.rule, &opts.cpd)?;
-            tm.refine = t.elapsed().as_secs_f64();
-            r
-        }
-    };
+    let (fm, map) = refine_fmap(src, tgt, fm, method, opts)?;
+    if method.refines() {
+        tm.refine = t.elapsed().as_secs_f64();
+    } else {
+        tm.p2p = t.elapsed().as_secs_f64();
+    }
     Ok((fm, map, matches, tm, stats))
 }
 
