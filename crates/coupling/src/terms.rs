@@ -24,6 +24,12 @@ pub trait Term: Send {
     /// negative entries (FISTA's extrapolated points).
     fn eval_add(&mut self, u: &[f64], scale: f64, grad: &mut [f64]) -> f64;
 
+    /// Whether the term is a quadratic polynomial of `u` (affine gradient), so that the
+    /// optimizer may extrapolate gradients ([`optim::Objective::is_quadratic`]). Default `false`.
+    fn is_quadratic(&self) -> bool {
+        false
+    }
+
     /// The value alone (default: through [`Term::eval_add`] with a scratch gradient).
     fn value(&mut self, u: &[f64]) -> f64 {
         let mut g = vec![0.0; u.len()];
@@ -119,6 +125,10 @@ impl DataTerm {
 }
 
 impl Term for DataTerm {
+    fn is_quadratic(&self) -> bool {
+        true
+    }
+
     fn name(&self) -> &'static str {
         "data"
     }
@@ -213,6 +223,10 @@ impl DistortionTerm {
 }
 
 impl Term for DistortionTerm {
+    fn is_quadratic(&self) -> bool {
+        true
+    }
+
     fn name(&self) -> &'static str {
         "distortion"
     }
@@ -456,6 +470,10 @@ impl VarianceTerm {
 }
 
 impl Term for VarianceTerm {
+    fn is_quadratic(&self) -> bool {
+        true
+    }
+
     fn name(&self) -> &'static str {
         match self.side {
             VarianceSide::Target => "variance_target",
@@ -563,6 +581,11 @@ impl HingeTerm {
 }
 
 impl Term for HingeTerm {
+    /// The two-sided row penalty is quadratic; the one-sided hinge is only piecewise so.
+    fn is_quadratic(&self) -> bool {
+        self.two_sided
+    }
+
     fn name(&self) -> &'static str {
         if self.two_sided { "row_mass" } else { "hinge" }
     }
@@ -672,5 +695,12 @@ impl Objective for Energy {
 
     fn terms(&self) -> Vec<(&'static str, f64)> {
         self.last.clone()
+    }
+
+    /// True when every term of non-zero weight is quadratic ([`Term::is_quadratic`]).
+    fn is_quadratic(&self) -> bool {
+        self.terms
+            .iter()
+            .all(|(w, t)| *w == 0.0 || t.is_quadratic())
     }
 }

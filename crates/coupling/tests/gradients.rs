@@ -174,3 +174,67 @@ fn variance_of_two_point_column_is_exact() {
     let expected = s.src.areas[0] * 2.0 * 0.25 * d * d;
     assert!((v - expected).abs() <= 1e-6 * expected, "{v} vs {expected}");
 }
+
+/// Every term that declares itself quadratic has an affine gradient,
+/// `∇E(u + v) − ∇E(u) = ∇E(w + v) − ∇E(w)`, and its value obeys the exact quadratic
+/// interpolation `E(u + v) = E(u) + ½ ⟨∇E(u) + ∇E(u + v), v⟩` (what FISTA relies on).
+#[test]
+fn quadratic_terms_have_affine_gradients() {
+    let s = setup(5, 0.2);
+    let kn = GeodesicKernel::new(&s.src.distances, 0.12, 0.3).unwrap();
+    let km = GeodesicKernel::new(&s.tgt.distances, 0.12, 0.3).unwrap();
+    let (sn, sm) = (s.src.areas.clone(), s.tgt.areas.clone());
+    let mut terms: Vec<Box<dyn Term>> = vec![
+        Box::new(DataTerm::new(&s.pattern, &sn, &sm, &s.f, &s.g, s.q).unwrap()),
+        Box::new(DistortionTerm::new(s.pattern.clone(), sn.clone(), sm.clone(), kn, km).unwrap()),
+        Box::new(
+            VarianceTerm::new(VarianceSide::Target, &s.pattern, &sn, &sm, &s.tgt.distances)
+                .unwrap(),
+        ),
+        Box::new(
+            VarianceTerm::new(VarianceSide::Source, &s.pattern, &sn, &sm, &s.src.distances)
+                .unwrap(),
+        ),
+        Box::new(HingeTerm::two_sided(s.pattern.clone(), sn.clone(), sm.clone()).unwrap()),
+    ];
+    let one_sided = HingeTerm::new(s.pattern.clone(), sn.clone(), sm.clone()).unwrap();
+    assert!(!one_sided.is_quadratic());
+    let n = s.u.len();
+    let mut rng = Rng(9);
+    let v: Vec<f64> = (0..n).map(|_| 50.0 * (rng.next() - 0.5)).collect();
+    let w: Vec<f64> = (0..n).map(|_| 100.0 * rng.next()).collect();
+    let add = |a: &[f64], b: &[f64]| -> Vec<f64> { a.iter().zip(b).map(|(x, y)| x + y).collect() };
+    for t in &mut terms {
+        assert!(t.is_quadratic(), "{}", t.name());
+        let mut grad_at = |x: &[f64]| {
+            let mut g = vec![0.0; n];
+            let e = t.eval_add(x, 1.0, &mut g);
+            (e, g)
+        };
+        let (eu, gu) = grad_at(&s.u);
+        let (euv, guv) = grad_at(&add(&s.u, &v));
+        let (_, gw) = grad_at(&w);
+        let (_, gwv) = grad_at(&add(&w, &v));
+        let gnorm = guv.iter().map(|x| x.abs()).fold(0.0, f64::max);
+        for i in 0..n {
+            let d = (guv[i] - gu[i]) - (gwv[i] - gw[i]);
+            assert!(
+                d.abs() <= 1e-9 * gnorm,
+                "{}: entry {i} off by {d}",
+                t.name()
+            );
+        }
+        let half: f64 = gu
+            .iter()
+            .zip(&guv)
+            .zip(&v)
+            .map(|((a, b), c)| (a + b) * c)
+            .sum();
+        let interp = eu + 0.5 * half;
+        assert!(
+            (interp - euv).abs() <= 1e-9 * euv.abs().max(eu.abs()),
+            "{}: {interp} vs {euv}",
+            t.name()
+        );
+    }
+}

@@ -20,6 +20,17 @@ pub trait Objective {
     fn terms(&self) -> Vec<(&'static str, f64)> {
         Vec::new()
     }
+
+    /// Whether `F` is a quadratic polynomial (its gradient is affine). [`fista`] then forms the
+    /// gradient and value at each extrapolated point `y = x_{k+1} + β (x_{k+1} − x_k)` from the
+    /// two last evaluations, `∇F(y) = (1 + β) ∇F(x_{k+1}) − β ∇F(x_k)` and
+    /// `F(y) = F(x_{k+1}) + ½ ⟨∇F(x_{k+1}) + ∇F(y), y − x_{k+1}⟩` — exact for a quadratic up to
+    /// rounding — and skips the second objective evaluation of every iteration (half the cost
+    /// when the objective dominates). Returning `true` for a non-quadratic `F` makes the
+    /// extrapolated gradients wrong. Default `false`.
+    fn is_quadratic(&self) -> bool {
+        false
+    }
 }
 
 /// When to reset the momentum (O'Donoghue & Candès 2015).
@@ -206,7 +217,8 @@ fn validate(opts: &FistaOptions) -> Result<(), OptimError> {
 /// for non-convex objectives, where FISTA converges to a stationary point only in practice.
 ///
 /// Cost per iteration: one objective evaluation and one projection per backtracking trial,
-/// plus one evaluation at the extrapolated point (skipped after a restart). `callback` is
+/// plus one evaluation at the extrapolated point (skipped after a restart, and always for a
+/// quadratic objective, see [`Objective::is_quadratic`]). `callback` is
 /// called with every log line, including the starting point.
 ///
 /// # Errors
@@ -287,6 +299,7 @@ pub fn fista<O: Objective, P: Projection>(
     let mut stall = 0usize;
     let mut stop = StopReason::MaxIterations;
     let mut iterations = 0;
+    let quadratic = obj.is_quadratic();
 
     for k in 1..=opts.max_iter {
         // Backtracking line search on L.
@@ -389,12 +402,24 @@ pub fn fista<O: Objective, P: Projection>(
             for i in 0..n {
                 y[i] = p[i] + beta * (p[i] - x[i]);
             }
-            fy = obj.eval(&y, &mut gy);
+            if quadratic {
+                // affine gradient: ∇F(y) = (1 + β)∇F(x_{k+1}) − β∇F(x_k), and the exact
+                // quadratic interpolation of F between x_{k+1} and y
+                let mut half = 0.0;
+                for i in 0..n {
+                    gy[i] = gp[i] + beta * (gp[i] - gx[i]);
+                    half += (gp[i] + gy[i]) * (y[i] - p[i]);
+                }
+                fy = fp + 0.5 * half;
+            } else {
+                fy = obj.eval(&y, &mut gy);
+            }
             if !finite(fy, &gy) {
                 return Err(OptimError::NonFiniteObjective { iter: k });
             }
         }
         x.copy_from_slice(&p);
+        gx.copy_from_slice(&gp);
         fx = fp;
         lip *= opts.lipschitz_shrink;
 

@@ -295,3 +295,81 @@ fn invalid_options_and_projection_errors_are_typed() {
         )))
     ));
 }
+
+/// F(x) = ½ xᵀ A x − bᵀ x with a dense, coupled, indefinite-free A = BᵀB + I, counting
+/// evaluations; `quadratic` says whether it declares itself quadratic.
+struct Coupled {
+    a: Vec<Vec<f64>>,
+    b: Vec<f64>,
+    quadratic: bool,
+    evals: usize,
+}
+
+impl Objective for Coupled {
+    fn eval(&mut self, x: &[f64], g: &mut [f64]) -> f64 {
+        self.evals += 1;
+        let mut f = 0.0;
+        for i in 0..x.len() {
+            let ax: f64 = self.a[i].iter().zip(x).map(|(a, x)| a * x).sum();
+            g[i] = ax - self.b[i];
+            f += 0.5 * x[i] * ax - self.b[i] * x[i];
+        }
+        f
+    }
+    fn is_quadratic(&self) -> bool {
+        self.quadratic
+    }
+}
+
+#[test]
+fn quadratic_shortcut_follows_the_same_iterates_with_fewer_evaluations() {
+    let mut rng = Rng(77);
+    let k = 30;
+    let bm: Vec<Vec<f64>> = (0..k)
+        .map(|_| (0..k).map(|_| rng.range(-1.0, 1.0)).collect())
+        .collect();
+    let a: Vec<Vec<f64>> = (0..k)
+        .map(|i| {
+            (0..k)
+                .map(|j| (0..k).map(|r| bm[r][i] * bm[r][j]).sum::<f64>() + f64::from(i == j))
+                .collect()
+        })
+        .collect();
+    let b: Vec<f64> = (0..k).map(|_| rng.range(-3.0, 3.0)).collect();
+    let w: Vec<f64> = (0..k).map(|_| rng.range(0.2, 1.0)).collect();
+    let opts = FistaOptions {
+        max_iter: 200,
+        tol_f: 0.0,
+        tol_g: 0.0,
+        ..FistaOptions::default()
+    };
+    let mut runs = Vec::new();
+    for quadratic in [false, true] {
+        let p = Arc::new(SparsePattern::dense(k, 1).unwrap());
+        let mut proj = MultiSimplexProjection::new(p, w.clone()).unwrap();
+        let mut obj = Coupled {
+            a: a.clone(),
+            b: b.clone(),
+            quadratic,
+            evals: 0,
+        };
+        let res = fista(&mut obj, &mut proj, &vec![1.0; k], &opts, None).unwrap();
+        runs.push((res, obj.evals));
+    }
+    let ((full, n_full), (short, n_short)) = (&runs[0], &runs[1]);
+    // the same iterates up to rounding, at every logged iteration
+    assert_eq!(full.log.len(), short.log.len());
+    for (u, v) in full.log.iter().zip(&short.log) {
+        assert!(
+            (u.energy - v.energy).abs() <= 1e-10 * u.energy.abs().max(1.0),
+            "iteration {}: {} vs {}",
+            u.iter,
+            u.energy,
+            v.energy
+        );
+    }
+    assert!(max_abs_diff(&full.x, &short.x) < 1e-9);
+    // one evaluation saved at every iteration that used momentum (here about a third of them;
+    // the rest follow a restart)
+    assert!(*n_short + 50 < *n_full, "{n_short} evaluations vs {n_full}");
+}
