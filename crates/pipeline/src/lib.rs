@@ -1,0 +1,468 @@
+//! # pipeline — every matching method on one prepared pair, sharing what they share
+//!
+//! The orchestration above [`fmap`] (spectral functional maps) and [`coupling`] (the spatial
+//! map, this project's paper), which do not know each other. The CLI (`spatialmaps match`,
+//! `spatialmaps demo`) and the benchmarks (`cargo xtask bench-*`) run their methods through
+//! this crate:
+//!
+//! * [`Method`]: FM, FM+ICP, IDPC, CPD, ZoomOut (paper §5 "Comparisons") and the spatial map
+//!   (§4–§5, started from ZoomOut), with the names the command line and the benchmark tables use.
+//! * [`run_methods`]: a list of methods on one prepared pair. The sparse matches are computed
+//!   once, every functional-map solve once ([`fmap::Method::initial_solve`]: IDPC, FM+ICP and
+//!   CPD all start from the same `k = 75` map), ZoomOut once for `zoomout` and `spatial`.
+//!   The maps are exactly those of one [`fmap::match_prepared`] call per method.
+//! * [`run_method`]: one method, with an optional progress callback for the spatial map's
+//!   optimization.
+//! * [`spatial_from_zoomout`]: the spatial map initialized from a ZoomOut run (the
+//!   [`coupling::Initialization`] built from its functional and point maps).
+//! * [`PreparedPair`]: both shapes area-normalized with eigenbases and WKS descriptors.
+//!
+//! ```
+//! use pipeline::{Method, Options, PreparedPair, run_methods};
+//!
+//! let (src, tgt, _truth) = meshio::primitives::demo_pair(3); // 642 vertices each
+//! let mut opts = Options::default();
+//! opts.fmap.n_eigen = 40;
+//! opts.fmap.k = 20;
+//! opts.fmap.k_zoomout_start = 10;
+//! opts.fmap.zoomout.k_final = 30;
+//! let pair = PreparedPair::new(&src, &tgt, &opts.fmap).unwrap();
+//! let methods = [Method::Idpc, Method::Cpd, Method::Spatial];
+//! let runs = run_methods(&pair.source, &pair.target, &methods, &opts);
+//! for (method, run) in &runs {
+//!     let run = run.as_ref().unwrap();
+//!     assert_eq!(run.method, *method);
+//!     assert_eq!(run.vertex_map.len(), src.n_vertices());
+//!     assert_eq!(run.points.len(), src.n_vertices());
+//! }
+//! // IDPC and CPD started from the same solve; the spatial map is a near-exact coupling
+//! let (_, idpc) = &runs[0];
+//! let (_, cpd) = &runs[1];
+//! assert_eq!(idpc.as_ref().unwrap().solve.iterations, cpd.as_ref().unwrap().solve.iterations);
+//! let spatial = runs[2].1.as_ref().unwrap().spatial.as_ref().unwrap();
+//! assert!(spatial.report.violation < 1e-6);
+//! ```
+//!
+//! Conventions: as [`fmap`] — maps go SOURCE → TARGET (`vertex_map[i]` is the target vertex of
+//! source vertex `i`, 0-based), everything is computed on the area-normalized meshes of the
+//! [`fmap::PreparedShape`]s. Deterministic: the methods run one after the other, each stage as
+//! deterministic as the crate that owns it.
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use coupling::{CouplingError, SpatialMap, SpatialMapOptions};
+use fmap::{FmapError, FunctionalMap, InitialSolve, PipelineOptions, PreparedShape, SolveStats};
+use meshio::{SurfacePoint, TriMesh};
+use serde::{Deserialize, Serialize};
+
+/// A matching method: one of the spectral methods of [`fmap`], or the spatial map.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+pub enum Method {
+    /// Classical functional map, nearest-neighbour point map ([`fmap::Method::Fm`]).
+    Fm,
+    /// ICP refinement of the IDPC map ([`fmap::Method::FmIcp`]).
+    FmIcp,
+    /// Descriptor commutativity with orientation, nearest-neighbour point map
+    /// ([`fmap::Method::Idpc`]).
+    Idpc,
+    /// Coherent point drift refinement of the IDPC map ([`fmap::Method::Cpd`]).
+    Cpd,
+    /// ZoomOut from a `k_zoomout_start` map ([`fmap::Method::ZoomOut`]).
+    ZoomOut,
+    /// The spatial map ([`coupling::spatial_map`]) initialized from ZoomOut: a sparse coupling,
+    /// its vertex map and its sub-vertex map.
+    Spatial,
+}
+
+impl Method {
+    /// Every method, in table order.
+    pub const ALL: [Method; 6] = [
+        Method::Fm,
+        Method::FmIcp,
+        Method::Idpc,
+        Method::Cpd,
+        Method::ZoomOut,
+        Method::Spatial,
+    ];
+
+    /// Lower-case name (`fm`, `fm_icp`, `idpc`, `cpd`, `zoomout`, `spatial`): the report and
+    /// benchmark name, equal to [`fmap::Method::name`] for the spectral methods.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Method::Spatial => "spatial",
+            m => m.spectral().name(),
+        }
+    }
+
+    /// Parses [`Method::name`], and the command-line spelling with `-` for `_` (`fm-icp`).
+    pub fn from_name(s: &str) -> Option<Method> {
+        let s = s.replace('-', "_");
+        Method::ALL.into_iter().find(|m| m.name() == s)
+    }
+
+    /// The spectral method whose maps this method is, or starts from: itself, or
+    /// [`fmap::Method::ZoomOut`] for [`Method::Spatial`].
+    pub fn spectral(&self) -> fmap::Method {
+        match self {
+            Method::Fm => fmap::Method::Fm,
+            Method::FmIcp => fmap::Method::FmIcp,
+            Method::Idpc => fmap::Method::Idpc,
+            Method::Cpd => fmap::Method::Cpd,
+            Method::ZoomOut | Method::Spatial => fmap::Method::ZoomOut,
+        }
+    }
+
+    /// The method of that spectral method (the inverse of [`Method::spectral`] on the
+    /// spectral methods).
+    pub fn from_spectral(m: fmap::Method) -> Method {
+        match m {
+            fmap::Method::Fm => Method::Fm,
+            fmap::Method::FmIcp => Method::FmIcp,
+            fmap::Method::Idpc => Method::Idpc,
+            fmap::Method::Cpd => Method::Cpd,
+            fmap::Method::ZoomOut => Method::ZoomOut,
+        }
+    }
+}
+
+/// Options of every stage.
+#[derive(Clone, Debug, Default)]
+pub struct Options {
+    /// Eigenbases, descriptors, sparse matches, functional maps and refinements (default
+    /// [`PipelineOptions::default`]: 128 eigenpairs, k = 75, ZoomOut 20 → 100).
+    pub fmap: PipelineOptions,
+    /// The spatial map (default [`SpatialMapOptions::default`], the full coupling constraints).
+    pub spatial: SpatialMapOptions,
+}
+
+/// Failure of one method (or of preparing the pair). Cheap to clone: methods that share a
+/// failed stage share its error.
+#[derive(Clone, Debug, thiserror::Error)]
+pub enum PipelineError {
+    /// Preparing the source shape failed (normalization, eigenbasis, descriptors).
+    #[error("source: {0}")]
+    Source(#[source] Arc<FmapError>),
+    /// Preparing the target shape failed.
+    #[error("target: {0}")]
+    Target(#[source] Arc<FmapError>),
+    /// A spectral stage failed (sparse matches, functional-map solve, point map, refinement).
+    #[error(transparent)]
+    Fmap(Arc<FmapError>),
+    /// The ZoomOut map the spatial map starts from could not be computed.
+    #[error("zoomout (initialization): {0}")]
+    Initialization(Arc<FmapError>),
+    /// The spatial map failed.
+    #[error(transparent)]
+    Coupling(Arc<CouplingError>),
+}
+
+impl From<FmapError> for PipelineError {
+    fn from(e: FmapError) -> Self {
+        PipelineError::Fmap(Arc::new(e))
+    }
+}
+
+impl From<CouplingError> for PipelineError {
+    fn from(e: CouplingError) -> Self {
+        PipelineError::Coupling(Arc::new(e))
+    }
+}
+
+/// `Result` with [`PipelineError`].
+pub type Result<T, E = PipelineError> = std::result::Result<T, E>;
+
+/// Both shapes of a pair prepared for matching ([`PreparedShape::new`]).
+#[derive(Clone, Debug)]
+pub struct PreparedPair {
+    /// The prepared source.
+    pub source: PreparedShape,
+    /// The prepared target.
+    pub target: PreparedShape,
+    /// Seconds of normalization + eigenbases, both shapes.
+    pub eigen_seconds: f64,
+    /// Seconds of the descriptors, both shapes.
+    pub descriptor_seconds: f64,
+}
+
+impl PreparedPair {
+    /// Normalizes both meshes, computes `opts.n_eigen` eigenpairs and the WKS descriptors of
+    /// each. Cost: two sparse eigensolves (the bulk of a run's time for the spectral methods).
+    ///
+    /// # Errors
+    /// [`PipelineError::Source`] / [`PipelineError::Target`] with the shape's failure (zero
+    /// area, eigensolver, descriptors).
+    pub fn new(src: &TriMesh, tgt: &TriMesh, opts: &PipelineOptions) -> Result<PreparedPair> {
+        let (source, e1, d1) =
+            PreparedShape::new(src, opts).map_err(|e| PipelineError::Source(Arc::new(e)))?;
+        let (target, e2, d2) =
+            PreparedShape::new(tgt, opts).map_err(|e| PipelineError::Target(Arc::new(e)))?;
+        Ok(PreparedPair {
+            source,
+            target,
+            eigen_seconds: e1 + e2,
+            descriptor_seconds: d1 + d2,
+        })
+    }
+}
+
+/// One method's output on a pair.
+#[derive(Clone, Debug)]
+pub struct MethodRun {
+    /// The method.
+    pub method: Method,
+    /// Vertex map: `vertex_map[i]` is the target vertex of source vertex `i`.
+    pub vertex_map: Vec<u32>,
+    /// Predicted target point of every source vertex: the vertices of `vertex_map` for the
+    /// spectral methods, the sub-vertex map ([`SpatialMap::sub_vertex_map`]) for the spatial map.
+    pub points: Vec<SurfacePoint>,
+    /// The method's functional map (source → target); for [`Method::Spatial`], the ZoomOut map
+    /// it was initialized from.
+    pub fmap: FunctionalMap,
+    /// The spatial map (coupling, maps, optimization report) for [`Method::Spatial`].
+    pub spatial: Option<SpatialMap>,
+    /// Sparse matches used as landmarks (empty when none).
+    pub matches: Vec<(u32, u32)>,
+    /// Convergence of the initial functional-map solve.
+    pub solve: SolveStats,
+    /// Seconds per spectral stage (for [`Method::Spatial`], those of its ZoomOut). Shared stages
+    /// (matches, a solve several methods start from) are counted in full in every method that
+    /// uses them. `eigen` and `descriptors` are zero (see [`PreparedPair`]).
+    pub timings: fmap::Timings,
+    /// Seconds of the spatial-map stage ([`Method::Spatial`] only).
+    pub spatial_seconds: Option<f64>,
+    /// Seconds spent on the method outside the timed stages (bookkeeping, copies).
+    pub other_seconds: f64,
+}
+
+impl MethodRun {
+    /// Total seconds of the method: every stage (shared ones included) except the eigenbases and
+    /// descriptors of the pair.
+    pub fn seconds(&self) -> f64 {
+        self.timings.total() + self.spatial_seconds.unwrap_or(0.0) + self.other_seconds
+    }
+}
+
+/// A progress callback of the spatial map's optimization (one call per FISTA iteration).
+pub type Progress<'a> = &'a mut dyn FnMut(&optim::IterLog);
+
+/// The spatial map initialized from a ZoomOut run (paper §4.2: the support, the initial point
+/// and the data term come from ZoomOut's functional map `C` and point map; the descriptors are
+/// the shapes' WKS). `zoomout` may be any [`MethodRun`] with a functional map of
+/// size at most the bases; [`Method::Spatial`] uses [`Method::ZoomOut`]'s.
+///
+/// Returns the [`Method::Spatial`] run: `vertex_map` and `points` are the spatial map's vertex
+/// and sub-vertex maps, `fmap`, `matches`, `solve` and `timings` those of `zoomout`. Cost: that
+/// of [`coupling::spatial_map`].
+///
+/// # Errors
+/// [`PipelineError::Coupling`] when the spatial map fails (inconsistent sizes, infeasible
+/// support, optimizer failure).
+pub fn spatial_from_zoomout(
+    src: &PreparedShape,
+    tgt: &PreparedShape,
+    zoomout: &MethodRun,
+    opts: &SpatialMapOptions,
+    progress: Option<Progress<'_>>,
+) -> Result<MethodRun> {
+    let t0 = Instant::now();
+    let init = coupling::Initialization {
+        source_basis: src.basis.vectors.as_ref(),
+        target_basis: tgt.basis.vectors.as_ref(),
+        fmap: zoomout.fmap.c.as_ref(),
+        point_map: &zoomout.vertex_map,
+        inverse_map: None,
+        source_descriptors: src.descriptors.as_ref(),
+        target_descriptors: tgt.descriptors.as_ref(),
+    };
+    let sm = coupling::spatial_map(&src.mesh, &tgt.mesh, &init, opts, progress)?;
+    let run = MethodRun {
+        method: Method::Spatial,
+        vertex_map: sm.vertex_map.clone(),
+        points: sm.sub_vertex_map.clone(),
+        fmap: zoomout.fmap.clone(),
+        spatial: Some(sm),
+        matches: zoomout.matches.clone(),
+        solve: zoomout.solve.clone(),
+        timings: zoomout.timings.clone(),
+        spatial_seconds: Some(t0.elapsed().as_secs_f64()),
+        other_seconds: zoomout.other_seconds,
+    };
+    Ok(run)
+}
+
+/// Sparse matches and the seconds they took.
+type Matches = (Vec<(u32, u32)>, f64);
+
+/// An initial functional map, its solver record and the seconds of the solve.
+type Solve = (FunctionalMap, SolveStats, f64);
+
+/// The stages several methods share, each computed at most once.
+struct Shared<'a> {
+    src: &'a PreparedShape,
+    tgt: &'a PreparedShape,
+    opts: &'a Options,
+    /// Sparse matches and their seconds.
+    matches: Option<Result<Matches>>,
+    /// Initial functional maps and their solve seconds, per solve.
+    solves: Vec<(InitialSolve, Result<Solve>)>,
+    /// Finished spectral runs (ZoomOut is used by `zoomout` and `spatial`).
+    spectral: Vec<(fmap::Method, Result<MethodRun>)>,
+    /// Seconds of the timed stages computed since the last [`Shared::take_computed`].
+    computed: f64,
+}
+
+impl Shared<'_> {
+    fn take_computed(&mut self) -> f64 {
+        std::mem::take(&mut self.computed)
+    }
+
+    fn matches(&mut self) -> Result<Matches> {
+        if self.matches.is_none() {
+            let t = Instant::now();
+            let r = fmap::sparse_matches(self.src, self.tgt, &self.opts.fmap);
+            let secs = t.elapsed().as_secs_f64();
+            self.computed += secs;
+            self.matches = Some(r.map(|m| (m, secs)).map_err(PipelineError::from));
+        }
+        self.matches.clone().expect("just set")
+    }
+
+    fn solve(&mut self, which: InitialSolve) -> Result<Solve> {
+        if let Some((_, r)) = self.solves.iter().find(|(w, _)| *w == which) {
+            return r.clone();
+        }
+        let r = self.matches().and_then(|(m, _)| {
+            let t = Instant::now();
+            let (fm, stats) = fmap::initial_fmap(self.src, self.tgt, which, &m, &self.opts.fmap)?;
+            let secs = t.elapsed().as_secs_f64();
+            self.computed += secs;
+            Ok((fm, stats, secs))
+        });
+        self.solves.push((which, r.clone()));
+        r
+    }
+
+    /// The spectral method `m`, computed once; `other_seconds` of the run is the time spent on
+    /// it outside the timed stages.
+    fn spectral(&mut self, m: fmap::Method) -> Result<MethodRun> {
+        if let Some((_, r)) = self.spectral.iter().find(|(k, _)| *k == m) {
+            return r.clone();
+        }
+        let t0 = Instant::now();
+        self.take_computed();
+        let r = (|| -> Result<MethodRun> {
+            let (matches, t_match) = self.matches()?;
+            let (initial, solve, t_solve) = self.solve(m.initial_solve())?;
+            let t = Instant::now();
+            let (fm, map) = fmap::refine_fmap(self.src, self.tgt, initial, m, &self.opts.fmap)?;
+            let t_refine = t.elapsed().as_secs_f64();
+            self.computed += t_refine;
+            let mut timings = fmap::Timings {
+                matching: t_match,
+                fm_solve: t_solve,
+                ..Default::default()
+            };
+            if m.refines() {
+                timings.refine = t_refine;
+            } else {
+                timings.p2p = t_refine;
+            }
+            let points = map.iter().map(|&v| SurfacePoint::Vertex(v)).collect();
+            Ok(MethodRun {
+                method: Method::from_spectral(m),
+                vertex_map: map,
+                points,
+                fmap: fm,
+                spatial: None,
+                matches,
+                solve,
+                timings,
+                spatial_seconds: None,
+                other_seconds: 0.0,
+            })
+        })();
+        let other = (t0.elapsed().as_secs_f64() - self.take_computed()).max(0.0);
+        let r = r.map(|mut run| {
+            run.other_seconds = other;
+            run
+        });
+        self.spectral.push((m, r.clone()));
+        r
+    }
+
+    fn run(&mut self, method: Method, progress: Option<Progress<'_>>) -> Result<MethodRun> {
+        match method {
+            Method::Spatial => {
+                let zo = self.spectral(fmap::Method::ZoomOut).map_err(|e| match e {
+                    PipelineError::Fmap(e) => PipelineError::Initialization(e),
+                    e => e,
+                })?;
+                spatial_from_zoomout(self.src, self.tgt, &zo, &self.opts.spatial, progress)
+            }
+            m => self.spectral(m.spectral()),
+        }
+    }
+}
+
+/// Runs `methods` (in order, repeats allowed) on one prepared pair, computing every shared stage
+/// once: the sparse matches ([`fmap::sparse_matches`]), each initial functional-map solve
+/// ([`fmap::initial_fmap`]; IDPC, FM+ICP and CPD share one), and ZoomOut (for `zoomout` and
+/// `spatial`). Each method's maps are exactly those of [`fmap::match_prepared`] (and, for the
+/// spatial map, of [`coupling::spatial_map`] from that ZoomOut).
+///
+/// Returns one entry per requested method; failures are per method (a failed shared stage
+/// fails every method that needs it, with the same error; the spatial map reports a ZoomOut
+/// failure as [`PipelineError::Initialization`]). Cost: the sum of the distinct stages.
+pub fn run_methods(
+    src: &PreparedShape,
+    tgt: &PreparedShape,
+    methods: &[Method],
+    opts: &Options,
+) -> Vec<(Method, Result<MethodRun>)> {
+    let mut shared = Shared {
+        src,
+        tgt,
+        opts,
+        matches: None,
+        solves: Vec::new(),
+        spectral: Vec::new(),
+        computed: 0.0,
+    };
+    let mut spatial: Option<Result<MethodRun>> = None;
+    methods
+        .iter()
+        .map(|&m| {
+            let r = if m == Method::Spatial {
+                spatial.get_or_insert_with(|| shared.run(m, None)).clone()
+            } else {
+                shared.run(m, None)
+            };
+            (m, r)
+        })
+        .collect()
+}
+
+/// Runs one method on a prepared pair (as [`run_methods`] with one method), calling `progress`
+/// at every iteration of the spatial map's optimization.
+///
+/// # Errors
+/// As the method's stages (see [`PipelineError`]).
+pub fn run_method(
+    src: &PreparedShape,
+    tgt: &PreparedShape,
+    method: Method,
+    opts: &Options,
+    progress: Option<Progress<'_>>,
+) -> Result<MethodRun> {
+    let mut shared = Shared {
+        src,
+        tgt,
+        opts,
+        matches: None,
+        solves: Vec::new(),
+        spectral: Vec::new(),
+        computed: 0.0,
+    };
+    shared.run(method, progress)
+}

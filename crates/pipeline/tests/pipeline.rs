@@ -1,0 +1,246 @@
+//! The pipeline's maps are the per-method maps of `fmap` and `coupling`, its shared stages are
+//! computed once, and its failures are per method.
+
+use std::sync::OnceLock;
+
+use pipeline::{
+    Method, MethodRun, Options, PipelineError, PreparedPair, run_method, run_methods,
+    spatial_from_zoomout,
+};
+
+fn small_opts() -> Options {
+    let mut o = Options::default();
+    o.fmap.n_eigen = 40;
+    o.fmap.k = 20;
+    o.fmap.k_zoomout_start = 10;
+    o.fmap.zoomout.k_final = 30;
+    o
+}
+
+/// The demo pair at 642 vertices, prepared once for all tests.
+fn pair() -> &'static PreparedPair {
+    static PAIR: OnceLock<PreparedPair> = OnceLock::new();
+    PAIR.get_or_init(|| {
+        let (src, tgt, _) = meshio::primitives::demo_pair(3);
+        PreparedPair::new(&src, &tgt, &small_opts().fmap).unwrap()
+    })
+}
+
+fn max_abs_diff(a: &faer::Mat<f64>, b: &faer::Mat<f64>) -> f64 {
+    assert_eq!((a.nrows(), a.ncols()), (b.nrows(), b.ncols()));
+    let mut d = 0.0f64;
+    for j in 0..a.ncols() {
+        for i in 0..a.nrows() {
+            d = d.max((a[(i, j)] - b[(i, j)]).abs());
+        }
+    }
+    d
+}
+
+fn ok(runs: &[(Method, pipeline::Result<MethodRun>)], m: Method) -> &MethodRun {
+    runs.iter()
+        .find(|(k, _)| *k == m)
+        .unwrap()
+        .1
+        .as_ref()
+        .unwrap()
+}
+
+#[test]
+fn shared_solves_give_the_per_method_maps_of_match_prepared() {
+    let p = pair();
+    let opts = small_opts();
+    let spectral = [
+        Method::Fm,
+        Method::FmIcp,
+        Method::Idpc,
+        Method::Cpd,
+        Method::ZoomOut,
+    ];
+    let runs = run_methods(&p.source, &p.target, &spectral, &opts);
+    assert_eq!(runs.len(), spectral.len());
+    for (m, r) in &runs {
+        let r = r.as_ref().unwrap();
+        let (fm, map, matches, _, stats) =
+            fmap::match_prepared(&p.source, &p.target, m.spectral(), &opts.fmap).unwrap();
+        assert_eq!(r.method, *m);
+        assert_eq!(r.vertex_map, map, "{}: vertex maps differ", m.name());
+        assert_eq!(max_abs_diff(&r.fmap.c, &fm.c), 0.0, "{}", m.name());
+        assert_eq!(r.matches, matches);
+        assert_eq!(r.solve.iterations, stats.iterations);
+        let as_points: Vec<meshio::SurfacePoint> = map
+            .iter()
+            .map(|&v| meshio::SurfacePoint::Vertex(v))
+            .collect();
+        assert_eq!(r.points, as_points);
+        assert!(r.spatial.is_none() && r.spatial_seconds.is_none());
+        assert_eq!(r.timings.eigen, 0.0);
+        assert!(r.timings.fm_solve > 0.0);
+        assert_eq!(m.spectral().refines(), r.timings.p2p == 0.0);
+    }
+    // fm_icp and cpd reuse idpc's solve: the same recorded seconds
+    let idpc = ok(&runs, Method::Idpc).timings.fm_solve;
+    assert_eq!(ok(&runs, Method::FmIcp).timings.fm_solve, idpc);
+    assert_eq!(ok(&runs, Method::Cpd).timings.fm_solve, idpc);
+    assert_ne!(ok(&runs, Method::Fm).timings.fm_solve, idpc);
+}
+
+#[test]
+fn spatial_from_the_pipeline_equals_coupling_directly() {
+    let p = pair();
+    let opts = small_opts();
+    let runs = run_methods(
+        &p.source,
+        &p.target,
+        &[Method::ZoomOut, Method::Spatial],
+        &opts,
+    );
+    let sp = ok(&runs, Method::Spatial);
+    let zo = ok(&runs, Method::ZoomOut);
+    // the direct computation, as the CLI did before this crate
+    let (fm, map, ..) =
+        fmap::match_prepared(&p.source, &p.target, fmap::Method::ZoomOut, &opts.fmap).unwrap();
+    let init = coupling::Initialization {
+        source_basis: p.source.basis.vectors.as_ref(),
+        target_basis: p.target.basis.vectors.as_ref(),
+        fmap: fm.c.as_ref(),
+        point_map: &map,
+        inverse_map: None,
+        source_descriptors: p.source.descriptors.as_ref(),
+        target_descriptors: p.target.descriptors.as_ref(),
+    };
+    let direct =
+        coupling::spatial_map(&p.source.mesh, &p.target.mesh, &init, &opts.spatial, None).unwrap();
+    let sm = sp.spatial.as_ref().unwrap();
+    assert_eq!(sm.vertex_map, direct.vertex_map);
+    assert_eq!(sm.sub_vertex_map, direct.sub_vertex_map);
+    assert_eq!(sm.coupling, direct.coupling);
+    assert_eq!(sm.report.energy, direct.report.energy);
+    assert_eq!(sm.report.iterations, direct.report.iterations);
+    assert_eq!(sp.vertex_map, direct.vertex_map);
+    assert_eq!(sp.points, direct.sub_vertex_map);
+    // the spatial run carries the ZoomOut map it started from, and ZoomOut's stage times
+    assert_eq!(zo.vertex_map, map);
+    assert_eq!(max_abs_diff(&sp.fmap.c, &fm.c), 0.0);
+    assert_eq!(sp.timings.refine, zo.timings.refine);
+    assert!(sp.spatial_seconds.unwrap() > 0.0);
+    assert!(sp.seconds() > zo.seconds());
+    // and spatial_from_zoomout on that ZoomOut run is the same map again
+    let again = spatial_from_zoomout(&p.source, &p.target, zo, &opts.spatial, None).unwrap();
+    assert_eq!(again.points, sp.points);
+}
+
+#[test]
+fn run_method_with_progress_equals_run_methods() {
+    let p = pair();
+    let opts = small_opts();
+    let mut iters = 0usize;
+    let mut count = |_: &optim::IterLog| iters += 1;
+    let one = run_method(
+        &p.source,
+        &p.target,
+        Method::Spatial,
+        &opts,
+        Some(&mut count),
+    )
+    .unwrap();
+    let sm = one.spatial.as_ref().unwrap();
+    assert!(iters >= sm.report.iterations && iters > 0, "{iters} calls");
+    let many = run_methods(&p.source, &p.target, &[Method::Spatial], &opts);
+    assert_eq!(ok(&many, Method::Spatial).points, one.points);
+    let cpd = run_method(&p.source, &p.target, Method::Cpd, &opts, None).unwrap();
+    assert_eq!(
+        cpd.vertex_map,
+        ok(
+            &run_methods(&p.source, &p.target, &[Method::Cpd], &opts),
+            Method::Cpd
+        )
+        .vertex_map
+    );
+}
+
+#[test]
+fn repeated_methods_give_identical_runs() {
+    let p = pair();
+    let runs = run_methods(
+        &p.source,
+        &p.target,
+        &[Method::Idpc, Method::Idpc],
+        &small_opts(),
+    );
+    let (a, b) = (runs[0].1.as_ref().unwrap(), runs[1].1.as_ref().unwrap());
+    assert_eq!(a.vertex_map, b.vertex_map);
+    assert_eq!(a.timings.fm_solve, b.timings.fm_solve);
+}
+
+#[test]
+fn a_failed_shared_solve_fails_exactly_the_methods_that_need_it() {
+    let p = pair();
+    let mut opts = small_opts();
+    opts.fmap.k = 41; // beyond the 40 eigenpairs: the k-sized solves fail, ZoomOut's does not
+    let runs = run_methods(&p.source, &p.target, &Method::ALL, &opts);
+    for (m, r) in &runs {
+        match m {
+            Method::ZoomOut | Method::Spatial => assert!(r.is_ok(), "{}", m.name()),
+            _ => {
+                let e = r.as_ref().err().unwrap();
+                assert!(matches!(e, PipelineError::Fmap(_)), "{}: {e}", m.name());
+                assert_eq!(
+                    e.to_string(),
+                    "invalid argument: k = 41 exceeds the computed eigenpairs"
+                );
+            }
+        }
+    }
+    // a failed ZoomOut fails the spatial map as its initialization
+    let mut opts = small_opts();
+    opts.fmap.k_zoomout_start = 41;
+    let runs = run_methods(
+        &p.source,
+        &p.target,
+        &[Method::Spatial, Method::Idpc],
+        &opts,
+    );
+    let e = runs[0].1.as_ref().err().unwrap();
+    assert!(matches!(e, PipelineError::Initialization(_)));
+    let zo = fmap::match_prepared(&p.source, &p.target, fmap::Method::ZoomOut, &opts.fmap)
+        .err()
+        .unwrap();
+    assert_eq!(e.to_string(), format!("zoomout (initialization): {zo}"));
+    assert!(runs[1].1.is_ok());
+}
+
+#[test]
+fn a_zero_area_source_is_reported_as_the_source() {
+    let flat = meshio::TriMesh::new(
+        vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [2.0, 0.0, 0.0]],
+        vec![[0, 1, 2]],
+    )
+    .unwrap();
+    let sphere = meshio::primitives::icosphere(1);
+    let e = PreparedPair::new(&flat, &sphere, &small_opts().fmap)
+        .err()
+        .unwrap();
+    assert!(matches!(e, PipelineError::Source(_)));
+    assert!(e.to_string().starts_with("source: "), "{e}");
+    let e = PreparedPair::new(&sphere, &flat, &small_opts().fmap)
+        .err()
+        .unwrap();
+    assert!(e.to_string().starts_with("target: "), "{e}");
+}
+
+#[test]
+fn names_round_trip_and_match_fmap() {
+    for m in Method::ALL {
+        assert_eq!(Method::from_name(m.name()), Some(m));
+    }
+    let names: Vec<&str> = Method::ALL.iter().map(|m| m.name()).collect();
+    assert_eq!(names, ["fm", "fm_icp", "idpc", "cpd", "zoomout", "spatial"]);
+    assert_eq!(Method::from_name("fm-icp"), Some(Method::FmIcp));
+    assert_eq!(Method::from_name("spatial_vtx"), None);
+    for m in &Method::ALL[..5] {
+        assert_eq!(m.spectral().name(), m.name());
+        assert_eq!(Method::from_spectral(m.spectral()), *m);
+    }
+    assert_eq!(Method::Spatial.spectral(), fmap::Method::ZoomOut);
+}
