@@ -25,12 +25,14 @@ pub struct Args {
     json: bool,
 }
 
-const METHODS: [(fmap::Method, &str); 5] = [
-    (fmap::Method::Fm, "fm"),
-    (fmap::Method::FmIcp, "fm-icp"),
-    (fmap::Method::Idpc, "idpc"),
-    (fmap::Method::Cpd, "cpd"),
-    (fmap::Method::ZoomOut, "zoomout"),
+/// The spectral methods with their labels (file names and table rows); the spatial map is run
+/// after them, from ZoomOut.
+const METHODS: [(pipeline::Method, &str); 5] = [
+    (pipeline::Method::Fm, "fm"),
+    (pipeline::Method::FmIcp, "fm-icp"),
+    (pipeline::Method::Idpc, "idpc"),
+    (pipeline::Method::Cpd, "cpd"),
+    (pipeline::Method::ZoomOut, "zoomout"),
 ];
 
 /// Runs `demo`.
@@ -54,59 +56,47 @@ pub fn run(a: Args, quiet: bool) -> Result<()> {
             tgt.n_vertices()
         );
     }
-    let opts = fmap::PipelineOptions::default();
-    let (s, e1, d1) = fmap::PreparedShape::new(&src, &opts)?;
-    let (t, e2, d2) = fmap::PreparedShape::new(&tgt, &opts)?;
-    let shared = e1 + e2 + d1 + d2;
+    let opts = pipeline::Options::default();
+    let pair = pipeline::PreparedPair::new(&src, &tgt, &opts.fmap)?;
+    let shared = pair.eigen_seconds + pair.descriptor_seconds;
     let ev = eval::Evaluator::new(&tgt);
     let mut rows = Vec::new();
     let mut maps: Vec<(String, Vec<u32>)> = Vec::new();
-    let mut zoomout: Option<(faer::Mat<f64>, Vec<u32>, f64)> = None;
-    for (method, name) in METHODS {
-        let t0 = Instant::now();
-        let r = fmap::match_prepared(&s, &t, method, &opts);
-        let secs = t0.elapsed().as_secs_f64() + shared;
+    let mut methods: Vec<pipeline::Method> = METHODS.iter().map(|m| m.0).collect();
+    methods.push(pipeline::Method::Spatial);
+    // one solve for idpc, fm-icp and cpd; one ZoomOut for zoomout and the spatial map
+    let runs = pipeline::run_methods(&pair.source, &pair.target, &methods, &opts);
+    for ((_, name), (_, r)) in METHODS.iter().zip(&runs) {
         match r {
-            Ok((fm, map, ..)) => {
-                if method == fmap::Method::ZoomOut {
-                    zoomout = Some((fm.c.clone(), map.clone(), secs));
-                }
-                meshio::gt::write_vertex_map(a.out.join(format!("map_{name}.txt")), &map)?;
-                let pts: Vec<SurfacePoint> = map.iter().map(|&v| SurfacePoint::Vertex(v)).collect();
-                let e = eval::evaluate_pair(&ev, &src, &pts, &gt, None)?;
+            Ok(run) => {
+                let map = &run.vertex_map;
+                meshio::gt::write_vertex_map(a.out.join(format!("map_{name}.txt")), map)?;
+                let e = eval::evaluate_pair(&ev, &src, &run.points, &gt, None)?;
                 rows.push(serde_json::json!({
                     "method": name,
                     "mean_error": e.direct.mean,
                     "median_error": e.direct.median,
                     "coverage": e.quality.as_ref().map(|q| q.coverage_vertices),
-                    "seconds": secs,
+                    "seconds": run.seconds() + shared,
                 }));
-                maps.push((name.to_string(), map));
+                maps.push((name.to_string(), map.clone()));
             }
             Err(err) => rows.push(serde_json::json!({"method": name, "error": err.to_string()})),
         }
     }
-    // the spatial map, from ZoomOut: sub-vertex points and its vertex map
-    if let Some((c, zo_map, zo_secs)) = &zoomout {
-        let t0 = Instant::now();
-        let init = coupling::Initialization {
-            source_basis: s.basis.vectors.as_ref(),
-            target_basis: t.basis.vectors.as_ref(),
-            fmap: c.as_ref(),
-            point_map: zo_map,
-            inverse_map: None,
-            source_descriptors: s.descriptors.as_ref(),
-            target_descriptors: t.descriptors.as_ref(),
-        };
-        match coupling::spatial_map(
-            &s.mesh,
-            &t.mesh,
-            &init,
-            &coupling::SpatialMapOptions::default(),
-            None,
-        ) {
-            Ok(sm) => {
-                let secs = zo_secs + t0.elapsed().as_secs_f64();
+    // the spatial map, from ZoomOut (when ZoomOut succeeded): sub-vertex points and its vertex map
+    let zoomout_ok = runs
+        .iter()
+        .any(|(m, r)| *m == pipeline::Method::ZoomOut && r.is_ok());
+    let spatial = runs.iter().find(|(m, _)| *m == pipeline::Method::Spatial);
+    if let (true, Some((_, r))) = (zoomout_ok, spatial) {
+        match r {
+            Ok(run) => {
+                let sm = run
+                    .spatial
+                    .as_ref()
+                    .expect("a spatial run has its spatial map");
+                let secs = run.seconds() + shared;
                 let vtx: Vec<SurfacePoint> = sm
                     .vertex_map
                     .iter()

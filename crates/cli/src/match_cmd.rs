@@ -26,13 +26,14 @@ pub enum MethodArg {
 }
 
 impl MethodArg {
-    fn fmap(self) -> fmap::Method {
+    fn method(self) -> pipeline::Method {
         match self {
-            MethodArg::Fm => fmap::Method::Fm,
-            MethodArg::FmIcp => fmap::Method::FmIcp,
-            MethodArg::Idpc => fmap::Method::Idpc,
-            MethodArg::Cpd => fmap::Method::Cpd,
-            MethodArg::Zoomout | MethodArg::Spatial => fmap::Method::ZoomOut,
+            MethodArg::Fm => pipeline::Method::Fm,
+            MethodArg::FmIcp => pipeline::Method::FmIcp,
+            MethodArg::Idpc => pipeline::Method::Idpc,
+            MethodArg::Cpd => pipeline::Method::Cpd,
+            MethodArg::Zoomout => pipeline::Method::ZoomOut,
+            MethodArg::Spatial => pipeline::Method::Spatial,
         }
     }
 }
@@ -361,29 +362,33 @@ pub fn run(a: Args, quiet: bool) -> Result<()> {
     if a.partial && a.method != MethodArg::Spatial {
         bail!("--partial needs --method spatial");
     }
+    let method = a.method.method();
+    let mut popts = pipeline::Options {
+        fmap: opts,
+        spatial: coupling::SpatialMapOptions::default(),
+    };
+    if a.partial {
+        popts.spatial.constraints = coupling::Constraints::Partial;
+    }
+    let opts = &popts.fmap;
     let stages = Stages::new(quiet);
     stages.stage("eigenbases and descriptors");
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(a.threads.max(1))
         .build()?;
-    let res = pool.install(|| fmap::match_shapes(&src.mesh, &tgt.mesh, a.method.fmap(), &opts))?;
+    // the spatial map starts from ZoomOut
+    let spectral = match method {
+        pipeline::Method::Spatial => pipeline::Method::ZoomOut,
+        m => m,
+    };
+    let (pair, mut run) = pool.install(|| -> Result<_, pipeline::PipelineError> {
+        let pair = pipeline::PreparedPair::new(&src.mesh, &tgt.mesh, &popts.fmap)?;
+        let run = pipeline::run_method(&pair.source, &pair.target, spectral, &popts, None)?;
+        Ok((pair, run))
+    })?;
     let mut spatial_report = serde_json::Value::Null;
-    let mut vertex_map = res.map.clone();
-    if a.method == MethodArg::Spatial {
+    if method == pipeline::Method::Spatial {
         stages.stage("spatial map (FISTA)");
-        let init = coupling::Initialization {
-            source_basis: res.source.basis.vectors.as_ref(),
-            target_basis: res.target.basis.vectors.as_ref(),
-            fmap: res.fmap.c.as_ref(),
-            point_map: &res.map,
-            inverse_map: None,
-            source_descriptors: res.source.descriptors.as_ref(),
-            target_descriptors: res.target.descriptors.as_ref(),
-        };
-        let mut so = coupling::SpatialMapOptions::default();
-        if a.partial {
-            so.constraints = coupling::Constraints::Partial;
-        }
         let bar = stages.bar.clone();
         let mut progress = |l: &optim::IterLog| {
             if let Some(b) = &bar {
@@ -393,15 +398,17 @@ pub fn run(a: Args, quiet: bool) -> Result<()> {
                 ));
             }
         };
-        let sm = pool.install(|| {
-            coupling::spatial_map(
-                &res.source.mesh,
-                &res.target.mesh,
-                &init,
-                &so,
+        run = pool.install(|| {
+            pipeline::spatial_from_zoomout(
+                &pair.source,
+                &pair.target,
+                &run,
+                &popts.spatial,
                 Some(&mut progress),
             )
         })?;
+    }
+    if let Some(sm) = &run.spatial {
         // sub-vertex map on the input ids: faces of the (repaired) target → original faces;
         // removed source vertices take the point of the nearest kept vertex
         let pts: Vec<meshio::SurfacePoint> = kept_index_of_original(&src)?
@@ -421,20 +428,24 @@ pub fn run(a: Args, quiet: bool) -> Result<()> {
             topo.vertex_faces(v as usize).first().copied()
         })?;
         spatial_report = serde_json::to_value(&sm.report)?;
-        vertex_map = sm.vertex_map.clone();
     }
+    let vertex_map = &run.vertex_map;
     stages.stage("writing");
-    let map = to_original_ids(&src, &tgt, &vertex_map)?;
+    let map = to_original_ids(&src, &tgt, vertex_map)?;
     meshio::gt::write_vertex_map(a.out.join("map.txt"), &map)?;
     if a.export {
         export(&a.out, &src.original, &tgt.original, &map)?;
     }
     stages.done();
-    let tm = &res.timings;
+    let tm = fmap::Timings {
+        eigen: pair.eigen_seconds,
+        descriptors: pair.descriptor_seconds,
+        ..run.timings.clone()
+    };
     let report = serde_json::json!({
         "source": a.src.display().to_string(),
         "target": a.tgt.display().to_string(),
-        "method": if a.method == MethodArg::Spatial { "spatial" } else { res.method.name() },
+        "method": run.method.name(),
         "spatial_map": spatial_report,
         "map": "map.txt: line i = 0-based target vertex matched to source vertex i (input ids)",
         "parameters": {
@@ -445,7 +456,7 @@ pub fn run(a: Args, quiet: bool) -> Result<()> {
             "zoomout_step": opts.zoomout.step,
             "threads": a.threads,
         },
-        "sparse_matches": res.matches.len(),
+        "sparse_matches": run.matches.len(),
         "timings_s": {
             "eigen": tm.eigen,
             "descriptors": tm.descriptors,
@@ -463,11 +474,7 @@ pub fn run(a: Args, quiet: bool) -> Result<()> {
     if !quiet {
         eprintln!(
             "{}: {} → {} in {:.1} s; wrote {}",
-            if a.method == MethodArg::Spatial {
-                "spatial"
-            } else {
-                res.method.name()
-            },
+            run.method.name(),
             a.src.display(),
             a.tgt.display(),
             t_all.elapsed().as_secs_f64(),
