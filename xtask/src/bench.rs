@@ -18,9 +18,10 @@ use serde::{Deserialize, Serialize};
 /// Which benchmark.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Bench {
-    /// TOSCA resampled to ≈3000 vertices (`cargo xtask resample`), all ordered same-class pairs.
+    /// TOSCA resampled to ≈3000 vertices (`cargo xtask resample`), all ordered same-class pairs;
+    /// symmetric truth from the `<target>.sym.loc` files (all classes but gorilla).
     Tosca,
-    /// SCAPE resampled likewise.
+    /// SCAPE resampled likewise (symmetric truth on every pair).
     Scape,
     /// TOSCA_r (≈5k, remeshed), `test_pairs.txt`, `.vts` ground truth with symmetric truth.
     ToscaR,
@@ -211,26 +212,37 @@ fn load_pair(bench: Bench, root: &Path, s: &str, t: &str) -> Result<PairData> {
                     src.n_vertices()
                 );
             }
-            let loc_path = root.join(format!("{t}.loc"));
-            let loc = gt::read_bary_points(&loc_path, Base::Zero, tgt.n_faces())?;
-            let target = orig
-                .iter()
-                .map(|&v| {
-                    loc.get(v as usize).copied().with_context(|| {
-                        format!("{s}.orig names full-resolution vertex {v}, beyond {t}.loc")
+            // direct truth: loc_t[orig_s[a]]; symmetric truth (where resample built one for the
+            // target, see resample.rs): symloc_t[orig_s[a]]
+            let through = |file: &str| -> Result<Correspondence> {
+                let loc = gt::read_bary_points(root.join(file), Base::Zero, tgt.n_faces())?;
+                let target = orig
+                    .iter()
+                    .map(|&v| {
+                        loc.get(v as usize).copied().with_context(|| {
+                            format!("{s}.orig names full-resolution vertex {v}, beyond {file}")
+                        })
                     })
-                })
-                .collect::<Result<Vec<SurfacePoint>>>()?;
-            Ok(PairData {
-                src_name: s.into(),
-                tgt_name: t.into(),
-                gt: Correspondence {
+                    .collect::<Result<Vec<SurfacePoint>>>()?;
+                Ok(Correspondence {
                     source: (0..src.n_vertices() as u32)
                         .map(SurfacePoint::Vertex)
                         .collect(),
                     target,
-                },
-                sym: None,
+                })
+            };
+            let gt = through(&format!("{t}.loc"))?;
+            let sym_file = format!("{t}.sym.loc");
+            let sym = if root.join(&sym_file).exists() {
+                Some(through(&sym_file)?)
+            } else {
+                None
+            };
+            Ok(PairData {
+                src_name: s.into(),
+                tgt_name: t.into(),
+                gt,
+                sym,
                 src,
                 tgt,
             })
@@ -522,11 +534,7 @@ fn write_outputs(out: &Path, meta: &Meta, results: &[PairResult]) -> Result<()> 
 }
 
 fn sym_note(results: &[PairResult]) -> &'static str {
-    let has_sym = results
-        .iter()
-        .flat_map(|p| p.methods.values())
-        .any(|r| r.as_ref().is_ok_and(|m| m.sym_mean.is_some()));
-    if has_sym {
+    if results.iter().any(pair_has_sym) {
         ", symmetry allowed"
     } else {
         ", direct ground truth"
@@ -574,7 +582,10 @@ fn summary_markdown(meta: &Meta, results: &[PairResult]) -> String {
             avg(&|r| r.total_seconds),
         ));
     }
-    s.push_str("\n## Per pair (sym-allowed mean)\n\n| pair |");
+    s.push_str(&symmetric_section(meta, results));
+    s.push_str(
+        "\n## Per pair (sym-allowed mean; `s` = the symmetric truth was picked)\n\n| pair |",
+    );
     for m in &meta.methods {
         s.push_str(&format!(" {m} |"));
     }
@@ -587,7 +598,11 @@ fn summary_markdown(meta: &Meta, results: &[PairResult]) -> String {
         s.push_str(&format!("| {}-{} |", p.source, p.target));
         for m in &meta.methods {
             match p.methods.get(m) {
-                Some(Ok(r)) => s.push_str(&format!(" {:.4} |", r.best_mean)),
+                Some(Ok(r)) => s.push_str(&format!(
+                    " {:.4}{} |",
+                    r.best_mean,
+                    if r.picked == "symmetric" { " s" } else { "" }
+                )),
                 Some(Err(e)) => s.push_str(&format!(
                     " error: {} |",
                     e.chars().take(40).collect::<String>()
@@ -596,6 +611,62 @@ fn summary_markdown(meta: &Meta, results: &[PairResult]) -> String {
             }
         }
         s.push('\n');
+    }
+    s
+}
+
+/// Whether a pair was scored against a symmetric truth (by any method that ran).
+fn pair_has_sym(p: &PairResult) -> bool {
+    p.methods
+        .values()
+        .any(|r| r.as_ref().is_ok_and(|m| m.sym_mean.is_some()))
+}
+
+/// The summary's account of the symmetric ground truth: on how many pairs it exists (naming the
+/// pairs without one) and, per method, on how many pairs it was the better of the two.
+fn symmetric_section(meta: &Meta, results: &[PairResult]) -> String {
+    let with = results.iter().filter(|p| pair_has_sym(p)).count();
+    let mut s = format!(
+        "\nSymmetric ground truth on {with} of {} pairs",
+        results.len()
+    );
+    let without: Vec<String> = results
+        .iter()
+        .filter(|p| !pair_has_sym(p))
+        .map(|p| format!("{}-{}", p.source, p.target))
+        .collect();
+    if with == 0 {
+        s.push_str(" (none: sym-allowed = direct).\n");
+        return s;
+    }
+    if without.is_empty() {
+        s.push_str(".\n");
+    } else {
+        s.push_str(&format!(
+            "; without one (sym-allowed = direct): {}.\n",
+            without.join(", ")
+        ));
+    }
+    s.push_str("\n| method | symmetric truth picked | sym mean where picked | direct mean there |\n|---|---|---|---|\n");
+    for m in &meta.methods {
+        let ok: Vec<&MethodResult> = results
+            .iter()
+            .filter_map(|p| p.methods.get(m).and_then(|r| r.as_ref().ok()))
+            .filter(|r| r.sym_mean.is_some())
+            .collect();
+        let picked: Vec<&&MethodResult> = ok.iter().filter(|r| r.picked == "symmetric").collect();
+        let n = picked.len().max(1) as f64;
+        if picked.is_empty() {
+            s.push_str(&format!("| {m} | 0 / {} | – | – |\n", ok.len()));
+        } else {
+            s.push_str(&format!(
+                "| {m} | {} / {} | {:.4} | {:.4} |\n",
+                picked.len(),
+                ok.len(),
+                picked.iter().map(|r| r.best_mean).sum::<f64>() / n,
+                picked.iter().map(|r| r.direct_mean).sum::<f64>() / n,
+            ));
+        }
     }
     s
 }
