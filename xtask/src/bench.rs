@@ -710,3 +710,59 @@ pub fn merge(dir: &Path) -> Result<()> {
     );
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn write_points(path: &Path, pts: &[(u32, [f64; 3])]) {
+        let s: String = pts
+            .iter()
+            .map(|(f, w)| format!("{f} {} {} {}\n", w[0], w[1], w[2]))
+            .collect();
+        std::fs::write(path, s).unwrap();
+    }
+
+    #[test]
+    fn resampled_pairs_read_the_symmetric_truth_through_orig() {
+        let dir = std::env::temp_dir().join(format!("xtask-bench-sym-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let m = meshio::primitives::icosphere(0);
+        for name in ["a", "b", "c"] {
+            meshio::write_mesh(&m, dir.join(format!("{name}.off"))).unwrap();
+        }
+        // a's simplified vertex i is full-resolution vertex 2i mod 12 (full meshes of 12 vertices)
+        let orig: String = (0..12).map(|i| format!("{}\n", (2 * i) % 12)).collect();
+        std::fs::write(dir.join("a.orig"), orig).unwrap();
+        let loc: Vec<(u32, [f64; 3])> = (0..12).map(|v| (v, [1.0, 0.0, 0.0])).collect();
+        let sym: Vec<(u32, [f64; 3])> = (0..12).map(|v| (19 - v, [0.0, 0.5, 0.5])).collect();
+        for name in ["b", "c"] {
+            write_points(&dir.join(format!("{name}.loc")), &loc);
+        }
+        write_points(&dir.join("b.sym.loc"), &sym);
+        let p = load_pair(Bench::Tosca, &dir, "a", "b").unwrap();
+        let s = p.sym.expect("b has a .sym.loc");
+        assert_eq!(s.source, p.gt.source);
+        for i in 0..12usize {
+            let v = (2 * i as u32) % 12;
+            assert_eq!(
+                p.gt.target[i],
+                SurfacePoint::Face {
+                    face: v,
+                    bary: [1.0, 0.0, 0.0]
+                }
+            );
+            assert_eq!(
+                s.target[i],
+                SurfacePoint::Face {
+                    face: 19 - v,
+                    bary: [0.0, 0.5, 0.5]
+                }
+            );
+        }
+        // no .sym.loc (e.g. gorilla): no symmetric truth
+        let p = load_pair(Bench::Tosca, &dir, "a", "c").unwrap();
+        assert!(p.sym.is_none());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
