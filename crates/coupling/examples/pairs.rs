@@ -149,6 +149,9 @@ fn apply(opts: &mut SpatialMapOptions, spec: &str) -> anyhow::Result<()> {
             "floor" => opts.init.floor = x()?,
             "prox" => opts.init.proximity_edges = x()?,
             "gamma_rows" => opts.gamma_rows = x()?,
+            "row_stages" => opts.row_stages = x()? as usize,
+            "row_growth" => opts.row_growth = x()?,
+            "alm" => opts.row_multipliers = x()? > 0.0,
             "mode" => {
                 opts.constraints = match v {
                     "full" => coupling::Constraints::Full,
@@ -275,6 +278,27 @@ fn main() -> anyhow::Result<()> {
             let e_sv = mean(&errors(&ev, &sp_points, &va, &vb)?);
             let e_ss = mean(&errors(&ev, &sm.sub_vertex_map, &va, &vb)?);
             let q_sp = eval::map_quality(&ms, &mt, &sm.vertex_map, None)?;
+            if std::env::var_os("COUPLING_DIAG").is_some() {
+                diagnose(&sm);
+                for pen in [1.0, 3.0, 10.0, 100.0] {
+                    let t0 = Instant::now();
+                    let mm = coupling::matched_vertex_map(
+                        &sm.pattern,
+                        &sm.coupling,
+                        &sm.target_areas,
+                        pen,
+                    );
+                    let dt = t0.elapsed().as_secs_f64();
+                    let pts: Vec<SurfacePoint> =
+                        mm.iter().map(|&v| SurfacePoint::Vertex(v)).collect();
+                    let e = mean(&errors(&ev, &pts, &va, &vb)?);
+                    let q = eval::map_quality(&ms, &mt, &mm, None)?;
+                    eprintln!(
+                        "  matched (penalty {pen}): error {e:.4}, coverage {:.3}, {dt:.3} s",
+                        q.coverage_vertices
+                    );
+                }
+            }
             let tm = sm.report.timings;
             println!(
                 "{:<26} {:>3} {:>8.4} {:>8.4} {:>8.4} {:>6.3} {:>6.3} {:>6.1} {:>6.2} {:>5} {:?}",
@@ -337,4 +361,41 @@ fn dir_name(p: &Path) -> String {
     p.file_name()
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_default()
+}
+
+/// Row masses `r_a = (U s_N)_a` of the target vertices the vertex map hits and misses, and how
+/// concentrated the columns are (`COUPLING_DIAG=1`).
+fn diagnose(sm: &coupling::SpatialMap) {
+    let p = &sm.pattern;
+    let rows = p.row_idx();
+    let m = p.nrows();
+    let mut r = vec![0.0; m];
+    let mut colmax = Vec::with_capacity(p.ncols());
+    for b in 0..p.ncols() {
+        let mut best: f64 = 0.0;
+        for q in p.col_range(b) {
+            r[rows[q] as usize] += sm.coupling[q] * sm.source_areas[b];
+            best = best.max(sm.coupling[q] * sm.target_areas[rows[q] as usize]);
+        }
+        colmax.push(best);
+    }
+    let mut hit = vec![false; m];
+    for &v in &sm.vertex_map {
+        hit[v as usize] = true;
+    }
+    let stats = |sel: bool| {
+        let v: Vec<f64> = (0..m).filter(|&a| hit[a] == sel).map(|a| r[a]).collect();
+        let n = v.len().max(1) as f64;
+        let low = v.iter().filter(|&&x| x < 0.3).count() as f64 / n;
+        let high = v.iter().filter(|&&x| x > 1.5).count() as f64 / n;
+        (v.len(), v.iter().sum::<f64>() / n, low, high)
+    };
+    colmax.sort_by(f64::total_cmp);
+    eprintln!(
+        "  diag: hit rows {:?}, missed rows {:?} (count, mean mass, share < 0.3, share > 1.5); column max-share median {:.3}, p10 {:.3}",
+        stats(true),
+        stats(false),
+        colmax[colmax.len() / 2],
+        colmax[colmax.len() / 10]
+    );
 }

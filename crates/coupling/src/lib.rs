@@ -68,7 +68,7 @@ mod terms;
 
 pub use error::{CouplingError, Result};
 pub use geometry::{GeodesicKernel, ShapeGeometry, SymCsr};
-pub use maps::{SubVertexRule, sub_vertex_map, vertex_map};
+pub use maps::{SubVertexRule, matched_vertex_map, sub_vertex_map, vertex_map};
 pub use pipeline::{
     Constraints, InitOptions, Initialization, Problem, SpatialMap, SpatialMapOptions,
     SpatialMapReport, StageTimings, SubVertexMethod, spatial_map, spectral_inverse_map,

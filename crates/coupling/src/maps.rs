@@ -49,6 +49,92 @@ pub fn vertex_map(pattern: &SparsePattern, values: &[f64], s_m: &[f64]) -> Vec<u
         .collect()
 }
 
+/// Marker of a column that took its outside option in [`matched_vertex_map`].
+const OUTSIDE: u32 = u32::MAX - 1;
+/// Marker of an unassigned column / unowned row.
+const FREE: u32 = u32::MAX;
+/// Bid increment of the auction in [`matched_vertex_map`] (column-mass units).
+const AUCTION_EPS: f64 = 1e-4;
+
+/// A vertex map that is **one-to-one wherever the support allows**: the assignment of source
+/// vertices (columns) to distinct target vertices (rows) maximizing `Σ_b Ω_{σ(b) b}` over the
+/// support, where a column may instead take its arg-max row as a duplicate at a cost of
+/// `duplicate_penalty` (in units of column mass, `Ω` columns summing to 1). This is the
+/// rounding of a bijective coupling to a bijection (the vertex of the Birkhoff polytope nearest
+/// in the linear sense), and the answer to "which target vertex is the image of each source
+/// vertex" when every target vertex should be someone's image: [`vertex_map`] rounds each
+/// column on its own, and even the exact ground truth rounded that way covers only ≈ 75–88 %
+/// of the target vertices of two independently meshed shapes.
+///
+/// Solved by Bertsekas' forward auction (one phase from zero prices, bid increment ε = 1e-4);
+/// every column always has its outside option, so it terminates, and the result is within
+/// `n · ε` of the optimal total (ε-complementary slackness). Deterministic (columns
+/// bid in index order, ties go to the smallest row). `duplicate_penalty = +∞` is not allowed
+/// (pass a large finite value, e.g. `1.0`, which already exceeds any column value). Typical
+/// cost: a few passes over the nnz entries per phase.
+pub fn matched_vertex_map(
+    pattern: &SparsePattern,
+    values: &[f64],
+    s_m: &[f64],
+    duplicate_penalty: f64,
+) -> Vec<u32> {
+    let (m, n) = (pattern.nrows(), pattern.ncols());
+    let rows = pattern.row_idx();
+    let argmax = vertex_map(pattern, values, s_m);
+    let w: Vec<f64> = (0..pattern.nnz())
+        .map(|p| (s_m[rows[p] as usize] * values[p]).max(0.0))
+        .collect();
+    let penalty = if duplicate_penalty.is_finite() {
+        duplicate_penalty.max(0.0)
+    } else {
+        1.0
+    };
+    let outside: Vec<f64> = (0..n)
+        .map(|b| pattern.col_range(b).map(|p| w[p]).fold(0.0, f64::max) - penalty)
+        .collect();
+    // One forward auction from zero prices (no ε-scaling: with outside options, resetting the
+    // assignment between scaling phases would leave objects unassigned at positive prices and
+    // break complementary slackness). Rows never bid on keep price 0, which is what makes the
+    // result ε-optimal for this asymmetric problem.
+    let mut price = vec![0.0f64; m];
+    let mut owner = vec![FREE; m];
+    let mut assigned = vec![FREE; n];
+    let mut stack: Vec<u32> = (0..n as u32).rev().collect();
+    while let Some(b) = stack.pop() {
+        let bu = b as usize;
+        let (mut best, mut best_a, mut second) = (outside[bu], OUTSIDE, f64::NEG_INFINITY);
+        for p in pattern.col_range(bu) {
+            let a = rows[p];
+            let v = w[p] - price[a as usize];
+            if v > best {
+                second = best;
+                best = v;
+                best_a = a;
+            } else if v > second {
+                second = v;
+            }
+        }
+        if best_a == OUTSIDE {
+            assigned[bu] = OUTSIDE;
+            continue;
+        }
+        let au = best_a as usize;
+        price[au] += best - second + AUCTION_EPS;
+        let prev = owner[au];
+        owner[au] = b;
+        assigned[bu] = best_a;
+        if prev != FREE {
+            assigned[prev as usize] = FREE;
+            stack.push(prev);
+        }
+    }
+    assigned
+        .iter()
+        .zip(&argmax)
+        .map(|(&a, &am)| if a == OUTSIDE || a == FREE { am } else { a })
+        .collect()
+}
+
 /// The sub-vertex map: one [`SurfacePoint`] on `target` per source vertex (column of `Ω =
 /// S_M U`, `values` = U in CSC order). `dist` are the target's local geodesic distances (for
 /// the cluster of [`SubVertexRule::ProjectedMean`]; pairs beyond its radius count as outside).

@@ -144,6 +144,17 @@ pub struct SpatialMapOptions {
     /// and the arg-max vertex map collapses: coverage 0.59 → 0.46 → 0.28 → 0.23 → 0.22 and
     /// errors rise (sub-vertex 0.0431 → 0.0489 on cat0-cat2).
     pub gamma_rows: f64,
+    /// Continuation of the row penalty ([`Constraints::SoftRows`] only): the FISTA iterations
+    /// are split into `row_stages` equal stages, stage `s` using the weight
+    /// `gamma_rows · row_growth^s`, each stage starting from the previous one's result (with
+    /// the momentum reset). `1` stage = a fixed weight. Default `1`.
+    pub row_stages: usize,
+    /// Growth factor of the row-penalty weight per stage (see `row_stages`). Default `1.0`.
+    pub row_growth: f64,
+    /// Between stages, update the row penalty's Lagrange multipliers (method of multipliers,
+    /// see [`HingeTerm::two_sided`]) so the rows approach `U s_N = 1` without a growing
+    /// weight. Default `false`.
+    pub row_multipliers: bool,
     /// Initial point (default [`InitOptions::default`]).
     pub init: InitOptions,
     /// FISTA options (default: [`FistaOptions::default`] with `max_iter = 150`, `tol_f = 1e-7`).
@@ -172,6 +183,9 @@ impl Default for SpatialMapOptions {
             gamma: 10.0,
             constraints: Constraints::SoftRows,
             gamma_rows: 1.0,
+            row_stages: 1,
+            row_growth: 1.0,
+            row_multipliers: false,
             init: InitOptions::default(),
             fista: FistaOptions {
                 max_iter: 150,
@@ -387,6 +401,12 @@ fn validate(opts: &SpatialMapOptions) -> Result<()> {
     }
     if !(opts.kernel_sigma_ratio > 0.0 && opts.kernel_sigma_ratio.is_finite()) {
         return bad("kernel_sigma_ratio", "must be finite and > 0");
+    }
+    if opts.row_stages == 0 || !(opts.row_growth > 0.0 && opts.row_growth.is_finite()) {
+        return bad(
+            "row_stages/row_growth",
+            "need >= 1 stage and a finite growth > 0",
+        );
     }
     if !(opts.init.floor > 0.0 && opts.init.floor.is_finite()) {
         return bad("init.floor", "must be finite and > 0");
@@ -714,19 +734,80 @@ pub fn spatial_map(
     timings.init = t.elapsed().as_secs_f64();
 
     let t = Instant::now();
-    let (res, violation) = match transport {
-        Some(mut proj) => {
-            let res = fista(&mut problem.energy, &mut proj, &x0, &opts.fista, progress)?;
-            let v = proj.violation(&res.x);
-            (res, v)
-        }
-        None => {
-            let mut proj = MultiSimplexProjection::new(pattern.clone(), s_m.clone())?;
-            let res = fista(&mut problem.energy, &mut proj, &x0, &opts.fista, progress)?;
-            let v = proj.violation(&res.x);
-            (res, v)
-        }
+    let stages = if constraints == Constraints::SoftRows && opts.gamma_rows > 0.0 {
+        opts.row_stages
+    } else {
+        1
     };
+    let mut progress = progress;
+    let mut x = x0;
+    let mut log: Vec<IterLog> = Vec::new();
+    let mut first: Option<optim::FistaResult> = None;
+    let mut res = None;
+    let mut violation = 0.0;
+    for stage in 0..stages {
+        let mut fopts = opts.fista;
+        if stages > 1 {
+            fopts.max_iter =
+                opts.fista.max_iter / stages + usize::from(stage < opts.fista.max_iter % stages);
+            problem.energy.set_weight(
+                "row_mass",
+                opts.gamma_rows * opts.row_growth.powi(stage as i32),
+            );
+        }
+        if stage > 0 && opts.row_multipliers {
+            problem.energy.update_multipliers(&x);
+        }
+        let offset = log.last().map_or(0, |l| l.iter);
+        let t_offset = log.last().map_or(0.0, |l| l.seconds);
+        let mut shifted = |l: &IterLog| {
+            if stage > 0 && l.iter == 0 {
+                return; // the previous stage's last line
+            }
+            if let Some(cb) = progress.as_deref_mut() {
+                let mut l = l.clone();
+                l.iter += offset;
+                l.seconds += t_offset;
+                cb(&l);
+            }
+        };
+        let (r, v) = match transport.as_mut() {
+            Some(proj) => {
+                let r = fista(&mut problem.energy, proj, &x, &fopts, Some(&mut shifted))?;
+                let v = proj.violation(&r.x);
+                (r, v)
+            }
+            None => {
+                let mut proj = MultiSimplexProjection::new(pattern.clone(), s_m.clone())?;
+                let r = fista(
+                    &mut problem.energy,
+                    &mut proj,
+                    &x,
+                    &fopts,
+                    Some(&mut shifted),
+                )?;
+                let v = proj.violation(&r.x);
+                (r, v)
+            }
+        };
+        // stage 0 contributes its starting point; later stages start where the last ended
+        for mut l in r.log.iter().skip(usize::from(stage > 0)).cloned() {
+            l.iter += offset;
+            l.seconds += t_offset;
+            log.push(l);
+        }
+        x = r.x.clone();
+        violation = v;
+        if first.is_none() {
+            first = Some(r.clone());
+        }
+        res = Some(r);
+    }
+    let mut res = res.expect("at least one stage");
+    let first = first.expect("at least one stage");
+    res.initial_energy = first.initial_energy;
+    res.iterations = log.last().map_or(0, |l| l.iter);
+    res.log = log;
     let row_residual = optim::transport_polytope_violation(&pattern, &s_n, &s_m, &res.x);
     timings.optimize = t.elapsed().as_secs_f64();
 

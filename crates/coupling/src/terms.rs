@@ -30,6 +30,13 @@ pub trait Term: Send {
         false
     }
 
+    /// For constraint-penalty terms with Lagrange multiplier estimates (the method of
+    /// multipliers): updates them at `u` and returns the current max constraint violation;
+    /// `None` (the default) for terms without multipliers.
+    fn update_multipliers(&mut self, _u: &[f64]) -> Option<f64> {
+        None
+    }
+
     /// The value alone (default: through [`Term::eval_add`] with a scratch gradient).
     fn value(&mut self, u: &[f64]) -> f64 {
         let mut g = vec![0.0; u.len()];
@@ -163,8 +170,9 @@ impl Term for DataTerm {
 /// `∂E/∂U_ab = s_N[b] Σ_{b'} k_N(b, b') W_ab' − s_M[a] Σ_{a'} k_M(a', a) W_a'b`.
 ///
 /// Cost per evaluation O(Σ_b (|ball_N(b)| nnz_col + nnz_col |ball_M|)) = O(nnz × ball size),
-/// computed one column of `R` at a time with a dense accumulator of length m (no m × n or
-/// n × n matrix).
+/// computed one column of `R` at a time in a small dense buffer (no m × n or n × n matrix);
+/// the slot of every contribution within its column of `R` is precomputed at construction
+/// (memory: 4 bytes per contribution, the same O(nnz × ball size)).
 #[derive(Debug, Clone)]
 pub struct DistortionTerm {
     pattern: Arc<SparsePattern>,
@@ -173,10 +181,18 @@ pub struct DistortionTerm {
     k_n: GeodesicKernel,
     k_m: GeodesicKernel,
     c: f64,
+    /// Per column b: the rows of column b of `R` (the dilated pattern), first-touch order.
+    r_ptr: Vec<usize>,
+    r_rows: Vec<u32>,
+    /// Per column b, for every (b' ∈ ball_N(b), p ∈ column b') in loop order: the slot of
+    /// row(p) among column b's rows.
+    p_ptr: Vec<usize>,
+    p_slots: Vec<u32>,
+    /// Per column b, for every (p ∈ column b, a' ∈ ball_M(row(p))) in loop order: the slot of a'.
+    q_ptr: Vec<usize>,
+    q_slots: Vec<u32>,
     acc: Vec<f64>,
     wbuf: Vec<f64>,
-    mark: Vec<bool>,
-    touched: Vec<u32>,
 }
 
 impl DistortionTerm {
@@ -205,8 +221,46 @@ impl DistortionTerm {
                 ),
             });
         }
-        let m = pattern.nrows();
+        let (m, n) = (pattern.nrows(), pattern.ncols());
         let c = 0.5 * (k_n.c + k_m.c);
+        // The index structure of R = Π K_N − K_M Ω, column by column, built once: every
+        // evaluation then accumulates into a small dense buffer per column.
+        let rows = pattern.row_idx();
+        let mut slot_of = vec![u32::MAX; m];
+        let (mut r_ptr, mut r_rows) = (vec![0usize], Vec::new());
+        let (mut p_ptr, mut p_slots) = (vec![0usize], Vec::new());
+        let (mut q_ptr, mut q_slots) = (vec![0usize], Vec::new());
+        let mut longest = 0usize;
+        for b in 0..n {
+            let start = r_rows.len();
+            let mut slot = |a: u32, r_rows: &mut Vec<u32>| -> u32 {
+                let s = &mut slot_of[a as usize];
+                if *s == u32::MAX {
+                    *s = (r_rows.len() - start) as u32;
+                    r_rows.push(a);
+                }
+                *s
+            };
+            let (nb_cols, _) = k_n.k.row(b);
+            for &bp in nb_cols {
+                for p in pattern.col_range(bp as usize) {
+                    p_slots.push(slot(rows[p], &mut r_rows));
+                }
+            }
+            for p in pattern.col_range(b) {
+                let (nm_cols, _) = k_m.k.row(rows[p] as usize);
+                for &a in nm_cols {
+                    q_slots.push(slot(a, &mut r_rows));
+                }
+            }
+            for &a in &r_rows[start..] {
+                slot_of[a as usize] = u32::MAX;
+            }
+            longest = longest.max(r_rows.len() - start);
+            r_ptr.push(r_rows.len());
+            p_ptr.push(p_slots.len());
+            q_ptr.push(q_slots.len());
+        }
         Ok(Self {
             pattern,
             s_n,
@@ -214,10 +268,14 @@ impl DistortionTerm {
             k_n,
             k_m,
             c,
-            acc: vec![0.0; m],
-            wbuf: vec![0.0; m],
-            mark: vec![false; m],
-            touched: Vec::new(),
+            r_ptr,
+            r_rows,
+            p_ptr,
+            p_slots,
+            q_ptr,
+            q_slots,
+            acc: vec![0.0; longest],
+            wbuf: vec![0.0; longest],
         })
     }
 }
@@ -239,74 +297,78 @@ impl Term for DistortionTerm {
             k_n,
             k_m,
             c,
+            r_ptr,
+            r_rows,
+            p_ptr,
+            p_slots,
+            q_ptr,
+            q_slots,
             acc,
             wbuf,
-            mark,
-            touched,
         } = self;
         let rows = pattern.row_idx();
         let inv_c = 1.0 / *c;
         let mut e = 0.0;
         for b in 0..pattern.ncols() {
+            let t_rows = &r_rows[r_ptr[b]..r_ptr[b + 1]];
+            let len = t_rows.len();
+            let acc = &mut acc[..len];
+            let wbuf = &mut wbuf[..len];
+            acc.fill(0.0);
             // R[:, b] = Σ_b' Π[:, b'] k_N(b', b) − Σ_a' k_M(·, a') Ω[a', b]
             let (nb_cols, nb_vals) = k_n.k.row(b);
-            for (&bp, &k) in nb_cols.iter().zip(nb_vals) {
-                let w = s_n[bp as usize] * k;
-                for p in pattern.col_range(bp as usize) {
-                    let a = rows[p];
-                    if !mark[a as usize] {
-                        mark[a as usize] = true;
-                        touched.push(a);
-                    }
-                    acc[a as usize] += u[p] * w;
+            let mut k = p_ptr[b];
+            for (&bp, &kv) in nb_cols.iter().zip(nb_vals) {
+                let w = s_n[bp as usize] * kv;
+                let r = pattern.col_range(bp as usize);
+                let slots = &p_slots[k..k + r.len()];
+                for (&sl, &x) in slots.iter().zip(&u[r.clone()]) {
+                    acc[sl as usize] += x * w;
                 }
+                k += r.len();
             }
+            let mut k = q_ptr[b];
             for p in pattern.col_range(b) {
-                let ap = rows[p] as usize;
-                let om = s_m[ap] * u[p];
-                let (nm_cols, nm_vals) = k_m.k.row(ap);
-                for (&a, &k) in nm_cols.iter().zip(nm_vals) {
-                    if !mark[a as usize] {
-                        mark[a as usize] = true;
-                        touched.push(a);
-                    }
-                    acc[a as usize] -= k * om;
+                let om = s_m[rows[p] as usize] * u[p];
+                let (_, nm_vals) = k_m.k.row(rows[p] as usize);
+                let slots = &q_slots[k..k + nm_vals.len()];
+                for (&sl, &kv) in slots.iter().zip(nm_vals) {
+                    acc[sl as usize] -= kv * om;
                 }
+                k += nm_vals.len();
             }
             // energy and W = (2/c) s_M s_N R
             let sb = s_n[b];
-            for &a in touched.iter() {
-                let a = a as usize;
-                let r = acc[a];
-                let wsr = s_m[a] * sb * r;
+            for ((wv, &r), &a) in wbuf.iter_mut().zip(acc.iter()).zip(t_rows) {
+                let wsr = s_m[a as usize] * sb * r;
                 e += wsr * r;
-                wbuf[a] = 2.0 * inv_c * wsr;
+                *wv = 2.0 * inv_c * wsr;
             }
             // gradient, P part: entries (a, b') with b' in ball_N(b)
-            for (&bp, &k) in nb_cols.iter().zip(nb_vals) {
-                let w = scale * s_n[bp as usize] * k;
-                for p in pattern.col_range(bp as usize) {
-                    grad[p] += w * wbuf[rows[p] as usize];
+            let mut k = p_ptr[b];
+            for (&bp, &kv) in nb_cols.iter().zip(nb_vals) {
+                let w = scale * s_n[bp as usize] * kv;
+                let r = pattern.col_range(bp as usize);
+                let slots = &p_slots[k..k + r.len()];
+                for (&sl, g) in slots.iter().zip(&mut grad[r.clone()]) {
+                    *g += w * wbuf[sl as usize];
                 }
+                k += r.len();
             }
             // gradient, Q part: entries (a, b) of column b
+            let mut k = q_ptr[b];
             for p in pattern.col_range(b) {
                 let a = rows[p] as usize;
-                let (nm_cols, nm_vals) = k_m.k.row(a);
-                let s: f64 = nm_cols
+                let (_, nm_vals) = k_m.k.row(a);
+                let slots = &q_slots[k..k + nm_vals.len()];
+                let s: f64 = slots
                     .iter()
                     .zip(nm_vals)
-                    .map(|(&ap, &k)| k * wbuf[ap as usize])
+                    .map(|(&sl, &kv)| kv * wbuf[sl as usize])
                     .sum();
+                k += nm_vals.len();
                 grad[p] -= scale * s_m[a] * s;
             }
-            for &a in touched.iter() {
-                let a = a as usize;
-                acc[a] = 0.0;
-                wbuf[a] = 0.0;
-                mark[a] = false;
-            }
-            touched.clear();
         }
         e * inv_c
     }
@@ -511,14 +573,16 @@ impl Term for VarianceTerm {
             let mut t = 0usize;
             for i in 0..len {
                 let xi = x[i];
-                let mut yi = 0.0;
-                for j in i + 1..len {
-                    let d = d2[t] as f64;
-                    t += 1;
-                    yi += d * x[j];
-                    y[j] += d * xi;
+                let row = &d2[t..t + (len - i - 1)];
+                t += row.len();
+                let (head, tail) = y.split_at_mut(i + 1);
+                let xs = &x[i + 1..];
+                // y[j] += d_ij x_i (vectorizes), then y[i] += Σ_j d_ij x_j with four partial
+                // sums (a fixed summation order, so still deterministic)
+                for (yj, &d) in tail.iter_mut().zip(row) {
+                    *yj += f64::from(d) * xi;
                 }
-                y[i] += yi;
+                head[i] += dot_f32_f64(row, xs);
             }
             let w = seg_weight[s];
             let quad: f64 = x.iter().zip(y.iter()).map(|(a, b)| a * b).sum();
@@ -530,6 +594,24 @@ impl Term for VarianceTerm {
         }
         e
     }
+}
+
+/// `Σ_j d[j] x[j]` with `d` in `f32`, in four interleaved partial sums (vectorizable).
+fn dot_f32_f64(d: &[f32], x: &[f64]) -> f64 {
+    let mut acc = [0.0f64; 4];
+    let dc = d.chunks_exact(4);
+    let xc = x.chunks_exact(4);
+    let (dr, xr) = (dc.remainder(), xc.remainder());
+    for (dv, xv) in dc.zip(xc) {
+        for k in 0..4 {
+            acc[k] += f64::from(dv[k]) * xv[k];
+        }
+    }
+    let mut s = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+    for (&dv, &xv) in dr.iter().zip(xr) {
+        s += f64::from(dv) * xv;
+    }
+    s
 }
 
 /// The partiality penalty of eq. 22 on the row masses `r_a = (U s_N)_a`, **squared** so the
@@ -550,6 +632,7 @@ pub struct HingeTerm {
     s_m: Vec<f64>,
     r: Vec<f64>,
     two_sided: bool,
+    mu: Vec<f64>,
 }
 
 impl HingeTerm {
@@ -566,10 +649,16 @@ impl HingeTerm {
             s_m,
             r: vec![0.0; m],
             two_sided: false,
+            mu: Vec::new(),
         })
     }
 
-    /// The two-sided variant `Σ_a s_M[a] (r_a − 1)²` (soft row marginals).
+    /// The two-sided variant `Σ_a s_M[a] ((r_a − 1)² + μ_a (r_a − 1))` (soft row marginals),
+    /// with multipliers `μ` starting at zero and updated by [`Term::update_multipliers`]: with
+    /// weight γ this is the augmented Lagrangian of the row constraints `r = 1` with penalty
+    /// parameter 2γ and Lagrange multipliers `γ μ_a s_M[a]`, so alternating minimization and
+    /// `μ ← μ + 2 (r − 1)` (the method of multipliers) drives the rows to exactness without
+    /// γ → ∞.
     ///
     /// # Errors
     /// As [`HingeTerm::new`].
@@ -590,6 +679,29 @@ impl Term for HingeTerm {
         if self.two_sided { "row_mass" } else { "hinge" }
     }
 
+    /// Two-sided only: `μ_a ← μ_a + 2 (r_a(u) − 1)`; returns the max |r_a − 1| at `u`.
+    fn update_multipliers(&mut self, u: &[f64]) -> Option<f64> {
+        if !self.two_sided {
+            return None;
+        }
+        let rows = self.pattern.row_idx();
+        self.r.fill(0.0);
+        for b in 0..self.pattern.ncols() {
+            for p in self.pattern.col_range(b) {
+                self.r[rows[p] as usize] += u[p] * self.s_n[b];
+            }
+        }
+        if self.mu.is_empty() {
+            self.mu = vec![0.0; self.r.len()];
+        }
+        let mut worst: f64 = 0.0;
+        for (mu, r) in self.mu.iter_mut().zip(&self.r) {
+            *mu += 2.0 * (r - 1.0);
+            worst = worst.max((r - 1.0).abs());
+        }
+        Some(worst)
+    }
+
     fn eval_add(&mut self, u: &[f64], scale: f64, grad: &mut [f64]) -> f64 {
         let rows = self.pattern.row_idx();
         self.r.fill(0.0);
@@ -605,8 +717,9 @@ impl Term for HingeTerm {
             } else {
                 (self.r[a] - 1.0).max(0.0)
             };
-            e += self.s_m[a] * h * h;
-            self.r[a] = 2.0 * self.s_m[a] * h;
+            let mu = self.mu.get(a).copied().unwrap_or(0.0);
+            e += self.s_m[a] * h * (h + mu);
+            self.r[a] = self.s_m[a] * (2.0 * h + mu);
         }
         for b in 0..self.pattern.ncols() {
             for p in self.pattern.col_range(b) {
@@ -674,6 +787,27 @@ impl Energy {
     /// Unweighted per-term values of the last [`Energy::evaluate`] (NaN for skipped terms).
     pub fn last_terms(&self) -> &[(&'static str, f64)] {
         &self.last
+    }
+
+    /// Calls [`Term::update_multipliers`] on every term; returns the largest violation reported
+    /// (`None` if no term has multipliers).
+    pub fn update_multipliers(&mut self, u: &[f64]) -> Option<f64> {
+        self.terms
+            .iter_mut()
+            .filter_map(|(_, t)| t.update_multipliers(u))
+            .reduce(f64::max)
+    }
+
+    /// Sets the weight of every term called `name`; returns how many there were. O(terms).
+    pub fn set_weight(&mut self, name: &str, weight: f64) -> usize {
+        let mut k = 0;
+        for (w, t) in &mut self.terms {
+            if t.name() == name {
+                *w = weight;
+                k += 1;
+            }
+        }
+        k
     }
 
     /// `(name, weight)` of every term.
