@@ -26,6 +26,9 @@
 //! `k_from × k_from` block per row of X: the exact Hessian block of that row). With only the
 //! descriptor and Laplacian terms the rows decouple, the preconditioner is the exact inverse,
 //! and CG stops after one iteration. Cost per CG iteration: O(q k³) for q operators.
+//! Small problems (at most [`FmapOptions::dense_max_unknowns`] free unknowns, e.g. ZoomOut's
+//! 20 × 20 start) are instead solved directly: the Hessian is assembled densely, its
+//! commutativity part `Σ_q D_q^from ⊗ D_q^to` as one GEMM, and Cholesky-factored.
 
 use faer::linalg::matmul::matmul;
 use faer::linalg::solvers::Solve;
@@ -63,6 +66,7 @@ pub enum Orientation {
 /// Weights and variants of the energy. Defaults are the reference pipeline's (pyFM `fit` with
 /// `w_descr=1, w_lap=0.1, w_dcomm=1, w_orient=1`, resolvent γ = 0.5, normalized weights).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct FmapOptions {
     /// Descriptor preservation weight (default 1).
     pub w_descr: f64,
@@ -89,6 +93,12 @@ pub struct FmapOptions {
     pub tol: f64,
     /// Maximal CG iterations (default 2000).
     pub max_iter: usize,
+    /// Problems with at most this many free unknowns (`k_to · (k_from − 1)` with the fixed
+    /// constant column) are solved directly: the Hessian is assembled densely (O(N² q) with
+    /// N unknowns and q operators, one GEMM) and Cholesky-factored (O(N³/3)); larger ones by CG.
+    /// Default 1024 (up to 32 × 32 maps: the ZoomOut start k = 20 has 380 unknowns). 0 forces
+    /// CG. If the dense factorization fails (not positive definite in floating point), CG runs.
+    pub dense_max_unknowns: usize,
 }
 
 impl Default for FmapOptions {
@@ -105,6 +115,7 @@ impl Default for FmapOptions {
             fix_constant: true,
             tol: 1e-10,
             max_iter: 2000,
+            dense_max_unknowns: 1024,
         }
     }
 }
@@ -124,7 +135,7 @@ pub struct ShapeData<'a> {
 /// Convergence record of [`FmapProblem::solve`].
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct SolveStats {
-    /// CG iterations.
+    /// CG iterations (0 for the dense direct solve).
     pub iterations: usize,
     /// Final relative residual `‖P(b − Hx)‖ / ‖P b‖`.
     pub relative_residual: f64,
@@ -227,6 +238,7 @@ pub struct FmapProblem {
     fix_constant: bool,
     tol: f64,
     max_iter: usize,
+    dense_max_unknowns: usize,
 }
 
 impl FmapProblem {
@@ -380,6 +392,7 @@ impl FmapProblem {
             fix_constant: opts.fix_constant,
             tol: opts.tol,
             max_iter: opts.max_iter,
+            dense_max_unknowns: opts.dense_max_unknowns,
         })
     }
 
@@ -553,13 +566,150 @@ impl FmapProblem {
         Ok(blocks)
     }
 
-    /// Minimizes the energy exactly (preconditioned CG on `H X = μ_d B Aᵀ` over the free
-    /// columns, from `X₀` = the fixed first column and zeros).
+    /// Minimizes the energy exactly: `H X = μ_d B Aᵀ` over the free columns, from `X₀` = the
+    /// fixed first column and zeros, by a dense Cholesky factorization of the assembled Hessian
+    /// when there are at most `dense_max_unknowns` free unknowns ([`SolveStats::iterations`]
+    /// is then 0), else (or if that factorization fails) by block-Jacobi preconditioned CG.
     ///
     /// # Errors
     /// [`FmapError::LinearAlgebra`] if a preconditioner block cannot be factored or CG meets
     /// non-finite values.
     pub fn solve(&self) -> Result<(Mat<f64>, SolveStats)> {
+        let nf = self.k_from - self.first_free();
+        if nf > 0
+            && self.k_to * nf <= self.dense_max_unknowns
+            && let Some(r) = self.solve_dense()
+        {
+            return Ok(r);
+        }
+        self.solve_cg()
+    }
+
+    /// The Hessian on the free unknowns, `N × N` with `N = k_to · n_free`, unknown `(i, j)`
+    /// (row i, free column j) at index `i + k_to · j` (column-major `vec` of the free block).
+    fn dense_hessian(&self) -> Mat<f64> {
+        let c0 = self.first_free();
+        let nf = self.k_from - c0;
+        let kt = self.k_to;
+        let n = kt * nf;
+        let mut h = Mat::<f64>::zeros(n, n);
+        let at = |i: usize, j: usize| i + kt * j;
+        // μ_d X AAᵀ and the X S_from terms: H[(i,j),(i,j')] += M[j', j]
+        let mut right = Mat::<f64>::zeros(nf, nf);
+        if self.mu[0] > 0.0 {
+            right += self.aat.as_ref().submatrix(c0, c0, nf, nf) * self.mu[0];
+        }
+        let mut left = Mat::<f64>::zeros(kt, kt);
+        let mut ops: Vec<(f64, &OpPair)> = Vec::new();
+        for (mu, s, list) in [
+            (self.mu[2], &self.s_dcomm, &self.dcomm),
+            (self.mu[3], &self.s_orient, &self.orient),
+        ] {
+            let Some((s1, s2)) = s else { continue };
+            if mu <= 0.0 {
+                continue;
+            }
+            right += s1.as_ref().submatrix(c0, c0, nf, nf) * mu;
+            left += s2.as_ref() * mu;
+            ops.extend(list.iter().map(|o| (mu, o)));
+        }
+        for j in 0..nf {
+            for jp in 0..nf {
+                let v = right[(jp, j)];
+                for i in 0..kt {
+                    h[(at(i, j), at(i, jp))] += v;
+                }
+            }
+        }
+        // S_to X: H[(i,j),(i',j)] += left[i, i']
+        for j in 0..nf {
+            for ip in 0..kt {
+                for i in 0..kt {
+                    h[(at(i, j), at(ip, j))] += left[(i, ip)];
+                }
+            }
+        }
+        if self.mu[1] > 0.0 {
+            for j in 0..nf {
+                for i in 0..kt {
+                    h[(at(i, j), at(i, j))] += self.mu[1] * self.mask[(i, j + c0)];
+                }
+            }
+        }
+        if !ops.is_empty() {
+            // K[(i,j),(i',j')] = Σ_q μ_q D_to[i,i'] D_from[j,j'] = G[(j,j'), (i,i')] with
+            // G = U Vᵀ, U[(j,j'), q] = μ_q D_from[j,j'] (free), V[(i,i'), q] = D_to[i,i'];
+            // the cross terms subtract K + Kᵀ
+            let q = ops.len();
+            let u = Mat::<f64>::from_fn(nf * nf, q, |r, c| {
+                let (mu, (d1, _)) = ops[c];
+                mu * d1[(r % nf + c0, r / nf + c0)]
+            });
+            let v = Mat::<f64>::from_fn(kt * kt, q, |r, c| ops[c].1.1[(r % kt, r / kt)]);
+            let g = mat_mul(u.as_ref(), v.as_ref().transpose());
+            for jp in 0..nf {
+                for ip in 0..kt {
+                    let col = at(ip, jp);
+                    for j in 0..nf {
+                        for i in 0..kt {
+                            h[(at(i, j), col)] -=
+                                g[(j + nf * jp, i + kt * ip)] + g[(jp + nf * j, ip + kt * i)];
+                        }
+                    }
+                }
+            }
+        }
+        h
+    }
+
+    /// The direct solve of [`FmapProblem::solve`]; `None` when the Cholesky factorization fails.
+    fn solve_dense(&self) -> Option<(Mat<f64>, SolveStats)> {
+        let c0 = self.first_free();
+        let nf = self.k_from - c0;
+        let kt = self.k_to;
+        let mut x = self.x0.clone();
+        let mut r = self.gradient(x.as_ref());
+        r *= -1.0;
+        let mut rhs = Mat::<f64>::from_fn(kt * nf, 1, |t, _| r[(t % kt, t / kt + c0)]);
+        let bnorm = fro2(rhs.as_ref()).sqrt();
+        if bnorm == 0.0 {
+            let e = self.energy(x.as_ref());
+            return Some((
+                x,
+                SolveStats {
+                    iterations: 0,
+                    relative_residual: 0.0,
+                    energy: e,
+                },
+            ));
+        }
+        let h = self.dense_hessian();
+        let llt = h.llt(Side::Lower).ok()?;
+        llt.solve_in_place(rhs.as_mut());
+        if !rhs.col(0).iter().all(|v| v.is_finite()) {
+            return None;
+        }
+        for t in 0..kt * nf {
+            x[(t % kt, t / kt + c0)] += rhs[(t, 0)];
+        }
+        // the true residual, through the operator
+        let mut res = self.gradient(x.as_ref());
+        if c0 == 1 {
+            res.col_mut(0).fill(0.0);
+        }
+        let e = self.energy(x.as_ref());
+        Some((
+            x,
+            SolveStats {
+                iterations: 0,
+                relative_residual: fro2(res.as_ref()).sqrt() / bnorm,
+                energy: e,
+            },
+        ))
+    }
+
+    /// The CG solve of [`FmapProblem::solve`].
+    fn solve_cg(&self) -> Result<(Mat<f64>, SolveStats)> {
         let c0 = self.first_free();
         let nf = self.k_from - c0;
         let mut x = self.x0.clone();

@@ -9,7 +9,8 @@
 //!   the pull-back pyFM calls `FM_12` when its `mesh1` is the target.
 //! * [`FmapProblem`]: the quadratic energy (descriptor preservation, resolvent or plain
 //!   Laplacian commutativity, descriptor commutativity, orientation), with pyFM's weight
-//!   normalization. It is minimized **exactly**, by block-Jacobi preconditioned CG.
+//!   normalization. It is minimized **exactly**: by a dense Cholesky factorization of the Hessian for small
+//!   maps, by block-Jacobi preconditioned CG otherwise.
 //! * [`point_map`] / [`nearest_neighbors`]: exact nearest neighbours in the spectral
 //!   embedding (a blocked GEMM brute force), and [`fmap_from_point_map`].
 //! * Refinements: [`icp`], [`zoomout`], [`cpd`] (coherent point drift in the embedding).
@@ -40,6 +41,7 @@ mod energy;
 mod error;
 mod map;
 mod matching;
+mod nn;
 pub mod operators;
 mod pipeline;
 mod refine;
@@ -49,7 +51,8 @@ pub use energy::{
 };
 pub use error::{FmapError, Result};
 pub use map::{
-    FunctionalMap, P2pRule, fmap_from_point_map, nearest_neighbors, nearest_orthogonal, point_map,
+    FunctionalMap, P2pRule, fmap_from_point_map, nearest_neighbors, nearest_neighbors_exhaustive,
+    nearest_orthogonal, point_map,
 };
 pub use matching::{MatcherOptions, game_theoretic_matches, replicator_dynamics};
 pub use pipeline::*;

@@ -2,7 +2,6 @@
 
 use faer::linalg::matmul::matmul;
 use faer::{Accum, Mat, MatRef, Par};
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use spectral::Basis;
 
@@ -81,23 +80,49 @@ pub enum P2pRule {
 }
 
 /// Exact nearest neighbours: for each row of `query` (`n_q × d`), the index of the nearest row
-/// of `data` (`n_d × d`) in Euclidean distance (ties: smallest index), equal to a naive
-/// double-precision brute force.
+/// of `data` (`n_d × d`) in Euclidean distance (ties: smallest index), equal to the naive
+/// double-precision brute force [`nearest_neighbors_exhaustive`].
 ///
-/// Blocked brute force in two passes per block of 256 queries: a single-precision GEMM screens
-/// the scores `‖x‖² − 2 qᵀx` (at twice the double-precision GEMM rate), every data row whose
-/// score is within a rigorous rounding bound of the best one is re-scored exactly in double
-/// precision (`Σ_c (q_c − x_c)²`, the same sum as a naive brute force), and the best of those
-/// wins. So the result equals the double-precision brute force, at GEMM speed: O(n_q n_d d)
-/// flops, O(256 n_d) extra memory per block, rayon-parallel over blocks, deterministic.
+/// Blocked brute force in two passes per tile of 64 queries × 4096 data rows (the score tile
+/// stays in the L2 cache): a single-precision GEMM screens the scores `‖x‖² − 2 qᵀx` (at
+/// twice the double-precision GEMM rate), every data row whose screened score is within twice
+/// a rigorous rounding bound of the best one is kept as a candidate (one vectorized scan that
+/// also takes the minimum), and the candidates are re-scored exactly in double precision
+/// (`Σ_c (q_c − x_c)²`, the same sum as the naive brute force), the best of those winning. So
+/// the result equals the double-precision brute force, at GEMM speed: O(n_q n_d d) flops,
+/// O(64 · 4096) extra memory per block, rayon-parallel over query blocks, deterministic.
+/// A row whose screen fails (non-finite values) is scanned exhaustively in double precision.
 /// Measured alternatives: a cluster-pruned exact search (farthest-point centres, triangle
 /// inequality bounds) was 6× slower on the 5k-vertex TOSCA_r pairs at k = 20–100, because the
-/// high-frequency embedding is too rough for the bounds to prune; k-d trees (kiddo) target
-/// low dimensions.
+/// high-frequency embedding is too rough for the bounds to prune; the lower bound of the first
+/// 16 coordinates still leaves ~10 % of the rows (measured on cat0→cat6 along ZoomOut);
+/// k-d trees (kiddo) target low dimensions.
 ///
 /// # Errors
 /// [`FmapError::InvalidArgument`] for different dimensions or empty `data`.
 pub fn nearest_neighbors(query: MatRef<'_, f64>, data: MatRef<'_, f64>) -> Result<Vec<u32>> {
+    check_nn_args(query, data)?;
+    Ok(crate::nn::screened(query, data))
+}
+
+/// The naive double-precision brute force: for each row of `query`, the first index `j`
+/// minimizing `Σ_c (query[i, c] − data[j, c])²` (computed in this order, strict `<`). The
+/// reference [`nearest_neighbors`] equals. O(n_q n_d d), single-threaded.
+///
+/// # Errors
+/// [`FmapError::InvalidArgument`] for different dimensions or empty `data`.
+pub fn nearest_neighbors_exhaustive(
+    query: MatRef<'_, f64>,
+    data: MatRef<'_, f64>,
+) -> Result<Vec<u32>> {
+    check_nn_args(query, data)?;
+    let data_t = data.transpose().to_owned();
+    Ok((0..query.nrows())
+        .map(|i| crate::nn::exact_row(query.row(i), data_t.as_ref()) as u32)
+        .collect())
+}
+
+fn check_nn_args(query: MatRef<'_, f64>, data: MatRef<'_, f64>) -> Result<()> {
     if query.ncols() != data.ncols() {
         return Err(FmapError::InvalidArgument(format!(
             "nearest_neighbors: query has {} columns, data {}",
@@ -110,81 +135,7 @@ pub fn nearest_neighbors(query: MatRef<'_, f64>, data: MatRef<'_, f64>) -> Resul
             "nearest_neighbors: empty data".into(),
         ));
     }
-    let nd = data.nrows();
-    let d = data.ncols();
-    let norms: Vec<f64> = (0..nd)
-        .map(|j| (0..d).map(|c| data[(j, c)] * data[(j, c)]).sum())
-        .collect();
-    let norms32: Vec<f32> = norms.iter().map(|&v| v as f32).collect();
-    let max_norm = norms.iter().fold(0.0f64, |m, &v| m.max(v)).sqrt();
-    let data32 = Mat::<f32>::from_fn(nd, d, |i, j| data[(i, j)] as f32);
-    // data rows as contiguous columns for the exact re-scoring
-    let data_t = data.transpose().to_owned();
-    let u = f32::EPSILON as f64 * 0.5;
-    const BLOCK: usize = 256;
-    let nq = query.nrows();
-    let n_blocks = nq.div_ceil(BLOCK);
-    let out: Vec<Vec<u32>> = (0..n_blocks)
-        .into_par_iter()
-        .map(|b| {
-            let start = b * BLOCK;
-            let len = BLOCK.min(nq - start);
-            let qb = Mat::<f32>::from_fn(len, d, |i, j| query[(start + i, j)] as f32);
-            // g[j, r] = <data_j, query_r>: each query's scores are one contiguous column
-            let mut g = Mat::<f32>::zeros(nd, len);
-            matmul(
-                g.as_mut(),
-                Accum::Replace,
-                data32.as_ref(),
-                qb.as_ref().transpose(),
-                1.0f32,
-                Par::Seq,
-            );
-            let mut cand: Vec<usize> = Vec::new();
-            (0..len)
-                .map(|r| {
-                    let col = g.col_as_slice(r);
-                    let qrow = query.row(start + r);
-                    let qn: f64 = (0..d).map(|c| qrow[c] * qrow[c]).sum::<f64>().sqrt();
-                    // branch-free min (vectorizes)
-                    let best_v = col
-                        .iter()
-                        .zip(&norms32)
-                        .fold(f32::INFINITY, |m, (&g, &nn)| {
-                            let v = nn - 2.0 * g;
-                            if v < m { v } else { m }
-                        });
-                    // rigorous bound on |f32 score − exact score| (casts, dot product, norms)
-                    let e =
-                        4.0 * (d as f64 + 4.0) * u * (2.0 * qn * max_norm + max_norm * max_norm);
-                    let thr = best_v as f64 + 2.0 * e;
-                    let thr = (thr + thr.abs() * 1e-6) as f32; // rounding up
-                    cand.clear();
-                    for j in 0..nd {
-                        if norms32[j] - 2.0 * col[j] <= thr {
-                            cand.push(j);
-                        }
-                    }
-                    let mut best = cand[0];
-                    let mut best_d = f64::INFINITY;
-                    for &j in &cand {
-                        let x = data_t.col(j);
-                        let mut s = 0.0;
-                        for c in 0..d {
-                            let t = qrow[c] - x[c];
-                            s += t * t;
-                        }
-                        if s < best_d {
-                            best_d = s;
-                            best = j;
-                        }
-                    }
-                    best as u32
-                })
-                .collect()
-        })
-        .collect();
-    Ok(out.into_iter().flatten().collect())
+    Ok(())
 }
 
 fn check_dims(fm: &FunctionalMap, src: &Basis, tgt: &Basis) -> Result<()> {

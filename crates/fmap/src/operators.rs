@@ -2,21 +2,22 @@
 //! commutativity (Nogneng & Ovsjanikov 2017) and the orientation operators of Ren et al. 2018,
 //! as pyFM builds them.
 
-use faer::{Mat, MatRef};
+use faer::linalg::matmul::matmul;
+use faer::{Accum, Mat, MatMut, MatRef, Par};
 use meshio::TriMesh;
 use spectral::Basis;
-
-use crate::map::mat_mul;
 
 /// Multiplication operators `Φ[:, :k]ᵀ M diag(f_q) Φ[:, :k]` (k × k, symmetric) of the columns
 /// `f_q` of `descr` (n × q). O(q · n · k²), one GEMM per chunk of columns.
 pub fn multiplication_operators(basis: &Basis, k: usize, descr: MatRef<'_, f64>) -> Vec<Mat<f64>> {
     let phi = basis.vectors.as_ref().subcols(0, k);
     let n = basis.n();
-    let mut wt = phi.transpose().to_owned();
-    for i in 0..n {
-        for r in 0..k {
-            wt[(r, i)] *= basis.mass[i];
+    // M Φ (n × k), used as the transposed view (faer's GEMM with a k × n column-major left
+    // factor and the transposed stacked block was measured ~20× slower)
+    let mut w = phi.to_owned();
+    for r in 0..k {
+        for i in 0..n {
+            w[(i, r)] *= basis.mass[i];
         }
     }
     let phit = phi.transpose().to_owned();
@@ -24,17 +25,17 @@ pub fn multiplication_operators(basis: &Basis, k: usize, descr: MatRef<'_, f64>)
         descr.ncols(),
         k,
         n,
-        |q, yt| {
+        |q, mut yt| {
             for i in 0..n {
                 let f = descr[(i, q)];
                 let src = phit.col(i);
-                let mut dst = yt.col_mut(i);
+                let mut dst = yt.as_mut().col_mut(i);
                 for c in 0..k {
                     dst[c] = f * src[c];
                 }
             }
         },
-        wt.as_ref(),
+        w.as_ref().transpose(),
     )
 }
 
@@ -94,8 +95,7 @@ pub fn orientation_operators(
         descr.ncols(),
         k,
         n,
-        |q, yt| {
-            yt.fill(0.0);
+        |q, mut yt| {
             for fg in &faces {
                 let [a, b, c] = fg.v;
                 let (fa, fb, fc) = (descr[(a, q)], descr[(b, q)], descr[(c, q)]);
@@ -124,31 +124,41 @@ pub fn orientation_operators(
                 }
             }
         },
-        phit.as_ref(),
+        phi.transpose(),
     )
 }
 
 /// Computes `left · Y_q` (k × k) for q in 0..count, where `fill(q, Yᵀ)` writes the transpose
-/// (k × n) of the n × k matrix `Y_q`; batched into GEMMs of up to 8 operators.
+/// (k × n) of the n × k matrix `Y_q` into a zeroed block; batched into GEMMs of up to 8
+/// operators, with one reused buffer (no per-chunk allocation or copy).
 fn chunked(
     count: usize,
     k: usize,
     n: usize,
-    mut fill: impl FnMut(usize, &mut Mat<f64>),
+    mut fill: impl FnMut(usize, MatMut<'_, f64>),
     left: MatRef<'_, f64>,
 ) -> Vec<Mat<f64>> {
     const CHUNK: usize = 8;
     let mut out = Vec::with_capacity(count);
-    let mut yt = Mat::<f64>::zeros(k, n);
+    let mut big = Mat::<f64>::zeros(CHUNK.min(count) * k, n);
+    let mut prod = Mat::<f64>::zeros(k, CHUNK.min(count) * k);
     let mut q0 = 0;
     while q0 < count {
         let len = CHUNK.min(count - q0);
-        let mut big = Mat::<f64>::zeros(len * k, n);
         for t in 0..len {
-            fill(q0 + t, &mut yt);
-            big.as_mut().subrows_mut(t * k, k).copy_from(yt.as_ref());
+            let mut blk = big.as_mut().subrows_mut(t * k, k);
+            blk.fill(0.0);
+            fill(q0 + t, blk);
         }
-        let prod = mat_mul(left, big.as_ref().transpose());
+        let mut pr = prod.as_mut().subcols_mut(0, len * k);
+        matmul(
+            pr.as_mut(),
+            Accum::Replace,
+            left,
+            big.as_ref().subrows(0, len * k).transpose(),
+            1.0,
+            Par::Seq,
+        );
         for t in 0..len {
             out.push(prod.as_ref().subcols(t * k, k).to_owned());
         }

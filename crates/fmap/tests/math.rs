@@ -100,6 +100,14 @@ fn zoomout_from_a_perturbed_map_recovers_the_permutation() {
 }
 
 fn problem(k_from: usize, k_to: usize) -> (FmapProblem, PreparedShape, PreparedShape) {
+    problem_with(k_from, k_to, &FmapOptions::default())
+}
+
+fn problem_with(
+    k_from: usize,
+    k_to: usize,
+    fm: &FmapOptions,
+) -> (FmapProblem, PreparedShape, PreparedShape) {
     let m = blob(2);
     let m2 = m.map_positions(|p| [p[0] * 1.1, p[1], p[2] * 0.9]).unwrap();
     let opts = PipelineOptions {
@@ -118,8 +126,58 @@ fn problem(k_from: usize, k_to: usize) -> (FmapProblem, PreparedShape, PreparedS
         mesh: &b.mesh,
         descriptors: b.descriptors.as_ref(),
     };
-    let p = FmapProblem::new(&da, &db, k_from, k_to, &FmapOptions::default()).unwrap();
+    let p = FmapProblem::new(&da, &db, k_from, k_to, fm).unwrap();
     (p, a, b)
+}
+
+#[test]
+fn dense_direct_solve_equals_cg_solve() {
+    use fmap::{LaplacianTerm, Orientation};
+    let variants = [
+        FmapOptions::default(),
+        FmapOptions {
+            orientation: Orientation::Reversing,
+            laplacian: LaplacianTerm::Plain,
+            ..FmapOptions::default()
+        },
+        FmapOptions {
+            w_dcomm: 0.0,
+            w_orient: 0.0,
+            ..FmapOptions::default()
+        },
+        FmapOptions {
+            fix_constant: false,
+            w_orient: 0.0,
+            ..FmapOptions::default()
+        },
+    ];
+    for fm in &variants {
+        for (kf, kt) in [(12, 9), (9, 12), (16, 16)] {
+            let (dense, _, _) = problem_with(kf, kt, fm);
+            let cg_opts = FmapOptions {
+                dense_max_unknowns: 0,
+                tol: 1e-13,
+                ..fm.clone()
+            };
+            let (cg, _, _) = problem_with(kf, kt, &cg_opts);
+            let (xd, sd) = dense.solve().unwrap();
+            let (xc, sc) = cg.solve().unwrap();
+            assert_eq!(sd.iterations, 0, "the dense path ran");
+            assert!(sc.iterations > 0, "the CG path ran");
+            assert!(sd.relative_residual < 1e-11, "{}", sd.relative_residual);
+            let scale = (0..kf)
+                .flat_map(|j| (0..kt).map(move |i| (i, j)))
+                .fold(0.0f64, |m, (i, j)| m.max(xc[(i, j)].abs()));
+            let diff = (0..kf)
+                .flat_map(|j| (0..kt).map(move |i| (i, j)))
+                .fold(0.0f64, |m, (i, j)| m.max((xd[(i, j)] - xc[(i, j)]).abs()));
+            assert!(
+                diff < 1e-9 * scale,
+                "{kf}x{kt}: |dense − cg| = {diff}, |x| = {scale}"
+            );
+            assert!((sd.energy - sc.energy).abs() <= 1e-10 * sc.energy.abs().max(1e-300));
+        }
+    }
 }
 
 #[test]
