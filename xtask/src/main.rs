@@ -13,6 +13,7 @@ mod bench_eigs;
 mod methods;
 mod render;
 mod resample;
+mod truth;
 
 #[derive(Parser)]
 #[command(name = "cargo xtask", about = "spatialmaps project tasks")]
@@ -42,6 +43,9 @@ enum Task {
     },
     /// Render coloured PLYs (e.g. from `spatialmaps match --export`) side by side into a PNG.
     Render(render::Args),
+    /// Coverage of the TOSCA_r ground truth rounded to vertices (the best any vertex map can do
+    /// while being exact), through the full-resolution TOSCA meshes.
+    TruthCoverage(truth::Args),
     /// Merge the shards of a sharded benchmark run (`DIR/shard-*/pairs.json`).
     Merge {
         /// The benchmark's output folder.
@@ -78,6 +82,7 @@ fn main() -> Result<()> {
         Task::BenchFaustR(a) => bench::run(bench::Bench::FaustR, a),
         Task::BenchEigs { args } => bench_eigs::run(&args),
         Task::Render(a) => render::run(a),
+        Task::TruthCoverage(a) => truth::run(a),
         Task::Merge { dir } => bench::merge(&dir),
     }
 }

@@ -5,8 +5,9 @@ use std::collections::BTreeMap;
 use meshio::{SurfacePoint, TriMesh};
 
 /// Every method name the benchmarks know, in table order. `spatial` is the spatial map's
-/// sub-vertex map and `spatial_vtx` its vertex map (one run gives both); both start from
-/// ZoomOut, whose time they include.
+/// sub-vertex map, `spatial_vtx` its (arg-max) vertex map and `spatial_1to1` its one-to-one
+/// vertex map (`coupling::SpatialMap::matched_vertex_map`); one run gives all three, starting
+/// from ZoomOut, whose time they include.
 pub const ALL: &[&str] = &[
     "fm",
     "fm_icp",
@@ -15,6 +16,7 @@ pub const ALL: &[&str] = &[
     "zoomout",
     "spatial",
     "spatial_vtx",
+    "spatial_1to1",
 ];
 
 /// A method's output on one pair.
@@ -47,7 +49,7 @@ pub fn run_all(
         }
     };
     let method_of = |name: &str| match name {
-        "spatial_vtx" => Some(pipeline::Method::Spatial),
+        "spatial_vtx" | "spatial_1to1" => Some(pipeline::Method::Spatial),
         n => pipeline::Method::ALL.into_iter().find(|m| m.name() == n),
     };
     let mut wanted: Vec<pipeline::Method> = Vec::new();
@@ -64,7 +66,7 @@ pub fn run_all(
                 None => Err(format!("unknown method {name}")),
                 Some(m) => match &runs.iter().find(|(k, _)| *k == m).expect("requested").1 {
                     Err(e) => Err(e.to_string()),
-                    Ok(run) => Ok(as_run(run, name == "spatial_vtx", &pair)),
+                    Ok(run) => Ok(as_run(run, name, &pair)),
                 },
             };
             (name.clone(), r)
@@ -72,10 +74,10 @@ pub fn run_all(
         .collect()
 }
 
-/// The benchmark's record of a pipeline run: the predicted points (the vertex map's vertices
-/// when `vertex_points`) and the seconds per stage (the pair's eigenbases and descriptors
-/// included).
-fn as_run(r: &pipeline::MethodRun, vertex_points: bool, pair: &pipeline::PreparedPair) -> Run {
+/// The benchmark's record of a pipeline run under the bench name `name`: the predicted points
+/// (the vertex map's vertices for `spatial_vtx`, the one-to-one map's for `spatial_1to1`) and
+/// the seconds per stage (the pair's eigenbases and descriptors included).
+fn as_run(r: &pipeline::MethodRun, name: &str, pair: &pipeline::PreparedPair) -> Run {
     let tm = &r.timings;
     let mut seconds = BTreeMap::new();
     seconds.insert("eigen".to_string(), pair.eigen_seconds);
@@ -90,16 +92,18 @@ fn as_run(r: &pipeline::MethodRun, vertex_points: bool, pair: &pipeline::Prepare
     if let Some(s) = r.spatial_seconds {
         seconds.insert("spatial".to_string(), s);
     }
+    let matched = r.spatial.as_ref().map(|s| &s.matched_vertex_map);
+    let vmap = match (name, matched) {
+        ("spatial_1to1", Some(m)) => m,
+        _ => &r.vertex_map,
+    };
+    let vertices = || vmap.iter().map(|&v| SurfacePoint::Vertex(v)).collect();
     Run {
-        points: if vertex_points {
-            r.vertex_map
-                .iter()
-                .map(|&v| SurfacePoint::Vertex(v))
-                .collect()
-        } else {
-            r.points.clone()
+        points: match name {
+            "spatial_vtx" | "spatial_1to1" => vertices(),
+            _ => r.points.clone(),
         },
-        vertex_map: Some(r.vertex_map.clone()),
+        vertex_map: Some(vmap.clone()),
         seconds,
     }
 }

@@ -113,6 +113,9 @@ struct PairEntry {
     source: String,
     target: String,
     quantization_floor_mean: f64,
+    /// share of the target's vertices that are the nearest vertex of some source vertex's
+    /// ground-truth point: the coverage of the best vertex-to-vertex map (the truth rounded)
+    rounded_truth_coverage: f64,
     /// the same for the symmetric ground truth (null without one)
     sym_quantization_floor_mean: Option<f64>,
     /// mean distance between the direct and the symmetric ground-truth point / √(target area)
@@ -356,19 +359,23 @@ pub fn resample_dataset(data: &Path, out_root: &Path, ds: &str, vertices: usize)
                 let tree = kiddo::ImmutableKdTree::<f64, 3>::new_from_slice(tgt.positions())
                     .context("k-d tree over the target vertices")?;
                 let sqrt_area = tgt.total_area().sqrt();
+                let mut hit = vec![false; tgt.n_vertices()];
                 let floor: f64 = origs[i]
                     .iter()
                     .map(|&v| {
                         let x = tgt.point_position(&locs[j][v as usize]);
-                        tree.query(&x)
+                        let nn = tree
+                            .query(&x)
                             .nearest_one::<SquaredEuclidean<f64>>()
-                            .execute()
-                            .distance
-                            .sqrt()
+                            .execute();
+                        hit[nn.item as usize] = true;
+                        nn.distance.sqrt()
                     })
                     .sum::<f64>()
                     / origs[i].len() as f64
                     / sqrt_area;
+                let rounded_truth_coverage =
+                    hit.iter().filter(|&&h| h).count() as f64 / hit.len().max(1) as f64;
                 let (sym_floor, direct_vs_sym) = match &symlocs[j] {
                     Some(sl) => {
                         let (mut floor, mut apart) = (0.0, 0.0);
@@ -391,6 +398,7 @@ pub fn resample_dataset(data: &Path, out_root: &Path, ds: &str, vertices: usize)
                     source: meshes[i].0.clone(),
                     target: meshes[j].0.clone(),
                     quantization_floor_mean: floor,
+                    rounded_truth_coverage,
                     sym_quantization_floor_mean: sym_floor,
                     direct_vs_symmetric_mean: direct_vs_sym,
                 });
@@ -432,12 +440,17 @@ pub fn resample_dataset(data: &Path, out_root: &Path, ds: &str, vertices: usize)
                 avg(&|p| p.direct_vs_symmetric_mean)
             )
         };
+        let cov: Vec<f64> = pairs.iter().map(|p| p.rounded_truth_coverage).collect();
         eprintln!(
-            "{ds}: {} meshes, {} ordered pairs, mean quantization floor {:.4}; {sym_note}; \
-             written to {}",
+            "{ds}: {} meshes, {} ordered pairs, mean quantization floor {:.4}; coverage of the \
+             ground truth rounded to the nearest target vertex: mean {:.3}, min {:.3}, max {:.3}; \
+             {sym_note}; written to {}",
             meshes.len(),
             pairs.len(),
             mean_floor,
+            cov.iter().sum::<f64>() / cov.len().max(1) as f64,
+            cov.iter().cloned().fold(f64::INFINITY, f64::min),
+            cov.iter().cloned().fold(f64::NEG_INFINITY, f64::max),
             out.display()
         );
     }

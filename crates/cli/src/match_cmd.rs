@@ -55,7 +55,8 @@ pub struct Args {
     src: PathBuf,
     /// Target mesh.
     tgt: PathBuf,
-    /// Output folder: map.txt, report.json (and map.bary, PLYs when asked).
+    /// Output folder: map.txt, report.json (and, for the spatial map, map.bary and
+    /// map_one_to_one.txt; PLYs when asked).
     #[arg(long)]
     out: PathBuf,
     /// Matching method (default: the spatial map, initialized from ZoomOut).
@@ -428,6 +429,8 @@ pub fn run(a: Args, quiet: bool) -> Result<()> {
             topo.vertex_faces(v as usize).first().copied()
         })?;
         spatial_report = serde_json::to_value(&sm.report)?;
+        let one_to_one = to_original_ids(&src, &tgt, &sm.matched_vertex_map)?;
+        meshio::gt::write_vertex_map(a.out.join("map_one_to_one.txt"), &one_to_one)?;
     }
     let vertex_map = &run.vertex_map;
     stages.stage("writing");

@@ -15,7 +15,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{CouplingError, Result};
 use crate::geometry::{GeodesicKernel, ShapeGeometry};
-use crate::maps::{SubVertexRule, sub_vertex_map, vertex_map};
+use crate::maps::{SubVertexRule, matched_vertex_map, sub_vertex_map, vertex_map};
 use crate::support::{Support, SupportOptions, SupportStats, build_support};
 use crate::terms::{DataTerm, DistortionTerm, Energy, HingeTerm, VarianceSide, VarianceTerm};
 
@@ -167,6 +167,11 @@ pub struct SpatialMapOptions {
     pub transport: TransportOptions,
     /// Sub-vertex extraction (default [`SubVertexMethod::ProjectedMean`]).
     pub sub_vertex: SubVertexMethod,
+    /// Duplicate penalty of the one-to-one vertex map [`SpatialMap::matched_vertex_map`] (see
+    /// [`matched_vertex_map`]), in units of column mass. Default `1.0` (at least as large as
+    /// any column value: a free target vertex in a column's support is preferred to a
+    /// duplicate unless the auction's prices say otherwise).
+    pub matched_penalty: f64,
 }
 
 impl Default for SpatialMapOptions {
@@ -194,6 +199,7 @@ impl Default for SpatialMapOptions {
             },
             transport: TransportOptions::default(),
             sub_vertex: SubVertexMethod::ProjectedMean,
+            matched_penalty: 1.0,
         }
     }
 }
@@ -264,6 +270,11 @@ pub struct SpatialMap {
     pub source_areas: Vec<f64>,
     /// Vertex map: source vertex → target vertex with the largest `Ω` entry.
     pub vertex_map: Vec<u32>,
+    /// One-to-one vertex map: the assignment of source vertices to distinct target vertices
+    /// on the support maximizing the total `Ω` mass, duplicates of the arg-max allowed at the
+    /// cost [`SpatialMapOptions::matched_penalty`] ([`matched_vertex_map`]). Covers more of the
+    /// target than [`SpatialMap::vertex_map`], at some cost in accuracy.
+    pub matched_vertex_map: Vec<u32>,
     /// Sub-vertex map: one point of the target surface per source vertex (face indices are
     /// those of the input target mesh).
     pub sub_vertex_map: Vec<SurfacePoint>,
@@ -401,6 +412,9 @@ fn validate(opts: &SpatialMapOptions) -> Result<()> {
     }
     if !(opts.kernel_sigma_ratio > 0.0 && opts.kernel_sigma_ratio.is_finite()) {
         return bad("kernel_sigma_ratio", "must be finite and > 0");
+    }
+    if !(opts.matched_penalty >= 0.0 && opts.matched_penalty.is_finite()) {
+        return bad("matched_penalty", "must be finite and >= 0");
     }
     if opts.row_stages == 0 || !(opts.row_growth > 0.0 && opts.row_growth.is_finite()) {
         return bad(
@@ -813,6 +827,7 @@ pub fn spatial_map(
 
     let t = Instant::now();
     let vmap = vertex_map(&pattern, &res.x, &s_m);
+    let matched = matched_vertex_map(&pattern, &res.x, &s_m, opts.matched_penalty);
     let rule = match opts.sub_vertex {
         SubVertexMethod::HeaviestFace => SubVertexRule::HeaviestFace,
         SubVertexMethod::ProjectedMean => SubVertexRule::ProjectedMean {
@@ -856,6 +871,7 @@ pub fn spatial_map(
         target_areas: s_m,
         source_areas: s_n,
         vertex_map: vmap,
+        matched_vertex_map: matched,
         sub_vertex_map: sub,
         report,
     })

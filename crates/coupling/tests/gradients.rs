@@ -137,6 +137,18 @@ proptest! {
     }
 
     #[test]
+    fn row_penalty_with_multipliers_gradient_matches_finite_differences(seed in 0u64..1000, density in 0.05f64..0.4) {
+        let s = setup(seed, density);
+        let mut t = HingeTerm::two_sided(s.pattern.clone(), s.src.areas.clone(), s.tgt.areas.clone()).unwrap();
+        // multipliers from a different point, so the linear part is non-trivial
+        let v: Vec<f64> = s.u.iter().map(|x| 0.5 * x).collect();
+        let worst = t.update_multipliers(&v).unwrap();
+        prop_assert!(worst > 0.0);
+        let err = fd_error(&mut t, &s.u, seed);
+        prop_assert!(err <= 1e-6, "relative error {err}");
+    }
+
+    #[test]
     fn hinge_gradient_matches_finite_differences(seed in 0u64..1000, density in 0.05f64..0.4) {
         let s = setup(seed, density);
         let mut t = HingeTerm::new(s.pattern.clone(), s.src.areas.clone(), s.tgt.areas.clone()).unwrap();

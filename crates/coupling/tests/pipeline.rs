@@ -226,3 +226,48 @@ fn bad_inputs_are_typed_errors() {
         "{e}"
     );
 }
+
+/// The method of multipliers on the soft row marginals (stages with multiplier updates) ends no
+/// farther from `U s_N = 1` than the fixed penalty, the staged log is one continuous run that
+/// the progress callback sees line by line, and the one-to-one vertex map is a permutation here.
+#[test]
+fn row_multipliers_reduce_the_row_residual() {
+    let p = pair();
+    let c = Mat::<f64>::identity(4, 4);
+    let init = Initialization {
+        source_basis: p.basis_s.as_ref(),
+        target_basis: p.basis_t.as_ref(),
+        fmap: c.as_ref(),
+        point_map: &p.init_map,
+        inverse_map: None,
+        source_descriptors: p.desc_s.as_ref(),
+        target_descriptors: p.desc_t.as_ref(),
+    };
+    let base = SpatialMapOptions {
+        constraints: Constraints::SoftRows,
+        gamma_rows: 0.1,
+        ..SpatialMapOptions::default()
+    };
+    let fixed = spatial_map(&p.src, &p.tgt, &init, &base, None).unwrap();
+    let alm_opts = SpatialMapOptions {
+        row_stages: 5,
+        row_multipliers: true,
+        ..base.clone()
+    };
+    let mut lines = Vec::new();
+    let mut record = |l: &optim::IterLog| lines.push(l.iter);
+    let alm = spatial_map(&p.src, &p.tgt, &init, &alm_opts, Some(&mut record)).unwrap();
+    assert!(
+        alm.report.transport_violation <= fixed.report.transport_violation + 1e-12,
+        "{} vs {}",
+        alm.report.transport_violation,
+        fixed.report.transport_violation
+    );
+    let logged: Vec<usize> = alm.report.log.iter().map(|l| l.iter).collect();
+    assert_eq!(logged, (0..logged.len()).collect::<Vec<_>>());
+    assert_eq!(lines, logged, "progress sees the same lines as the log");
+    let mut m = alm.matched_vertex_map.clone();
+    m.sort_unstable();
+    m.dedup();
+    assert_eq!(m.len(), p.tgt.n_vertices(), "one-to-one on equal meshes");
+}
