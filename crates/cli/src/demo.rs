@@ -102,20 +102,37 @@ pub fn run(a: Args, quiet: bool) -> Result<()> {
                     .iter()
                     .map(|&v| SurfacePoint::Vertex(v))
                     .collect();
-                let es = eval::evaluate_maps(&ev, &src, &[&sm.sub_vertex_map, &vtx], &gt, None)?;
-                let cov = es[1].quality.as_ref().map(|q| q.coverage_vertices);
-                for (label, e) in [
-                    ("spatial (sub-vertex)", &es[0]),
-                    ("spatial (vertex map)", &es[1]),
+                let one_to_one: Vec<SurfacePoint> = sm
+                    .matched_vertex_map
+                    .iter()
+                    .map(|&v| SurfacePoint::Vertex(v))
+                    .collect();
+                let es = eval::evaluate_maps(
+                    &ev,
+                    &src,
+                    &[&sm.sub_vertex_map, &vtx, &one_to_one],
+                    &gt,
+                    None,
+                )?;
+                let cov =
+                    |e: &eval::PairEvaluation| e.quality.as_ref().map(|q| q.coverage_vertices);
+                for (label, e, c) in [
+                    ("spatial (sub-vertex)", &es[0], cov(&es[1])),
+                    ("spatial (vertex map)", &es[1], cov(&es[1])),
+                    ("spatial (one-to-one)", &es[2], cov(&es[2])),
                 ] {
                     rows.push(serde_json::json!({
                         "method": label,
                         "mean_error": e.direct.mean,
                         "median_error": e.direct.median,
-                        "coverage": cov,
+                        "coverage": c,
                         "seconds": secs,
                     }));
                 }
+                meshio::gt::write_vertex_map(
+                    a.out.join("map_spatial_one_to_one.txt"),
+                    &sm.matched_vertex_map,
+                )?;
                 meshio::gt::write_vertex_map(a.out.join("map_spatial.txt"), &sm.vertex_map)?;
                 meshio::gt::write_bary_map(
                     a.out.join("map_spatial.bary"),
@@ -136,6 +153,14 @@ pub fn run(a: Args, quiet: bool) -> Result<()> {
         .map(|p| SurfacePoint::Vertex(p.nearest_vertex(tgt.faces())))
         .collect();
     let floor = eval::Summary::new(&ev.errors(&best, &gt.target)?);
+    // ... and its coverage: even the exact map, rounded to vertices, misses target vertices
+    let mut hit = vec![false; tgt.n_vertices()];
+    for p in &best {
+        if let SurfacePoint::Vertex(v) = p {
+            hit[*v as usize] = true;
+        }
+    }
+    let floor_coverage = hit.iter().filter(|&&h| h).count() as f64 / hit.len().max(1) as f64;
     if let Some((name, map)) = maps.iter().find(|(n, _)| n == "zoomout").or(maps.last()) {
         crate::match_cmd::export(&a.out, &src, &tgt, map)?;
         if !quiet {
@@ -148,6 +173,7 @@ pub fn run(a: Args, quiet: bool) -> Result<()> {
         "vertices": [src.n_vertices(), tgt.n_vertices()],
         "errors": "geodesic distance on the target / sqrt(target area), against the exact ground truth",
         "vertex_map_floor_mean": floor.mean,
+        "rounded_truth_coverage": floor_coverage,
         "methods": rows,
         "seconds": t_all.elapsed().as_secs_f64(),
     });
@@ -174,8 +200,10 @@ pub fn run(a: Args, quiet: bool) -> Result<()> {
             }
         }
         println!(
-            "(best possible vertex map: mean error {:.4}); outputs in {}",
+            "(best possible vertex map, the exact map rounded to vertices: mean error {:.4}, \
+             coverage {:.3}); outputs in {}",
             floor.mean,
+            floor_coverage,
             a.out.display()
         );
     }
