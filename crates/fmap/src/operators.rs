@@ -25,6 +25,7 @@ pub fn multiplication_operators(basis: &Basis, k: usize, descr: MatRef<'_, f64>)
         descr.ncols(),
         k,
         n,
+        false,
         |q, mut yt| {
             for i in 0..n {
                 let f = descr[(i, q)];
@@ -95,6 +96,7 @@ pub fn orientation_operators(
         descr.ncols(),
         k,
         n,
+        true,
         |q, mut yt| {
             for fg in &faces {
                 let [a, b, c] = fg.v;
@@ -129,12 +131,13 @@ pub fn orientation_operators(
 }
 
 /// Computes `left · Y_q` (k × k) for q in 0..count, where `fill(q, Yᵀ)` writes the transpose
-/// (k × n) of the n × k matrix `Y_q` into a zeroed block; batched into GEMMs of up to 8
-/// operators, with one reused buffer (no per-chunk allocation or copy).
+/// (k × n) of the n × k matrix `Y_q` into its block (zeroed first when `accumulates`); batched
+/// into GEMMs of up to 8 operators, with one reused buffer (no per-chunk allocation or copy).
 fn chunked(
     count: usize,
     k: usize,
     n: usize,
+    accumulates: bool,
     mut fill: impl FnMut(usize, MatMut<'_, f64>),
     left: MatRef<'_, f64>,
 ) -> Vec<Mat<f64>> {
@@ -147,7 +150,9 @@ fn chunked(
         let len = CHUNK.min(count - q0);
         for t in 0..len {
             let mut blk = big.as_mut().subrows_mut(t * k, k);
-            blk.fill(0.0);
+            if accumulates {
+                blk.fill(0.0);
+            }
             fill(q0 + t, blk);
         }
         let mut pr = prod.as_mut().subcols_mut(0, len * k);
