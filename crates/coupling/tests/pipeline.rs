@@ -67,6 +67,19 @@ fn pair() -> Pair {
     }
 }
 
+/// The pair's initialization with the functional map `c` and the perturbed point map.
+fn initialization<'a>(p: &'a Pair, c: &'a Mat<f64>) -> Initialization<'a> {
+    Initialization {
+        source_basis: p.basis_s.as_ref(),
+        target_basis: p.basis_t.as_ref(),
+        fmap: c.as_ref(),
+        point_map: &p.init_map,
+        inverse_map: None,
+        source_descriptors: p.desc_s.as_ref(),
+        target_descriptors: p.desc_t.as_ref(),
+    }
+}
+
 fn options() -> SpatialMapOptions {
     SpatialMapOptions {
         constraints: Constraints::Full,
@@ -78,15 +91,7 @@ fn options() -> SpatialMapOptions {
 fn recovers_a_permutation_from_a_perturbed_map() {
     let p = pair();
     let c = Mat::<f64>::identity(4, 4);
-    let init = Initialization {
-        source_basis: p.basis_s.as_ref(),
-        target_basis: p.basis_t.as_ref(),
-        fmap: c.as_ref(),
-        point_map: &p.init_map,
-        inverse_map: None,
-        source_descriptors: p.desc_s.as_ref(),
-        target_descriptors: p.desc_t.as_ref(),
-    };
+    let init = initialization(&p, &c);
     let map = spatial_map(&p.src, &p.tgt, &init, &options(), None).unwrap();
     let n = p.src.n_vertices();
     let wrong_init = (0..n).filter(|&b| p.init_map[b] != p.perm[b]).count();
@@ -134,15 +139,7 @@ fn recovers_a_permutation_from_a_perturbed_map() {
 fn soft_rows_and_partial_modes_keep_columns_exact() {
     let p = pair();
     let c = Mat::<f64>::identity(4, 4);
-    let init = Initialization {
-        source_basis: p.basis_s.as_ref(),
-        target_basis: p.basis_t.as_ref(),
-        fmap: c.as_ref(),
-        point_map: &p.init_map,
-        inverse_map: None,
-        source_descriptors: p.desc_s.as_ref(),
-        target_descriptors: p.desc_t.as_ref(),
-    };
+    let init = initialization(&p, &c);
     for mode in [Constraints::SoftRows, Constraints::Partial] {
         let opts = SpatialMapOptions {
             constraints: mode,
@@ -163,15 +160,7 @@ fn soft_rows_and_partial_modes_keep_columns_exact() {
 fn spatial_map_is_deterministic() {
     let p = pair();
     let c = Mat::<f64>::identity(4, 4);
-    let init = Initialization {
-        source_basis: p.basis_s.as_ref(),
-        target_basis: p.basis_t.as_ref(),
-        fmap: c.as_ref(),
-        point_map: &p.init_map,
-        inverse_map: None,
-        source_descriptors: p.desc_s.as_ref(),
-        target_descriptors: p.desc_t.as_ref(),
-    };
+    let init = initialization(&p, &c);
     let mut opts = options();
     opts.fista.max_iter = 20;
     let mut calls = 0usize;
@@ -195,13 +184,8 @@ fn bad_inputs_are_typed_errors() {
     let c = Mat::<f64>::identity(4, 4);
     let short = vec![0u32; 3];
     let init = Initialization {
-        source_basis: p.basis_s.as_ref(),
-        target_basis: p.basis_t.as_ref(),
-        fmap: c.as_ref(),
         point_map: &short,
-        inverse_map: None,
-        source_descriptors: p.desc_s.as_ref(),
-        target_descriptors: p.desc_t.as_ref(),
+        ..initialization(&p, &c)
     };
     let e = spatial_map(&p.src, &p.tgt, &init, &options(), None).unwrap_err();
     assert!(
@@ -231,18 +215,10 @@ fn bad_inputs_are_typed_errors() {
 /// farther from `U s_N = 1` than the fixed penalty, the staged log is one continuous run that
 /// the progress callback sees line by line, and the one-to-one vertex map is a permutation here.
 #[test]
-fn row_multipliers_reduce_the_row_residual() {
+fn row_multipliers_keep_the_row_residual_and_one_continuous_log() {
     let p = pair();
     let c = Mat::<f64>::identity(4, 4);
-    let init = Initialization {
-        source_basis: p.basis_s.as_ref(),
-        target_basis: p.basis_t.as_ref(),
-        fmap: c.as_ref(),
-        point_map: &p.init_map,
-        inverse_map: None,
-        source_descriptors: p.desc_s.as_ref(),
-        target_descriptors: p.desc_t.as_ref(),
-    };
+    let init = initialization(&p, &c);
     let base = SpatialMapOptions {
         constraints: Constraints::SoftRows,
         gamma_rows: 0.1,
