@@ -83,14 +83,14 @@ pub enum P2pRule {
 /// of `data` (`n_d × d`) in Euclidean distance (ties: smallest index), equal to the naive
 /// double-precision brute force [`nearest_neighbors_exhaustive`].
 ///
-/// Blocked brute force in two passes per tile of 64 queries × 4096 data rows (the score tile
+/// Blocked brute force in two passes per tile of 128 queries × 2048 data rows (the score tile
 /// stays in the L2 cache): a single-precision GEMM screens the scores `‖x‖² − 2 qᵀx` (at
 /// twice the double-precision GEMM rate), every data row whose screened score is within twice
 /// a rigorous rounding bound of the best one is kept as a candidate (one vectorized scan that
 /// also takes the minimum), and the candidates are re-scored exactly in double precision
 /// (`Σ_c (q_c − x_c)²`, the same sum as the naive brute force), the best of those winning. So
 /// the result equals the double-precision brute force, at GEMM speed: O(n_q n_d d) flops,
-/// O(64 · 4096) extra memory per block, rayon-parallel over query blocks, deterministic.
+/// O(128 · 2048) extra memory per block, rayon-parallel over query blocks, deterministic.
 /// A row whose screen fails (non-finite values) is scanned exhaustively in double precision.
 /// Measured alternatives: a cluster-pruned exact search (farthest-point centres, triangle
 /// inequality bounds) was 6× slower on the 5k-vertex TOSCA_r pairs at k = 20–100, because the

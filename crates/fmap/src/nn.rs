@@ -6,9 +6,9 @@ use faer::{Accum, Mat, MatRef, Par, RowRef};
 use rayon::prelude::*;
 
 /// Queries per block (one rayon task; the score tile is `DATA_TILE × QUERY_BLOCK` f32).
-const QUERY_BLOCK: usize = 64;
-/// Data rows per tile: 4096 × 64 × 4 B = 1 MiB of scores, resident in L2.
-const DATA_TILE: usize = 4096;
+const QUERY_BLOCK: usize = 128;
+/// Data rows per tile: 2048 × 128 × 4 B = 1 MiB of scores, resident in L2.
+const DATA_TILE: usize = 2048;
 
 /// The naive double-precision nearest row of `data_t` (`d × n_d`, one data row per column) to
 /// `q`: first index minimizing `Σ_c (q_c − x_c)²` (strict `<`).

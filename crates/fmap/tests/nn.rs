@@ -110,8 +110,8 @@ fn near_tie_below_single_precision_is_decided_exactly() {
 
 #[test]
 fn several_query_blocks_and_data_tiles_equal_exhaustive() {
-    // 4500 data rows (two tiles of 4096) and 200 queries (four blocks of 64), with the exact
-    // nearest rows in the second tile for some queries and duplicated across tiles
+    // 4500 data rows (three tiles of 2048) and 200 queries (two blocks of 128), with the exact
+    // nearest rows in the last tile for some queries and duplicated across tiles
     let d = 20;
     let mut data = cloud(4500, d, 3);
     for t in 0..50 {
@@ -131,6 +131,7 @@ fn several_query_blocks_and_data_tiles_equal_exhaustive() {
         nearest_neighbors_exhaustive(q.as_ref(), x.as_ref()).unwrap()
     );
     assert!(fast.iter().any(|&j| j >= 4096));
+    assert!(fast.iter().any(|&j| (2048..4096).contains(&j)));
 }
 
 #[test]
