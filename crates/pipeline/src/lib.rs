@@ -312,7 +312,20 @@ struct Shared<'a> {
     computed: f64,
 }
 
-impl Shared<'_> {
+impl<'a> Shared<'a> {
+    /// Nothing computed yet.
+    fn new(src: &'a PreparedShape, tgt: &'a PreparedShape, opts: &'a Options) -> Self {
+        Shared {
+            src,
+            tgt,
+            opts,
+            matches: None,
+            solves: Vec::new(),
+            spectral: Vec::new(),
+            computed: 0.0,
+        }
+    }
+
     fn take_computed(&mut self) -> f64 {
         std::mem::take(&mut self.computed)
     }
@@ -420,15 +433,7 @@ pub fn run_methods(
     methods: &[Method],
     opts: &Options,
 ) -> Vec<(Method, Result<MethodRun>)> {
-    let mut shared = Shared {
-        src,
-        tgt,
-        opts,
-        matches: None,
-        solves: Vec::new(),
-        spectral: Vec::new(),
-        computed: 0.0,
-    };
+    let mut shared = Shared::new(src, tgt, opts);
     let mut spatial: Option<Result<MethodRun>> = None;
     methods
         .iter()
@@ -455,14 +460,6 @@ pub fn run_method(
     opts: &Options,
     progress: Option<Progress<'_>>,
 ) -> Result<MethodRun> {
-    let mut shared = Shared {
-        src,
-        tgt,
-        opts,
-        matches: None,
-        solves: Vec::new(),
-        spectral: Vec::new(),
-        computed: 0.0,
-    };
+    let mut shared = Shared::new(src, tgt, opts);
     shared.run(method, progress)
 }
