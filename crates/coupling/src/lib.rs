@@ -18,8 +18,10 @@
 //!   geodesic distances) and [`HingeTerm`] (eq. 22, squared); [`Energy`] is their weighted sum
 //!   and an [`optim::Objective`].
 //! * [`spatial_map`]: the whole stage — support, energy, initial point (Sinkhorn scaling),
-//!   FISTA over the transport polytope (or the multi-simplex for partial shapes, eq. 23), soft
-//!   map, vertex map, sub-vertex map, per-iteration log, support statistics and timings.
+//!   FISTA over the transport polytope (or the multi-simplex for partial shapes, eq. 23; every
+//!   term is quadratic, so FISTA needs one energy evaluation per iteration), soft map, vertex
+//!   map (arg-max per column), one-to-one vertex map ([`matched_vertex_map`], an auction on the
+//!   support), sub-vertex map, per-iteration log, support statistics and timings.
 //!
 //! ```
 //! use coupling::{spatial_map, Initialization, SpatialMapOptions};
@@ -53,7 +55,7 @@
 //! assert!(correct as f64 > 0.95 * n as f64);
 //! ```
 //!
-//! Costs (n, m vertices; nnz = support size ≈ 30–40 per column by default, independent of the
+//! Costs (n, m vertices; nnz = support size ≈ 20–30 per column by default, independent of the
 //! resolution because every radius is in mean edge lengths): local distances O(n · ball_ρ ·
 //! log); one energy + gradient O(nnz · (kernel ball + support size)); variance blocks
 //! O(nnz · support size) memory (4 bytes per pair). No dense m × n or n × n matrix anywhere.
