@@ -135,7 +135,8 @@ pub struct SpatialMapOptions {
     /// 75–120 s per pair at 60 iterations, ended with *lower* vertex coverage than ZoomOut
     /// (0.562 vs 0.633 on centaur, 0.598 vs 0.701 on tr_reg_002-007) and at 150 iterations
     /// aborted once with a stalled projection; `SoftRows` took 12–14 s and gave coverage
-    /// 0.75–0.81 with errors at or below ZoomOut's.
+    /// 0.75–0.81 with errors at or below ZoomOut's. (Measured with the support radius 2.0 and
+    /// two energy evaluations per FISTA iteration; both modes are cheaper now.)
     pub constraints: Constraints,
     /// Weight of the soft row-marginal penalty `Σ_a s_M[a] ((U s_N)_a − 1)²` used by
     /// [`Constraints::SoftRows`]. Default `1.0`. Tried 1, 1e2, 1e3, 1e4, 1e5 (β = 1e4, 60
@@ -161,7 +162,8 @@ pub struct SpatialMapOptions {
     /// 150 iterations: the energy has plateaued by then (cat0-cat2: 32.4 at the start, 2.40 at
     /// 50, 0.96 at 100, 0.91 at 125, 0.88 at 150) and so has coverage (cats, `SoftRows`:
     /// 0.22 at 0, 0.35 at 20, 0.59 at 60, 0.77 at 150, 0.79 at 300 iterations); 60 iterations
-    /// stop mid-way, with coverage below ZoomOut's and errors above it on every pair tried.
+    /// stop mid-way, with coverage below ZoomOut's and errors above it on every pair tried
+    /// (support radius 2.0; with 1.5, 100 iterations still lose 0.02–0.07 coverage).
     pub fista: FistaOptions,
     /// Transport projection options (default [`TransportOptions::default`]).
     pub transport: TransportOptions,
