@@ -71,6 +71,10 @@ pub struct Args {
     /// Output folder (default results/<bench>).
     #[arg(long)]
     out: Option<PathBuf>,
+    /// JSON file of spatial-map options (`coupling::SpatialMapOptions`; fields left out keep
+    /// their defaults, e.g. `{"support": {"radius_edges": 2.5}}`).
+    #[arg(long)]
+    spatial_options: Option<PathBuf>,
 }
 
 fn default_methods() -> Vec<String> {
@@ -287,9 +291,9 @@ fn parse_shard(s: &str) -> Result<(usize, usize)> {
     Ok((i, n))
 }
 
-fn run_pair(p: &PairData, methods: &[String]) -> PairResult {
+fn run_pair(p: &PairData, methods: &[String], opts: &pipeline::Options) -> PairResult {
     let mut out = std::collections::BTreeMap::new();
-    let runs = crate::methods::run_all(&p.src, &p.tgt, methods);
+    let runs = crate::methods::run_all(&p.src, &p.tgt, methods, opts);
     let ev = eval::Evaluator::new(&p.tgt);
     let ok: Vec<(&String, &crate::methods::Run)> = runs
         .iter()
@@ -358,6 +362,12 @@ pub fn run(bench: Bench, a: Args) -> Result<()> {
             );
         }
     }
+    let mut opts = pipeline::Options::default();
+    if let Some(path) = &a.spatial_options {
+        let text = std::fs::read_to_string(path).with_context(|| path.display().to_string())?;
+        opts.spatial = serde_json::from_str(&text)
+            .with_context(|| format!("{}: not a SpatialMapOptions JSON object", path.display()))?;
+    }
     let (root, pairs) = pair_list(bench, &a)?;
     let (shard_i, shard_n) = match &a.shard {
         Some(s) => parse_shard(s)?,
@@ -394,7 +404,7 @@ pub fn run(bench: Bench, a: Args) -> Result<()> {
                     if let Some(n) = a.sample {
                         subsample(&mut p, n);
                     }
-                    let r = run_pair(&p, &a.methods);
+                    let r = run_pair(&p, &a.methods, &opts);
                     bar.set_message(format!("{s}→{t}"));
                     if bar.is_hidden() {
                         // no terminal: one line per pair instead of the bar

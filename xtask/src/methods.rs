@@ -29,7 +29,7 @@ pub struct Run {
     pub seconds: BTreeMap<String, f64>,
 }
 
-/// Runs `methods` on one pair through [`pipeline::run_methods`]: the eigenbases and
+/// Runs `methods` on one pair with `opts` through [`pipeline::run_methods`]: the eigenbases and
 /// descriptors are computed once, the IDPC solve once for `idpc`, `fm_icp` and `cpd`, ZoomOut
 /// once for `zoomout` and the spatial map (`spatial` and `spatial_vtx` are one run). Failures
 /// are per method (as messages).
@@ -37,8 +37,8 @@ pub fn run_all(
     src: &TriMesh,
     tgt: &TriMesh,
     methods: &[String],
+    opts: &pipeline::Options,
 ) -> Vec<(String, Result<Run, String>)> {
-    let opts = pipeline::Options::default();
     let pair = match pipeline::PreparedPair::new(src, tgt, &opts.fmap) {
         Ok(p) => p,
         Err(e) => {
@@ -58,7 +58,7 @@ pub fn run_all(
             wanted.push(m);
         }
     }
-    let runs = pipeline::run_methods(&pair.source, &pair.target, &wanted, &opts);
+    let runs = pipeline::run_methods(&pair.source, &pair.target, &wanted, opts);
     methods
         .iter()
         .map(|name| {

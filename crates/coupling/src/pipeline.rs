@@ -49,6 +49,7 @@ pub struct Initialization<'a> {
 /// How the initial point is made from `U₀` on the support (§4.2: "thresholded ... projected
 /// onto the discrete coupling constraints").
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct InitOptions {
     /// Kernel `K_ab = (floor + max(0, U₀_ab / max_a U₀_ab)) · exp(−d_M(a, p(b))² / (2 w²))`,
     /// scaled by Sinkhorn to the marginals. `floor` keeps every support entry positive.
@@ -105,6 +106,7 @@ pub enum SubVertexMethod {
 /// Options of [`spatial_map`]. Every radius is relative to the mean edge length, so the cost per
 /// iteration is linear in the vertex count; the energy itself is area-normalized.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct SpatialMapOptions {
     /// Support rule (default [`SupportOptions::default`]).
     pub support: SupportOptions,

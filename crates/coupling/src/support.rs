@@ -11,6 +11,7 @@ use optim::SparsePattern;
 /// the ball lives on, so the number of entries per column does not change with the resolution
 /// (which is what makes one energy evaluation linear in the vertex count).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct SupportOptions {
     /// Radius `r` of the geodesic ball around the initial image `p(b)` kept in column `b`, in
     /// target mean edge lengths. Default `1.5`. Tuned on TOSCA_r cat0-cat2, cat2-cat4 and

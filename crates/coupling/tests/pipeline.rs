@@ -247,3 +247,17 @@ fn row_multipliers_keep_the_row_residual_and_one_continuous_log() {
     m.dedup();
     assert_eq!(m.len(), p.tgt.n_vertices(), "one-to-one on equal meshes");
 }
+
+/// Options deserialize from partial JSON: fields left out keep their defaults (used by
+/// `cargo xtask bench-* --spatial-options FILE`).
+#[test]
+fn options_from_partial_json_keep_defaults() {
+    let o: SpatialMapOptions =
+        serde_json::from_str(r#"{"support": {"radius_edges": 2.5}, "beta1": 10.0}"#).unwrap();
+    let d = SpatialMapOptions::default();
+    assert_eq!(o.support.radius_edges, 2.5);
+    assert_eq!(o.support.top_t, d.support.top_t);
+    assert_eq!(o.beta1, 10.0);
+    assert_eq!(o.beta2, d.beta2);
+    assert_eq!(o.fista, d.fista);
+}
