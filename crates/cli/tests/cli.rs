@@ -220,6 +220,7 @@ fn match_then_eval_as_a_user_would() {
     let bary = std::fs::read_to_string(o.join("map.bary")).unwrap();
     assert_eq!(bary.lines().count(), src.n_vertices());
     // the one-to-one vertex map: a valid map that hits at least as many target vertices
+    let m = meshio::read_mesh(&t).unwrap().n_vertices();
     let distinct = |f: &str| {
         let mut v: Vec<u32> = std::fs::read_to_string(o.join(f))
             .unwrap()
@@ -227,7 +228,7 @@ fn match_then_eval_as_a_user_would() {
             .map(|l| l.trim().parse::<u32>().unwrap())
             .collect();
         assert_eq!(v.len(), src.n_vertices());
-        assert!(v.iter().all(|&x| (x as usize) < t_mesh_vertices(&t)));
+        assert!(v.iter().all(|&x| (x as usize) < m));
         v.sort_unstable();
         v.dedup();
         v.len()
@@ -309,8 +310,4 @@ fn match_on_a_shared_pair_is_accurate() {
     // the default (spatial) method; the pyFM reference's ZoomOut reaches 0.0148 on this pair,
     // ours 0.0146 and the spatial map 0.0141; a loose bound guards against regressions
     assert!(e["mean"].as_f64().unwrap() < 0.04, "{}", e["mean"]);
-}
-
-fn t_mesh_vertices(path: &std::path::Path) -> usize {
-    meshio::read_mesh(path).unwrap().n_vertices()
 }
