@@ -760,7 +760,7 @@ pub fn spatial_map(
     let mut progress = progress;
     let mut x = x0;
     let mut log: Vec<IterLog> = Vec::new();
-    let mut first: Option<optim::FistaResult> = None;
+    let mut initial_energy = None;
     let mut res = None;
     let mut violation = 0.0;
     for stage in 0..stages {
@@ -789,7 +789,7 @@ pub fn spatial_map(
                 cb(&l);
             }
         };
-        let (r, v) = match transport.as_mut() {
+        let (mut r, v) = match transport.as_mut() {
             Some(proj) => {
                 let r = fista(&mut problem.energy, proj, &x, &fopts, Some(&mut shifted))?;
                 let v = proj.violation(&r.x);
@@ -814,16 +814,14 @@ pub fn spatial_map(
             l.seconds += t_offset;
             log.push(l);
         }
-        x = r.x.clone();
+        x = std::mem::take(&mut r.x); // the next stage's start, and the result after the last
         violation = v;
-        if first.is_none() {
-            first = Some(r.clone());
-        }
+        initial_energy.get_or_insert(r.initial_energy);
         res = Some(r);
     }
     let mut res = res.expect("at least one stage");
-    let first = first.expect("at least one stage");
-    res.initial_energy = first.initial_energy;
+    res.x = x;
+    res.initial_energy = initial_energy.expect("at least one stage");
     res.iterations = log.last().map_or(0, |l| l.iter);
     res.log = log;
     let row_residual = optim::transport_polytope_violation(&pattern, &s_n, &s_m, &res.x);
