@@ -359,7 +359,7 @@ pub fn resample_dataset(data: &Path, out_root: &Path, ds: &str, vertices: usize)
                 let tree = kiddo::ImmutableKdTree::<f64, 3>::new_from_slice(tgt.positions())
                     .context("k-d tree over the target vertices")?;
                 let sqrt_area = tgt.total_area().sqrt();
-                let mut hit = vec![false; tgt.n_vertices()];
+                let mut images = Vec::with_capacity(origs[i].len());
                 let floor: f64 = origs[i]
                     .iter()
                     .map(|&v| {
@@ -368,14 +368,13 @@ pub fn resample_dataset(data: &Path, out_root: &Path, ds: &str, vertices: usize)
                             .query(&x)
                             .nearest_one::<SquaredEuclidean<f64>>()
                             .execute();
-                        hit[nn.item as usize] = true;
+                        images.push(nn.item as u32);
                         nn.distance.sqrt()
                     })
                     .sum::<f64>()
                     / origs[i].len() as f64
                     / sqrt_area;
-                let rounded_truth_coverage =
-                    hit.iter().filter(|&&h| h).count() as f64 / hit.len().max(1) as f64;
+                let rounded_truth_coverage = eval::vertex_coverage(&images, tgt.n_vertices());
                 let (sym_floor, direct_vs_sym) = match &symlocs[j] {
                     Some(sl) => {
                         let (mut floor, mut apart) = (0.0, 0.0);

@@ -39,7 +39,7 @@ fn pair_coverage(a_r: &TriMesh, b_r: &TriMesh, a_hi: &TriMesh, b_hi: &TriMesh) -
     let locator = SurfaceLocator::new(a_hi);
     let tree = kiddo::ImmutableKdTree::<f64, 3>::new_from_slice(b_r.positions())
         .context("k-d tree over the target vertices")?;
-    let mut hit = vec![false; b_r.n_vertices()];
+    let mut images = Vec::with_capacity(a_r.n_vertices());
     for &x in a_r.positions() {
         let (p, _) = locator
             .closest(x)
@@ -49,9 +49,9 @@ fn pair_coverage(a_r: &TriMesh, b_r: &TriMesh, a_hi: &TriMesh, b_hi: &TriMesh) -
             .query(&y)
             .nearest_one::<SquaredEuclidean<f64>>()
             .execute();
-        hit[nn.item as usize] = true;
+        images.push(nn.item as u32);
     }
-    Ok(hit.iter().filter(|&&h| h).count() as f64 / hit.len().max(1) as f64)
+    Ok(eval::vertex_coverage(&images, b_r.n_vertices()))
 }
 
 /// Runs the task: prints one line per pair and the mean, writes the JSON.

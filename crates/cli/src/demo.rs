@@ -147,20 +147,18 @@ pub fn run(a: Args, quiet: bool) -> Result<()> {
         }
     }
     // the quantization floor: the best any vertex-to-vertex map can do on this pair
-    let best: Vec<SurfacePoint> = gt
+    let best_vertices: Vec<u32> = gt
         .target
         .iter()
-        .map(|p| SurfacePoint::Vertex(p.nearest_vertex(tgt.faces())))
+        .map(|p| p.nearest_vertex(tgt.faces()))
+        .collect();
+    let best: Vec<SurfacePoint> = best_vertices
+        .iter()
+        .map(|&v| SurfacePoint::Vertex(v))
         .collect();
     let floor = eval::Summary::new(&ev.errors(&best, &gt.target)?);
     // ... and its coverage: even the exact map, rounded to vertices, misses target vertices
-    let mut hit = vec![false; tgt.n_vertices()];
-    for p in &best {
-        if let SurfacePoint::Vertex(v) = p {
-            hit[*v as usize] = true;
-        }
-    }
-    let floor_coverage = hit.iter().filter(|&&h| h).count() as f64 / hit.len().max(1) as f64;
+    let floor_coverage = eval::vertex_coverage(&best_vertices, tgt.n_vertices());
     if let Some((name, map)) = maps.iter().find(|(n, _)| n == "zoomout").or(maps.last()) {
         crate::match_cmd::export(&a.out, &src, &tgt, map)?;
         if !quiet {

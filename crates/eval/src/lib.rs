@@ -366,6 +366,23 @@ pub struct MapQuality {
     pub bijectivity: Option<f64>,
 }
 
+/// Share of the target vertices `0..n_target` that are the image of at least one entry of
+/// `map` (a vertex map's coverage; entries `>= n_target` are ignored). `0` for an empty target.
+/// O(len + n_target).
+pub fn vertex_coverage(map: &[u32], n_target: usize) -> f64 {
+    let mut hit = vec![false; n_target];
+    let mut count = 0usize;
+    for &v in map {
+        if let Some(h) = hit.get_mut(v as usize)
+            && !*h
+        {
+            *h = true;
+            count += 1;
+        }
+    }
+    count as f64 / n_target.max(1) as f64
+}
+
 /// Map quality of a vertex map `forward` (source vertex → target vertex), optionally with the
 /// backward map (target vertex → source vertex) for the round-trip error.
 ///
@@ -395,7 +412,7 @@ pub fn map_quality(
     }
     let areas = target.vertex_areas();
     let total: f64 = areas.iter().sum();
-    let coverage_vertices = hit.iter().filter(|&&h| h).count() as f64 / target.n_vertices() as f64;
+    let coverage_vertices = vertex_coverage(forward, target.n_vertices());
     let coverage_area = hit
         .iter()
         .zip(&areas)

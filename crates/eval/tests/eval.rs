@@ -1,6 +1,6 @@
 //! Errors, curves and map quality on meshes with known geodesics.
 
-use eval::{Curve, Evaluator, Picked, Summary, evaluate_pair, map_quality, svg};
+use eval::{Curve, Evaluator, Picked, Summary, evaluate_pair, map_quality, svg, vertex_coverage};
 use meshio::{Correspondence, SurfacePoint, primitives};
 
 #[test]
@@ -131,4 +131,15 @@ fn symmetric_truth_is_picked_when_it_is_better() {
     assert!(svg.starts_with("<svg") && svg.contains("polyline"));
     let table = eval::markdown_table(&[("a".into(), &r), ("b".into(), &r)]);
     assert!(table.contains("average (2 rows)"));
+}
+
+#[test]
+fn vertex_coverage_counts_distinct_images_in_range() {
+    assert_eq!(vertex_coverage(&[0, 1, 1, 3], 4), 0.75);
+    assert_eq!(
+        vertex_coverage(&[2, 2, 9], 4),
+        0.25,
+        "out-of-range entries are ignored"
+    );
+    assert_eq!(vertex_coverage(&[], 0), 0.0);
 }
