@@ -368,7 +368,7 @@ pub fn resample_dataset(data: &Path, out_root: &Path, ds: &str, vertices: usize)
                             .query(&x)
                             .nearest_one::<SquaredEuclidean<f64>>()
                             .execute();
-                        images.push(nn.item as u32);
+                        images.push(nn.item);
                         nn.distance.sqrt()
                     })
                     .sum::<f64>()
