@@ -1,7 +1,23 @@
 //! Shared helpers of the fmap tests.
 #![allow(dead_code)]
 
+use fmap::{PipelineOptions, ZoomOutOptions};
 use meshio::TriMesh;
+
+/// Pipeline options small enough for test meshes: 40 eigenpairs, k = 20, ZoomOut 10 → 30.
+pub fn small_opts() -> PipelineOptions {
+    PipelineOptions {
+        n_eigen: 40,
+        k: 20,
+        k_zoomout_start: 10,
+        zoomout: ZoomOutOptions {
+            k_final: 30,
+            step: 5,
+            ..Default::default()
+        },
+        ..Default::default()
+    }
+}
 
 /// Deterministic LCG in [0, 1).
 pub struct Lcg(pub u64);

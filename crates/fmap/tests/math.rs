@@ -2,27 +2,13 @@
 
 mod common;
 
-use common::{Lcg, blob, permuted_copy};
+use common::{Lcg, blob, permuted_copy, small_opts};
 use faer::Mat;
 use fmap::{
     FmapOptions, FmapProblem, FunctionalMap, IcpOptions, Method, P2pRule, PipelineOptions,
-    PreparedShape, ShapeData, ZoomOutOptions, fmap_from_point_map, icp, match_shapes,
-    nearest_neighbors, point_map, solve_fmap, zoomout,
+    PreparedShape, ShapeData, fmap_from_point_map, icp, match_shapes, nearest_neighbors, point_map,
+    solve_fmap, zoomout,
 };
-
-fn small_opts() -> PipelineOptions {
-    PipelineOptions {
-        n_eigen: 40,
-        k: 20,
-        k_zoomout_start: 10,
-        zoomout: ZoomOutOptions {
-            k_final: 30,
-            step: 5,
-            ..Default::default()
-        },
-        ..Default::default()
-    }
-}
 
 fn prepared_pair() -> (PreparedShape, PreparedShape, Vec<u32>) {
     let m = blob(3);

@@ -1,9 +1,12 @@
 //! The staged pipeline (`initial_fmap` + `refine_fmap`) is `match_prepared`, and one initial
 //! solve can be shared by the methods that start from it.
 
+mod common;
+
+use common::small_opts;
 use fmap::{
-    InitialSolve, Landmarks, Method, PipelineOptions, PreparedShape, ZoomOutOptions, initial_fmap,
-    match_prepared, refine_fmap, sparse_matches,
+    InitialSolve, Landmarks, Method, PipelineOptions, PreparedShape, initial_fmap, match_prepared,
+    refine_fmap, sparse_matches,
 };
 
 const ALL: [Method; 5] = [
@@ -13,20 +16,6 @@ const ALL: [Method; 5] = [
     Method::Cpd,
     Method::ZoomOut,
 ];
-
-fn small_opts() -> PipelineOptions {
-    PipelineOptions {
-        n_eigen: 40,
-        k: 20,
-        k_zoomout_start: 10,
-        zoomout: ZoomOutOptions {
-            k_final: 30,
-            step: 5,
-            ..Default::default()
-        },
-        ..Default::default()
-    }
-}
 
 fn prepared(opts: &PipelineOptions) -> (PreparedShape, PreparedShape) {
     let (src, tgt, _) = meshio::primitives::demo_pair(3);
