@@ -280,21 +280,20 @@ fn main() -> anyhow::Result<()> {
             let q_sp = eval::map_quality(&ms, &mt, &sm.vertex_map, None)?;
             if std::env::var_os("COUPLING_DIAG").is_some() {
                 diagnose(&sm);
-                for pen in [1.0, 3.0, 10.0, 100.0] {
+                // the one-to-one rounding at several penalties (units of h², h the mean edge)
+                let h = mt.mean_edge_length();
+                let ld = geodesics::LocalDistances::new(&mt, 3.0 * h)?;
+                for pen in [1.0, 3.0, 6.0, 10.0] {
                     let t0 = Instant::now();
-                    let mm = coupling::matched_vertex_map(
-                        &sm.pattern,
-                        &sm.coupling,
-                        &sm.target_areas,
-                        pen,
-                    );
+                    let mm =
+                        coupling::assigned_vertex_map(&sm.sub_vertex_map, &mt, &ld, pen * h * h);
                     let dt = t0.elapsed().as_secs_f64();
                     let pts: Vec<SurfacePoint> =
                         mm.iter().map(|&v| SurfacePoint::Vertex(v)).collect();
                     let e = mean(&errors(&ev, &pts, &va, &vb)?);
                     let q = eval::map_quality(&ms, &mt, &mm, None)?;
                     eprintln!(
-                        "  matched (penalty {pen}): error {e:.4}, coverage {:.3}, {dt:.3} s",
+                        "  one-to-one (penalty {pen} h²): error {e:.4}, coverage {:.3}, {dt:.3} s",
                         q.coverage_vertices
                     );
                 }

@@ -20,8 +20,9 @@
 //! * [`spatial_map`]: the whole stage — support, energy, initial point (Sinkhorn scaling),
 //!   FISTA over the transport polytope (or the multi-simplex for partial shapes, eq. 23; every
 //!   term is quadratic, so FISTA needs one energy evaluation per iteration), soft map, vertex
-//!   map (arg-max per column), one-to-one vertex map ([`matched_vertex_map`], an auction on the
-//!   support), sub-vertex map, per-iteration log, support statistics and timings.
+//!   map (arg-max per column), sub-vertex map, one-to-one vertex map ([`assigned_vertex_map`],
+//!   the least-squared-move assignment of the sub-vertex points to distinct target vertices),
+//!   per-iteration log, support statistics and timings.
 //!
 //! ```
 //! use coupling::{spatial_map, Initialization, SpatialMapOptions};
@@ -70,7 +71,7 @@ mod terms;
 
 pub use error::{CouplingError, Result};
 pub use geometry::{GeodesicKernel, ShapeGeometry, SymCsr};
-pub use maps::{SubVertexRule, matched_vertex_map, sub_vertex_map, vertex_map};
+pub use maps::{SubVertexRule, assigned_vertex_map, sub_vertex_map, vertex_map};
 pub use pipeline::{
     Constraints, InitOptions, Initialization, Problem, SpatialMap, SpatialMapOptions,
     SpatialMapReport, StageTimings, SubVertexMethod, spatial_map, spectral_inverse_map,

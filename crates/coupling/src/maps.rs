@@ -49,63 +49,109 @@ pub fn vertex_map(pattern: &SparsePattern, values: &[f64], s_m: &[f64]) -> Vec<u
         .collect()
 }
 
-/// Marker of a column that took its outside option in [`matched_vertex_map`].
+/// Marker of a source that took its outside option in [`assigned_vertex_map`].
 const OUTSIDE: u32 = u32::MAX - 1;
-/// Marker of an unassigned column / unowned row.
+/// Marker of an unassigned source / unowned vertex.
 const FREE: u32 = u32::MAX;
-/// Bid increment of the auction in [`matched_vertex_map`] (column-mass units).
-const AUCTION_EPS: f64 = 1e-4;
 
-/// A vertex map that is **one-to-one wherever the support allows**: the assignment of source
-/// vertices (columns) to distinct target vertices (rows) maximizing `Σ_b Ω_{σ(b) b}` over the
-/// support, where a column may instead take its arg-max row as a duplicate at a cost of
-/// `duplicate_penalty` (in units of column mass, `Ω` columns summing to 1). This is the
-/// rounding of a bijective coupling to a bijection (the vertex of the Birkhoff polytope nearest
-/// in the linear sense), and the answer to "which target vertex is the image of each source
-/// vertex" when every target vertex should be someone's image: [`vertex_map`] rounds each
-/// column on its own, and even the exact ground truth rounded that way covers only ≈ 75–88 %
-/// of the target vertices of two independently meshed shapes.
+/// Bid increment of the auction in [`assigned_vertex_map`], relative to the penalty.
+const ASSIGN_EPS_REL: f64 = 1e-3;
+
+/// A vertex map that is **one-to-one wherever the geometry allows**, rounded from a sub-vertex
+/// map: the assignment `σ` of source vertices to distinct target vertices minimizing the total
+/// squared distance `Σ_b ‖x_b − p_{σ(b)}‖²` between each sub-vertex image `x_b = points[b]` and
+/// its vertex, where source `b` may instead take its nearest candidate as a duplicate at an extra
+/// cost of `duplicate_penalty` (squared mesh length units; the pipeline passes a multiple of the
+/// squared mean edge length). This is the discrete optimal-transport (W₂) rounding of the
+/// sub-vertex map: with penalty 0 it is the nearest-vertex rounding, and as the penalty grows
+/// every target vertex within reach becomes someone's image, at the least total squared move.
+/// The squared cost spreads the moves over many points: a move `d` across an error `e` raises
+/// the error by about `d² / 2|e|`, so many short moves cost less accuracy than a few long ones.
+/// The vertex map [`vertex_map`] rounds each column on its own, and even the exact ground truth
+/// rounded that way covers only ≈ 78–82 % of the target vertices of two independently meshed
+/// shapes.
 ///
-/// Solved by Bertsekas' forward auction (one phase from zero prices, bid increment ε = 1e-4);
-/// every column always has its outside option, so it terminates, and the result is within
-/// `n · ε` of the optimal total (ε-complementary slackness). Deterministic (columns
-/// bid in index order, ties go to the smallest row). `duplicate_penalty = +∞` is not allowed
-/// (pass a large finite value, e.g. `1.0`, which already exceeds any column value). Typical
-/// cost: a few passes over the nnz entries per phase.
-pub fn matched_vertex_map(
-    pattern: &SparsePattern,
-    values: &[f64],
-    s_m: &[f64],
+/// Candidates of `b`: the target vertices within `dist`'s radius (geodesic) of a corner of the
+/// face carrying `x_b` (of the vertex itself for a vertex point); distances are Euclidean, which
+/// at this range equals the geodesic one to within the mesh's curvature. Solved by Bertsekas'
+/// forward auction (one phase from zero prices, bid increment `10⁻³ · duplicate_penalty`), which
+/// terminates because every source has its outside option and ends within `n · ε` of the
+/// optimal total. Deterministic (sources bid in index order, ties go to the smallest vertex).
+/// A non-finite or negative penalty is treated as 0; points on faces or vertices `target` does
+/// not have map to `u32::MAX`. Cost: O(n · candidates) per auction pass, a few passes in
+/// practice (≈ 0.05 s at 5k vertices).
+pub fn assigned_vertex_map(
+    points: &[SurfacePoint],
+    target: &TriMesh,
+    dist: &LocalDistances,
     duplicate_penalty: f64,
 ) -> Vec<u32> {
-    let (m, n) = (pattern.nrows(), pattern.ncols());
-    let rows = pattern.row_idx();
-    let argmax = vertex_map(pattern, values, s_m);
-    let w: Vec<f64> = (0..pattern.nnz())
-        .map(|p| (s_m[rows[p] as usize] * values[p]).max(0.0))
-        .collect();
+    let m = target.n_vertices();
+    let pos = target.positions();
+    let faces = target.faces();
     let penalty = if duplicate_penalty.is_finite() {
         duplicate_penalty.max(0.0)
     } else {
-        1.0
+        0.0
     };
-    let outside: Vec<f64> = (0..n)
-        .map(|b| pattern.col_range(b).map(|p| w[p]).fold(0.0, f64::max) - penalty)
-        .collect();
-    // One forward auction from zero prices (no ε-scaling: with outside options, resetting the
-    // assignment between scaling phases would leave objects unassigned at positive prices and
-    // break complementary slackness). Rows never bid on keep price 0, which is what makes the
-    // result ε-optimal for this asymmetric problem.
+    // candidate lists (CSR): vertex and benefit = −squared distance
+    let mut ptr = Vec::with_capacity(points.len() + 1);
+    ptr.push(0usize);
+    let mut cand: Vec<u32> = Vec::new();
+    let mut benefit: Vec<f64> = Vec::new();
+    let mut nearest = Vec::with_capacity(points.len());
+    let mut scratch: Vec<usize> = Vec::new();
+    for p in points {
+        let corners: Vec<usize> = match *p {
+            SurfacePoint::Vertex(v) if (v as usize) < m => vec![v as usize],
+            SurfacePoint::Face { face, .. } if (face as usize) < faces.len() => {
+                faces[face as usize].iter().map(|&v| v as usize).collect()
+            }
+            _ => Vec::new(),
+        };
+        scratch.clear();
+        for &c in &corners {
+            scratch.push(c);
+            if c < dist.n_vertices() {
+                scratch.extend_from_slice(dist.row(c).0);
+            }
+        }
+        let x = if corners.is_empty() {
+            [0.0; 3]
+        } else {
+            target.point_position(p)
+        };
+        scratch.sort_unstable();
+        scratch.dedup();
+        let mut best = (f64::NEG_INFINITY, u32::MAX);
+        for &a in scratch.iter().filter(|&&a| a < m) {
+            let d = vec3::sub(x, pos[a]);
+            let w = -vec3::dot(d, d);
+            if w > best.0 {
+                best = (w, a as u32);
+            }
+            cand.push(a as u32);
+            benefit.push(w);
+        }
+        nearest.push(best);
+        ptr.push(cand.len());
+    }
+    let n = points.len();
+    if penalty == 0.0 {
+        return nearest.iter().map(|&(_, a)| a).collect();
+    }
+    let eps = ASSIGN_EPS_REL * penalty;
     let mut price = vec![0.0f64; m];
     let mut owner = vec![FREE; m];
     let mut assigned = vec![FREE; n];
     let mut stack: Vec<u32> = (0..n as u32).rev().collect();
     while let Some(b) = stack.pop() {
         let bu = b as usize;
-        let (mut best, mut best_a, mut second) = (outside[bu], OUTSIDE, f64::NEG_INFINITY);
-        for p in pattern.col_range(bu) {
-            let a = rows[p];
-            let v = w[p] - price[a as usize];
+        let (mut best, mut best_a, mut second) =
+            (nearest[bu].0 - penalty, OUTSIDE, f64::NEG_INFINITY);
+        for q in ptr[bu]..ptr[bu + 1] {
+            let a = cand[q];
+            let v = benefit[q] - price[a as usize];
             if v > best {
                 second = best;
                 best = v;
@@ -119,7 +165,7 @@ pub fn matched_vertex_map(
             continue;
         }
         let au = best_a as usize;
-        price[au] += best - second + AUCTION_EPS;
+        price[au] += best - second + eps;
         let prev = owner[au];
         owner[au] = b;
         assigned[bu] = best_a;
@@ -130,8 +176,8 @@ pub fn matched_vertex_map(
     }
     assigned
         .iter()
-        .zip(&argmax)
-        .map(|(&a, &am)| if a == OUTSIDE || a == FREE { am } else { a })
+        .zip(&nearest)
+        .map(|(&a, &(_, near))| if a == OUTSIDE || a == FREE { near } else { a })
         .collect()
 }
 

@@ -15,7 +15,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{CouplingError, Result};
 use crate::geometry::{GeodesicKernel, ShapeGeometry};
-use crate::maps::{SubVertexRule, matched_vertex_map, sub_vertex_map, vertex_map};
+use crate::maps::{SubVertexRule, assigned_vertex_map, sub_vertex_map, vertex_map};
 use crate::support::{Support, SupportOptions, SupportStats, build_support};
 use crate::terms::{DataTerm, DistortionTerm, Energy, HingeTerm, VarianceSide, VarianceTerm};
 
@@ -172,9 +172,11 @@ pub struct SpatialMapOptions {
     /// Sub-vertex extraction (default [`SubVertexMethod::ProjectedMean`]).
     pub sub_vertex: SubVertexMethod,
     /// Duplicate penalty of the one-to-one vertex map [`SpatialMap::matched_vertex_map`] (see
-    /// [`matched_vertex_map`]), in units of column mass. Default `1.0` (at least as large as
-    /// any column value: a free target vertex in a column's support is preferred to a
-    /// duplicate unless the auction's prices say otherwise).
+    /// [`assigned_vertex_map`]), in units of the target's squared mean edge length: a source
+    /// vertex moves from its nearest target vertex to a free one when that costs less than
+    /// `matched_penalty · h²` more squared distance from its sub-vertex image. Default `6.0`
+    /// (tuned on 3 TOSCA_r test pairs for ≥ 0.90 coverage, confirmed on the other test pairs;
+    /// docs/RESULTS.md). `0` gives the nearest-vertex rounding of the sub-vertex map.
     pub matched_penalty: f64,
 }
 
@@ -203,7 +205,7 @@ impl Default for SpatialMapOptions {
             },
             transport: TransportOptions::default(),
             sub_vertex: SubVertexMethod::ProjectedMean,
-            matched_penalty: 1.0,
+            matched_penalty: 6.0,
         }
     }
 }
@@ -275,9 +277,10 @@ pub struct SpatialMap {
     /// Vertex map: source vertex → target vertex with the largest `Ω` entry.
     pub vertex_map: Vec<u32>,
     /// One-to-one vertex map: the assignment of source vertices to distinct target vertices
-    /// on the support maximizing the total `Ω` mass, duplicates of the arg-max allowed at the
-    /// cost [`SpatialMapOptions::matched_penalty`] ([`matched_vertex_map`]). Covers more of the
-    /// target than [`SpatialMap::vertex_map`], at some cost in accuracy.
+    /// nearest (in total squared distance) to the sub-vertex map, a duplicate of the nearest
+    /// vertex allowed at the cost [`SpatialMapOptions::matched_penalty`]
+    /// ([`assigned_vertex_map`]). Covers ≥ 90 % of the target on the benchmark pairs (the
+    /// arg-max map ≈ 77–80 %), at a small cost in accuracy.
     pub matched_vertex_map: Vec<u32>,
     /// Sub-vertex map: one point of the target surface per source vertex (face indices are
     /// those of the input target mesh).
@@ -829,7 +832,6 @@ pub fn spatial_map(
 
     let t = Instant::now();
     let vmap = vertex_map(&pattern, &res.x, &s_m);
-    let matched = matched_vertex_map(&pattern, &res.x, &s_m, opts.matched_penalty);
     let rule = match opts.sub_vertex {
         SubVertexMethod::HeaviestFace => SubVertexRule::HeaviestFace,
         SubVertexMethod::ProjectedMean => SubVertexRule::ProjectedMean {
@@ -843,6 +845,13 @@ pub fn spatial_map(
         &problem.target.mesh,
         &problem.target.distances,
         rule,
+    );
+    let h_m = problem.target.mean_edge;
+    let matched = assigned_vertex_map(
+        &sub,
+        &problem.target.mesh,
+        &problem.target.distances,
+        opts.matched_penalty * h_m * h_m,
     );
     timings.extract = t.elapsed().as_secs_f64();
     timings.total = t_total.elapsed().as_secs_f64();

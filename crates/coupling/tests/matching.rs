@@ -1,103 +1,170 @@
-//! The one-to-one vertex map from a coupling ([`coupling::matched_vertex_map`]) is an optimal
-//! assignment with outside options (checked by brute force on small supports).
+//! The one-to-one vertex map ([`coupling::assigned_vertex_map`]) is an optimal assignment of
+//! surface points to distinct vertices with outside options (checked by brute force on a small
+//! grid), reduces to the nearest-vertex rounding at penalty 0, and is a bijection when the
+//! penalty is large and one exists.
 
-use coupling::{matched_vertex_map, vertex_map};
-use optim::SparsePattern;
+use coupling::assigned_vertex_map;
+use geodesics::LocalDistances;
+use meshio::{SurfacePoint, TriMesh, primitives};
 use proptest::prelude::*;
 
-/// Total value of a map: `w(b, σ(b))` for matched columns, `max_b − penalty` for duplicates of
-/// the arg-max (a row used by more than one column counts once, for the best of them).
-fn brute_force_best(cols: &[Vec<(usize, f64)>], m: usize, penalty: f64) -> f64 {
-    fn rec(b: usize, cols: &[Vec<(usize, f64)>], used: &mut Vec<bool>, penalty: f64) -> f64 {
-        if b == cols.len() {
+fn sq(a: [f64; 3], b: [f64; 3]) -> f64 {
+    (0..3).map(|k| (a[k] - b[k]).powi(2)).sum()
+}
+
+/// Least total cost: point `b` takes a distinct vertex `a` at `d²(b, a)` or its nearest vertex
+/// as a duplicate at `d²(b, nearest) + penalty`.
+fn brute_force_best(cost: &[Vec<f64>], penalty: f64) -> f64 {
+    fn rec(b: usize, cost: &[Vec<f64>], used: &mut Vec<bool>, penalty: f64) -> f64 {
+        if b == cost.len() {
             return 0.0;
         }
-        let maxw = cols[b].iter().map(|e| e.1).fold(0.0, f64::max);
-        let mut best = maxw - penalty + rec(b + 1, cols, used, penalty);
-        for &(a, w) in &cols[b] {
+        let near = cost[b].iter().cloned().fold(f64::INFINITY, f64::min);
+        let mut best = near + penalty + rec(b + 1, cost, used, penalty);
+        for a in 0..cost[b].len() {
             if !used[a] {
                 used[a] = true;
-                best = best.max(w + rec(b + 1, cols, used, penalty));
+                best = best.min(cost[b][a] + rec(b + 1, cost, used, penalty));
                 used[a] = false;
             }
         }
         best
     }
-    rec(0, cols, &mut vec![false; m], penalty)
+    rec(0, cost, &mut vec![false; cost[0].len()], penalty)
+}
+
+/// Random points on the faces of `mesh` (xorshift from `seed`).
+fn random_points(mesh: &TriMesh, n: usize, seed: u64) -> Vec<SurfacePoint> {
+    let mut state = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
+    let mut next = || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    (0..n)
+        .map(|_| {
+            let face = ((next() * mesh.n_faces() as f64) as u32).min(mesh.n_faces() as u32 - 1);
+            let (u, v) = (next(), next());
+            let (u, v) = if u + v > 1.0 {
+                (1.0 - u, 1.0 - v)
+            } else {
+                (u, v)
+            };
+            SurfacePoint::Face {
+                face,
+                bary: [1.0 - u - v, u, v],
+            }
+        })
+        .collect()
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(64))]
+    #![proptest_config(ProptestConfig::with_cases(48))]
 
     #[test]
-    fn matched_map_is_an_optimal_assignment(
-        m in 2usize..6,
-        n in 2usize..7,
+    fn assignment_is_optimal_with_outside_options(
+        n in 2usize..6,
         seed in 0u64..10_000,
-        penalty in 0.01f64..1.5,
+        penalty in 0.001f64..0.3,
     ) {
-        let mut state = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
-        let mut next = || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        };
-        let mut entries = Vec::new();
-        for b in 0..n {
-            entries.push(((b * 7 + seed as usize) % m, b));
-            for a in 0..m {
-                if next() < 0.5 {
-                    entries.push((a, b));
-                }
-            }
-        }
-        let p = SparsePattern::from_entries(m, n, &entries).unwrap();
-        let rows = p.row_idx();
-        let s_m = vec![1.0; m];
-        let values: Vec<f64> = (0..p.nnz()).map(|_| next()).collect();
-        let cols: Vec<Vec<(usize, f64)>> = (0..n)
-            .map(|b| p.col_range(b).map(|q| (rows[q] as usize, values[q])).collect())
+        // 3 × 3 vertices on the unit square; the radius reaches every vertex from every corner
+        let mesh = primitives::grid(2, 2, 1.0);
+        let dist = LocalDistances::new(&mesh, 2.0).unwrap();
+        let points = random_points(&mesh, n, seed);
+        let pos = mesh.positions();
+        let cost: Vec<Vec<f64>> = points
+            .iter()
+            .map(|p| {
+                let x = mesh.point_position(p);
+                pos.iter().map(|&q| sq(x, q)).collect()
+            })
             .collect();
-        let map = matched_vertex_map(&p, &values, &s_m, penalty);
-        let argmax = vertex_map(&p, &values, &s_m);
-        // value of the returned map: each row's first column (in the map) is "matched",
-        // further columns on the same row are duplicates of their arg-max
-        let mut used = vec![false; m];
+        let map = assigned_vertex_map(&points, &mesh, &dist, penalty);
+        // cost of the returned map: per vertex, at most one point away from its nearest vertex
+        // (it is the matched one); the others are duplicates at +penalty
         let mut total = 0.0;
-        for b in 0..n {
-            let a = map[b] as usize;
-            let w = cols[b].iter().find(|e| e.0 == a).map(|e| e.1);
-            prop_assert!(w.is_some(), "column {b} mapped outside its support");
-            let maxw = cols[b].iter().map(|e| e.1).fold(0.0, f64::max);
-            if !used[a] {
-                used[a] = true;
-                total += w.unwrap().max(maxw - penalty);
-            } else {
-                prop_assert_eq!(a, argmax[b] as usize, "a duplicate must be the arg-max");
-                total += maxw - penalty;
+        for a in 0..mesh.n_vertices() {
+            let users: Vec<usize> = (0..n).filter(|&b| map[b] as usize == a).collect();
+            if users.is_empty() {
+                continue;
+            }
+            let is_nearest = |b: usize| {
+                let near = cost[b].iter().cloned().fold(f64::INFINITY, f64::min);
+                cost[b][a] <= near + 1e-15
+            };
+            let far: Vec<usize> = users.iter().copied().filter(|&b| !is_nearest(b)).collect();
+            prop_assert!(far.len() <= 1, "vertex {a} taken by several points away from their nearest");
+            total += users.iter().map(|&b| cost[b][a]).sum::<f64>()
+                + penalty * (users.len() - 1) as f64;
+        }
+        let best = brute_force_best(&cost, penalty);
+        prop_assert!(
+            total <= best + 1e-3 * penalty * n as f64 + 1e-12,
+            "{total} > optimum {best}"
+        );
+    }
+
+    #[test]
+    fn zero_penalty_is_the_nearest_vertex(seed in 0u64..10_000) {
+        let mesh = primitives::grid(3, 3, 1.0);
+        let dist = LocalDistances::new(&mesh, 0.5).unwrap();
+        let points = random_points(&mesh, 12, seed);
+        let map = assigned_vertex_map(&points, &mesh, &dist, 0.0);
+        for (p, &a) in points.iter().zip(&map) {
+            let x = mesh.point_position(p);
+            let d = sq(x, mesh.positions()[a as usize]);
+            for q in mesh.positions() {
+                prop_assert!(d <= sq(x, *q) + 1e-15);
             }
         }
-        let best = brute_force_best(&cols, m, penalty);
-        prop_assert!(total >= best - 1e-4 * n as f64 - 1e-12, "{total} < optimum {best}");
     }
 }
 
 #[test]
-fn large_penalty_gives_a_perfect_matching_when_one_exists() {
-    // a 4 × 4 support whose arg-max collapses onto row 0 but which contains the identity
-    let entries: Vec<(usize, usize)> = (0..4).flat_map(|b| [(0, b), (b, b)]).collect();
-    let p = SparsePattern::from_entries(4, 4, &entries).unwrap();
-    let rows = p.row_idx();
-    let values: Vec<f64> = (0..p.nnz())
-        .map(|q| if rows[q] == 0 { 0.7 } else { 0.3 })
+fn large_penalty_gives_a_bijection_when_one_exists() {
+    // points on the vertices of a 4 × 4 grid keep their vertex
+    let mesh = primitives::grid(3, 3, 3.0);
+    let dist = LocalDistances::new(&mesh, 1.5).unwrap();
+    let on_vertex: Vec<SurfacePoint> = (0..mesh.n_vertices() as u32)
+        .map(SurfacePoint::Vertex)
         .collect();
-    let s_m = vec![1.0; 4];
-    assert_eq!(vertex_map(&p, &values, &s_m), vec![0, 0, 0, 0]);
-    let mut map = matched_vertex_map(&p, &values, &s_m, 1.0);
-    map.sort();
-    assert_eq!(map, vec![0, 1, 2, 3]);
-    // a small penalty keeps the arg-max where giving it up costs more than a duplicate
-    let cheap = matched_vertex_map(&p, &values, &s_m, 0.1);
-    assert_eq!(cheap.iter().filter(|&&a| a == 0).count(), 4);
+    let id = assigned_vertex_map(&on_vertex, &mesh, &dist, 1.0);
+    assert_eq!(id, (0..mesh.n_vertices() as u32).collect::<Vec<_>>());
+    // 16 points at the centroids of the first 16 faces: nearest rounding collapses some of
+    // them, a large penalty spreads them over all 16 vertices
+    let points: Vec<SurfacePoint> = (0..16)
+        .map(|k| SurfacePoint::Face {
+            face: (k % mesh.n_faces()) as u32,
+            bary: [0.34, 0.33, 0.33],
+        })
+        .collect();
+    let nearest = assigned_vertex_map(&points, &mesh, &dist, 0.0);
+    let mut distinct = nearest.clone();
+    distinct.sort_unstable();
+    distinct.dedup();
+    assert!(distinct.len() < 16);
+    let mut spread = assigned_vertex_map(&points, &mesh, &dist, 100.0);
+    spread.sort_unstable();
+    assert_eq!(
+        spread,
+        (0..16).collect::<Vec<u32>>(),
+        "every vertex used once"
+    );
+}
+
+#[test]
+fn invalid_points_map_to_no_vertex() {
+    let mesh = primitives::grid(1, 1, 1.0);
+    let dist = LocalDistances::new(&mesh, 1.0).unwrap();
+    let points = [
+        SurfacePoint::Vertex(99),
+        SurfacePoint::Face {
+            face: 7,
+            bary: [1.0, 0.0, 0.0],
+        },
+        SurfacePoint::Vertex(0),
+    ];
+    let map = assigned_vertex_map(&points, &mesh, &dist, 0.5);
+    assert_eq!(map, vec![u32::MAX, u32::MAX, 0]);
 }
