@@ -375,6 +375,50 @@ impl EigSolver {
             let lam: Vec<f64> = theta.iter().map(|t| sigma + 1.0 / t).collect();
             residuals(lap, &lam, to_phi(y).as_ref(), par)
         };
+        // Backward errors of the Ritz pairs predicted from the Krylov–Schur relation
+        // `T V = V H + F E` (exact up to rounding): `T y − θ y = F g` with `g = E s`, so the pencil
+        // residual is `L φ − λ M φ = −(1/θ) G g` with `G = (L − σM) M^{-1/2} F`, whose norm needs
+        // only the b × b Gram matrix `GᵀG`; `‖φ‖₂ ≥ 1/√max(M)` bounds the denominator.
+        let lnorm = lap.stiffness_norm_inf();
+        let mnorm = lap.mass.iter().copied().fold(0.0f64, f64::max);
+        let phi_lb = 1.0 / mnorm.sqrt();
+        let estimate = |theta: &[f64], front: MatRef<'_, f64>, es: MatRef<'_, f64>| {
+            let x = to_phi(front);
+            let mut g = Mat::<f64>::zeros(x.nrows(), x.ncols());
+            sparse_dense_matmul(
+                g.as_mut(),
+                Accum::Replace,
+                lap.stiffness.as_ref(),
+                x.as_ref(),
+                1.0,
+                par,
+            );
+            for j in 0..g.ncols() {
+                for (i, &mi) in lap.mass.iter().enumerate() {
+                    g[(i, j)] -= sigma * mi * x[(i, j)];
+                }
+            }
+            let mut gram = Mat::<f64>::zeros(g.ncols(), g.ncols());
+            matmul(
+                gram.as_mut(),
+                Accum::Replace,
+                g.as_ref().transpose(),
+                g.as_ref(),
+                1.0,
+                par,
+            );
+            let mut ge = Mat::<f64>::zeros(g.ncols(), es.ncols());
+            matmul(ge.as_mut(), Accum::Replace, gram.as_ref(), es, 1.0, par);
+            theta
+                .iter()
+                .enumerate()
+                .map(|(i, &t)| {
+                    let q: f64 = (0..es.nrows()).map(|r| es[(r, i)] * ge[(r, i)]).sum();
+                    let lam = sigma + 1.0 / t;
+                    q.max(0.0).sqrt() / (t.abs() * (lnorm + lam.abs() * mnorm) * phi_lb)
+                })
+                .collect::<Vec<f64>>()
+        };
         let mut locked: Option<(Vec<f64>, Mat<f64>)> = None;
         let mut total = EigStats::default();
         let ks = loop {
@@ -389,6 +433,7 @@ impl EigSolver {
                 &run,
                 locked.as_ref().map(|(t, y)| (t.as_slice(), y.as_ref())),
                 verify,
+                estimate,
             )?;
             let ks = match out {
                 Ok(ks) => ks,

@@ -342,8 +342,33 @@ pub(crate) struct KsFailure {
     pub max_residual: f64,
 }
 
+/// Dot product with eight independent partial sums (vectorizable; a fixed summation order, so
+/// the result is deterministic).
 fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let mut acc = [0.0f64; 8];
+    let (ac, ar) = a.split_at(n / 8 * 8);
+    let (bc, br) = b.split_at(n / 8 * 8);
+    for (x, y) in ac.chunks_exact(8).zip(bc.chunks_exact(8)) {
+        for l in 0..8 {
+            acc[l] += x[l] * y[l];
+        }
+    }
+    let mut tail = 0.0;
+    for (x, y) in ar.iter().zip(br) {
+        tail += x * y;
+    }
+    ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7])) + tail
+}
+
+/// Euclidean norm of column `j` of `x` (through [`dot`] when the column is contiguous).
+fn col_norm(x: MatRef<'_, f64>, j: usize) -> f64 {
+    let c = x.col(j);
+    match c.try_as_col_major() {
+        Some(c) => norm(c.as_slice()),
+        None => (0..c.nrows()).map(|i| c[i] * c[i]).sum::<f64>().sqrt(),
+    }
 }
 
 fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
@@ -475,8 +500,8 @@ fn cgs2(
         r0 += r;
     }
     let negligible = (0..w.ncols()).all(|j| {
-        let wn = w.rb().col(j).norm_l2();
-        c2.rb().col(j).norm_l2() <= REORTH_SKIP * wn
+        let wn = col_norm(w.rb(), j);
+        col_norm(c2.rb(), j) <= REORTH_SKIP * wn
     });
     if negligible {
         c2.fill(0.0);
@@ -496,6 +521,64 @@ fn cgs2(
         r0 += r;
     }
     true
+}
+
+/// DGKS threshold (Daniel, Gragg, Kaufman & Stewart 1976): a Gram–Schmidt pass that leaves a
+/// column with less than this fraction of its norm is repeated.
+const DGKS_ETA: f64 = std::f64::consts::FRAC_1_SQRT_2;
+
+/// Orthogonalization of a block `W = T q_j` that is not the first of its cycle, as
+/// `(I − V Vᵀ)^{1..2} (I − Q Qᵀ)² W` with `Q = V[:, lo..]` (the predecessor and current blocks):
+/// in exact arithmetic W has no component outside Q (three-term block recurrence of a symmetric
+/// operator), so the large coefficients and the cancellation are handled by the cheap local CGS2,
+/// and one full pass over V (two streams, instead of the three of [`cgs2`]) removes the
+/// rounding-level rest. The full pass is repeated only for a column that it shrinks below
+/// [`DGKS_ETA`] of its norm (then it had removed more than rounding error). `c1` receives the
+/// local coefficients (rows `lo..`, zero above), `c2` those of the full passes; the sum is
+/// `Vᵀ W_original` up to rounding. Returns whether a repeated full pass was needed.
+fn local_then_full(
+    v: MatRef<'_, f64>,
+    lo: usize,
+    mut w: MatMut<'_, f64>,
+    mut c1: MatMut<'_, f64>,
+    mut c2: MatMut<'_, f64>,
+    par: Par,
+) -> bool {
+    let cur = v.ncols();
+    let q = v.subcols(lo, cur - lo);
+    c1.fill(0.0);
+    let mut cl = Mat::<f64>::zeros(cur - lo, w.ncols());
+    for _pass in 0..2 {
+        matmul(cl.as_mut(), Accum::Replace, q.transpose(), w.rb(), 1.0, par);
+        matmul(w.rb_mut(), Accum::Add, q, cl.as_ref(), -1.0, par);
+        let mut dst = c1.rb_mut().subrows_mut(lo, cur - lo);
+        for j in 0..dst.ncols() {
+            for i in 0..dst.nrows() {
+                dst[(i, j)] += cl[(i, j)];
+            }
+        }
+    }
+    let mut cf = Mat::<f64>::zeros(cur, w.ncols());
+    c2.fill(0.0);
+    let mut repeated = false;
+    for pass in 0..3 {
+        let before: Vec<f64> = (0..w.ncols()).map(|j| col_norm(w.rb(), j)).collect();
+        matmul(cf.as_mut(), Accum::Replace, v.transpose(), w.rb(), 1.0, par);
+        matmul(w.rb_mut(), Accum::Add, v, cf.as_ref(), -1.0, par);
+        for j in 0..cf.ncols() {
+            for i in 0..cur {
+                c2[(i, j)] += cf[(i, j)];
+            }
+        }
+        let ok = (0..w.ncols()).all(|j| col_norm(w.rb(), j) >= DGKS_ETA * before[j]);
+        if ok {
+            break;
+        }
+        // A column (numerically) in span(V) is left to the rank-deficiency handling of
+        // `block_orthonormalize` after at most three passes.
+        repeated = pass < 2;
+    }
+    repeated
 }
 
 /// Rows per chunk of the in-place basis compression at a thick restart.
@@ -528,9 +611,12 @@ pub(crate) fn sym_eig(a: MatRef<'_, f64>, par: Par) -> Result<(Vec<f64>, Mat<f64
 /// Thick-restart block Lanczos in Krylov–Schur form on `op`, for the `k` largest eigenvalues.
 ///
 /// `verify(theta, y)` returns the residual (as defined by the caller) of each candidate Ritz pair;
-/// the iteration ends when the `k` leading Ritz pairs all have residual ≤ `prm.tol`. The cheap
-/// Krylov estimate `‖E s_i‖ ≤ ktol·θ_i` decides when to verify; `ktol` starts at `prm.tol` and is
-/// tightened ×0.01 (down to 1e-15) whenever verification fails.
+/// the iteration ends when the `k` leading Ritz pairs all have residual ≤ `prm.tol`.
+/// `estimate(theta, F, E S)` predicts the same residuals without forming the Ritz vectors, from
+/// the frontier block `F = V[:, m..m+b]` and the Krylov–Schur coupling `E S` (b × k) of the Ritz
+/// pairs (`T y_i − θ_i y_i = F (E S)[:, i]` up to rounding); all k predictions ≤ `ktol` decide
+/// when to verify; `ktol` starts at `prm.tol` and is tightened ×0.01 (down to 1e-15) whenever
+/// verification fails.
 ///
 /// `locked` = `(θ, Y)` with orthonormal Y (n × p₀, p₀ a multiple of b and < m) seeds the basis
 /// with (nearly) invariant vectors found earlier; the random start block is then made orthogonal
@@ -540,6 +626,7 @@ pub(crate) fn krylov_schur(
     prm: &KsParams,
     locked: Option<(&[f64], MatRef<'_, f64>)>,
     mut verify: impl FnMut(&[f64], MatRef<'_, f64>) -> Vec<f64>,
+    mut estimate: impl FnMut(&[f64], MatRef<'_, f64>, MatRef<'_, f64>) -> Vec<f64>,
 ) -> Result<std::result::Result<KsOutput, KsFailure>> {
     let n = op.n();
     let (b, m, k, par) = (prm.block, prm.basis, prm.k, prm.par);
@@ -606,6 +693,9 @@ pub(crate) fn krylov_schur(
         ..Default::default()
     };
     let mut active = p0;
+    // First column of the current cycle's expansion (its first block couples to every vector
+    // kept at the restart, the later ones only to their predecessor block in exact arithmetic).
+    let mut cycle_start = p0;
     let mut ktol = prm.tol;
     let mut restarts = 0usize;
     loop {
@@ -625,13 +715,25 @@ pub(crate) fn krylov_schur(
             let vb = v.as_ref().subcols(0, cur);
             {
                 let wm = MatMut::from_column_major_slice_mut(&mut w, n, b);
-                stats.reorth_applied += cgs2(
-                    vb,
-                    wm,
-                    c.as_mut().subrows_mut(0, cur),
-                    c2.as_mut().subrows_mut(0, cur),
-                    par,
-                ) as usize;
+                let applied = if active == cycle_start {
+                    cgs2(
+                        vb,
+                        wm,
+                        c.as_mut().subrows_mut(0, cur),
+                        c2.as_mut().subrows_mut(0, cur),
+                        par,
+                    )
+                } else {
+                    local_then_full(
+                        vb,
+                        active - b,
+                        wm,
+                        c.as_mut().subrows_mut(0, cur),
+                        c2.as_mut().subrows_mut(0, cur),
+                        par,
+                    )
+                };
+                stats.reorth_applied += applied as usize;
             }
             for j in 0..b {
                 for i in 0..cur {
@@ -678,10 +780,12 @@ pub(crate) fn krylov_schur(
             1.0,
             par,
         );
-        let est: Vec<f64> = (0..m).map(|j| es.as_ref().col(j).norm_l2()).collect();
-        let nconv = (0..k)
-            .take_while(|&i| est[i] <= ktol * theta[i].abs())
-            .count();
+        let bwd = estimate(
+            &theta[..k],
+            v.as_ref().subcols(m, b),
+            es.as_ref().subcols(0, k),
+        );
+        let nconv = (0..k).take_while(|&i| bwd[i] <= ktol).count();
         stats.rayleigh_ritz_s += t_rr.elapsed().as_secs_f64();
         let last = restarts >= prm.max_restarts;
         if nconv == k || (last && nconv > 0) {
@@ -710,11 +814,11 @@ pub(crate) fn krylov_schur(
                 }));
             }
             if last {
-                let max_residual = res.iter().copied().fold(0.0f64, f64::max).max(
-                    (nconv..k)
-                        .map(|i| est[i] / theta[i].abs())
-                        .fold(0.0f64, f64::max),
-                );
+                let max_residual = res
+                    .iter()
+                    .copied()
+                    .fold(0.0f64, f64::max)
+                    .max((nconv..k).map(|i| bwd[i]).fold(0.0f64, f64::max));
                 let y = y.as_ref().subcols(0, good).to_owned();
                 return Ok(Err(KsFailure {
                     partial: KsOutput {
@@ -731,9 +835,7 @@ pub(crate) fn krylov_schur(
                 ktol = (ktol * 1e-2).max(1e-15);
             }
         } else if last {
-            let max_residual = (0..k)
-                .map(|i| est[i] / theta[i].abs())
-                .fold(0.0f64, f64::max);
+            let max_residual = (0..k).map(|i| bwd[i]).fold(0.0f64, f64::max);
             return Ok(Err(KsFailure {
                 partial: KsOutput {
                     theta: Vec::new(),
@@ -781,6 +883,7 @@ pub(crate) fn krylov_schur(
             .subcols_mut(0, p)
             .copy_from(es.as_ref().subcols(0, p));
         active = p;
+        cycle_start = p;
         stats.restart_s += t_rs.elapsed().as_secs_f64();
     }
 }
