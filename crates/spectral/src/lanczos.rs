@@ -463,6 +463,15 @@ fn block_orthonormalize(
     }
 }
 
+/// `c ← Vᵀ W` for a tall V (n × p) and a narrow W (n × b), computed as `(Wᵀ V)ᵀ`: with faer's
+/// GEMM that orientation does not repack V and was measured about 2× faster for n = 5000,
+/// p = 128–224, b = 4–8.
+fn project(mut c: MatMut<'_, f64>, v: MatRef<'_, f64>, w: MatRef<'_, f64>, par: Par) {
+    let mut ct = Mat::<f64>::zeros(w.ncols(), v.ncols());
+    matmul(ct.as_mut(), Accum::Replace, w.transpose(), v, 1.0, par);
+    c.copy_from(ct.transpose());
+}
+
 /// Rows per chunk of the fused update/projection in [`cgs2`] (the chunk of V stays in cache).
 const CGS_CHUNK: usize = 128;
 
@@ -481,7 +490,7 @@ fn cgs2(
     par: Par,
 ) -> bool {
     let n = v.nrows();
-    matmul(c1.rb_mut(), Accum::Replace, v.transpose(), w.rb(), 1.0, par);
+    project(c1.rb_mut(), v, w.rb(), par);
     c2.fill(0.0);
     let mut r0 = 0;
     while r0 < n {
@@ -549,7 +558,7 @@ fn local_then_full(
     c1.fill(0.0);
     let mut cl = Mat::<f64>::zeros(cur - lo, w.ncols());
     for _pass in 0..2 {
-        matmul(cl.as_mut(), Accum::Replace, q.transpose(), w.rb(), 1.0, par);
+        project(cl.as_mut(), q, w.rb(), par);
         matmul(w.rb_mut(), Accum::Add, q, cl.as_ref(), -1.0, par);
         let mut dst = c1.rb_mut().subrows_mut(lo, cur - lo);
         for j in 0..dst.ncols() {
@@ -563,7 +572,7 @@ fn local_then_full(
     let mut repeated = false;
     for pass in 0..3 {
         let before: Vec<f64> = (0..w.ncols()).map(|j| col_norm(w.rb(), j)).collect();
-        matmul(cf.as_mut(), Accum::Replace, v.transpose(), w.rb(), 1.0, par);
+        project(cf.as_mut(), v, w.rb(), par);
         matmul(w.rb_mut(), Accum::Add, v, cf.as_ref(), -1.0, par);
         for j in 0..cf.ncols() {
             for i in 0..cur {
