@@ -124,6 +124,7 @@ pub fn assigned_vertex_map(
         scratch.sort_unstable();
         scratch.dedup();
         let mut best = (f64::NEG_INFINITY, u32::MAX);
+        let first = cand.len();
         for &a in scratch.iter().filter(|&&a| a < m) {
             let d = vec3::sub(x, pos[a]);
             let w = -vec3::dot(d, d);
@@ -133,6 +134,18 @@ pub fn assigned_vertex_map(
             cand.push(a as u32);
             benefit.push(w);
         }
+        // exact pruning: prices are ≥ 0, so a candidate whose benefit is not above the outside
+        // option's (nearest − penalty) can never win a bid
+        let mut keep = first;
+        for q in first..cand.len() {
+            if benefit[q] > best.0 - penalty {
+                cand[keep] = cand[q];
+                benefit[keep] = benefit[q];
+                keep += 1;
+            }
+        }
+        cand.truncate(keep);
+        benefit.truncate(keep);
         nearest.push(best);
         ptr.push(cand.len());
     }
