@@ -168,10 +168,33 @@ impl ShiftInvert {
         self.symbolic
             .inner
             .solve_in_place_scratch::<f64>(ncols, self.par)
+            .or(StackReq::new::<f64>(self.n() * ncols))
     }
 
     /// `x ← T x` for a block of columns (one sparse forward/backward solve pair for all of them).
+    ///
+    /// With a simplicial factor (faer's choice for the sparse Laplacians of surface meshes) and a
+    /// block of 4, 8 or 16 columns, the block is solved in a row-major copy, so that each entry of the factor updates all
+    /// right-hand sides at once from contiguous memory (one pass over the factor per solve
+    /// instead of one per four columns); the arithmetic is that of the column-major solve.
     pub fn apply_in_place(&self, mut x: MatMut<'_, f64>, stack: &mut MemStack) {
+        use faer::sparse::linalg::cholesky::SymbolicCholeskyRaw;
+        if let SymbolicCholeskyRaw::Simplicial(s) = self.symbolic.inner.raw() {
+            let l = s.factor();
+            let f = SimplicialFactor {
+                col_ptr: l.col_ptr(),
+                row_idx: l.row_idx(),
+                values: &self.values,
+                fwd: self.symbolic.inner.perm().map(|p| p.arrays().0),
+                sqrt_mass: &self.sqrt_mass,
+            };
+            match x.ncols() {
+                4 => return f.apply::<4>(x, stack),
+                8 => return f.apply::<8>(x, stack),
+                16 => return f.apply::<16>(x, stack),
+                _ => {}
+            }
+        }
         scale_rows(x.rb_mut(), &self.sqrt_mass);
         LltRef::new(&self.symbolic.inner, &self.values).solve_in_place_with_conj(
             Conj::No,
@@ -180,6 +203,72 @@ impl ShiftInvert {
             stack,
         );
         scale_rows(x, &self.sqrt_mass);
+    }
+}
+
+/// A simplicial Cholesky factor `P A Pᵀ = L Lᵀ` (diagonal first in each column of L) with the
+/// mass scaling of [`ShiftInvert`], applied to row-major blocks of `B` right-hand sides.
+struct SimplicialFactor<'a> {
+    col_ptr: &'a [usize],
+    row_idx: &'a [usize],
+    values: &'a [f64],
+    fwd: Option<&'a [usize]>,
+    sqrt_mass: &'a [f64],
+}
+
+impl SimplicialFactor<'_> {
+    /// `x ← M^{1/2} A^{-1} M^{1/2} x` for `x` with `B` columns.
+    fn apply<const B: usize>(&self, mut x: MatMut<'_, f64>, stack: &mut MemStack) {
+        let n = self.sqrt_mass.len();
+        let (cp, ri, vals) = (self.col_ptr, self.row_idx, self.values);
+        let (mut buf, _) = stack.make_with(n * B, |_| 0.0f64);
+        let (z, _) = buf.as_chunks_mut::<B>();
+        for (i, zi) in z.iter_mut().enumerate() {
+            let src = self.fwd.map_or(i, |f| f[i]);
+            let sm = self.sqrt_mass[src];
+            for (c, zc) in zi.iter_mut().enumerate() {
+                *zc = sm * x[(src, c)];
+            }
+        }
+        // L y = z, column by column.
+        for j in 0..n {
+            let (lo, hi) = (cp[j], cp[j + 1]);
+            let d = vals[lo];
+            let mut zj = z[j];
+            for v in zj.iter_mut() {
+                *v /= d;
+            }
+            z[j] = zj;
+            for (&i, &lij) in ri[lo + 1..hi].iter().zip(&vals[lo + 1..hi]) {
+                let zi = &mut z[i];
+                for c in 0..B {
+                    zi[c] -= lij * zj[c];
+                }
+            }
+        }
+        // Lᵀ y = z, backwards.
+        for j in (0..n).rev() {
+            let (lo, hi) = (cp[j], cp[j + 1]);
+            let mut zj = z[j];
+            for (&i, &lij) in ri[lo + 1..hi].iter().zip(&vals[lo + 1..hi]) {
+                let zi = &z[i];
+                for c in 0..B {
+                    zj[c] -= lij * zi[c];
+                }
+            }
+            let d = vals[lo];
+            for v in zj.iter_mut() {
+                *v /= d;
+            }
+            z[j] = zj;
+        }
+        for (i, zi) in z.iter().enumerate() {
+            let dst = self.fwd.map_or(i, |f| f[i]);
+            let sm = self.sqrt_mass[dst];
+            for (c, &zc) in zi.iter().enumerate() {
+                x[(dst, c)] = sm * zc;
+            }
+        }
     }
 }
 

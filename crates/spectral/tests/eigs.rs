@@ -314,3 +314,61 @@ fn lanczos_finds_eigenspaces_much_larger_than_the_block() {
         assert!((a - b).abs() <= 1e-10 * scale, "pair {i}: {a} vs {b}");
     }
 }
+
+/// `T = M^{1/2} (L − σM)^{-1} M^{1/2}` applied to blocks of 1, 3, 4, 8 and 16 columns (the row-major
+/// simplicial kernels and faer's solve) agrees column by column and inverts `L − σM`.
+#[test]
+fn shift_invert_blocks_agree_with_single_column_solves() {
+    use faer::Mat;
+    use faer::dyn_stack::{MemBuffer, MemStack};
+    use spectral::ShiftInvert;
+    let lap = Laplacian::new(&primitives::icosphere(3), LaplacianKind::Cotangent).unwrap();
+    let n = lap.n();
+    let sigma = -0.01 / lap.total_mass();
+    let op = ShiftInvert::new(&lap, sigma, faer::Par::Seq, None).unwrap();
+    let x = Mat::<f64>::from_fn(n, 16, |i, j| ((i * 31 + j * 17) % 23) as f64 / 23.0 - 0.5);
+    let single = |j: usize| {
+        let mut y = x.as_ref().subcols(j, 1).to_owned();
+        let mut buf = MemBuffer::new(op.apply_scratch(1));
+        op.apply_in_place(y.as_mut(), MemStack::new(&mut buf));
+        y
+    };
+    let reference: Vec<Mat<f64>> = (0..16).map(single).collect();
+    // The single-column result solves (L − σM) M^{-1/2} y = M^{1/2} x.
+    for (j, y) in reference.iter().enumerate().take(2) {
+        let mut z = Mat::<f64>::zeros(n, 1);
+        for i in 0..n {
+            z[(i, 0)] = y[(i, 0)] / lap.mass[i].sqrt();
+        }
+        let mut lz = Mat::<f64>::zeros(n, 1);
+        faer::sparse::linalg::matmul::sparse_dense_matmul(
+            lz.as_mut(),
+            faer::Accum::Replace,
+            lap.stiffness.as_ref(),
+            z.as_ref(),
+            1.0,
+            faer::Par::Seq,
+        );
+        let (mut err, mut scale) = (0.0f64, 0.0f64);
+        for i in 0..n {
+            let r = lz[(i, 0)] - sigma * lap.mass[i] * z[(i, 0)] - lap.mass[i].sqrt() * x[(i, j)];
+            err = err.max(r.abs());
+            scale = scale.max((lap.mass[i].sqrt() * x[(i, j)]).abs());
+        }
+        assert!(err <= 1e-10 * scale, "column {j}: residual {err:e}");
+    }
+    for b in [3usize, 4, 8, 16] {
+        let mut y = x.as_ref().subcols(0, b).to_owned();
+        let mut buf = MemBuffer::new(op.apply_scratch(b));
+        op.apply_in_place(y.as_mut(), MemStack::new(&mut buf));
+        for (j, r) in reference.iter().enumerate().take(b) {
+            let mut worst = 0.0f64;
+            let mut norm = 0.0f64;
+            for i in 0..n {
+                worst = worst.max((y[(i, j)] - r[(i, 0)]).abs());
+                norm = norm.max(r[(i, 0)].abs());
+            }
+            assert!(worst <= 1e-13 * norm, "b = {b}, column {j}: {worst:e}");
+        }
+    }
+}
