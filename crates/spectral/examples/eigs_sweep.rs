@@ -21,6 +21,18 @@ fn main() -> anyhow::Result<()> {
     let mut laps = Vec::new();
     for path in &args[(sep + 1).min(args.len())..] {
         let mesh = meshio::read_mesh(path)?.normalized()?.0;
+        let mut build = Vec::new();
+        for _ in 0..runs {
+            let t = std::time::Instant::now();
+            let lap = Laplacian::new(&mesh, LaplacianKind::Cotangent)?;
+            build.push(t.elapsed().as_secs_f64());
+            std::hint::black_box(&lap);
+        }
+        build.sort_by(f64::total_cmp);
+        println!(
+            "{path}: Laplacian::new median {:.1} ms",
+            1e3 * build[build.len() / 2]
+        );
         laps.push((
             path.clone(),
             Laplacian::new(&mesh, LaplacianKind::Cotangent)?,

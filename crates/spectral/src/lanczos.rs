@@ -362,8 +362,14 @@ pub struct EigStats {
     pub restarts: usize,
     /// Applications of the operator to a block (one sparse solve pair each).
     pub block_solves: usize,
-    /// Blocks whose second Gram–Schmidt update was needed (out of `block_solves`).
+    /// Blocks that needed an extra Gram–Schmidt pass (out of `block_solves`): the second update
+    /// of the first block of a cycle (orthogonalized by CGS2 against the whole basis), or a
+    /// repeated full pass of a later block (DGKS criterion, after the local CGS2 and one full
+    /// pass).
     pub reorth_applied: usize,
+    /// Ritz pairs locked (deflated) at the last restart, the largest over inertia reruns.
+    #[serde(default)]
+    pub locked: usize,
     /// Krylov basis size m.
     pub basis_size: usize,
     /// Block size b.
@@ -372,7 +378,7 @@ pub struct EigStats {
     pub factor_s: f64,
     /// Sparse triangular solves, seconds.
     pub solve_s: f64,
-    /// Block Gram–Schmidt (CGS2) and in-block orthonormalization, seconds.
+    /// Block Gram–Schmidt against the basis and in-block orthonormalization, seconds.
     pub orth_s: f64,
     /// Dense eigen-decompositions of the projected matrix, seconds.
     pub rayleigh_ritz_s: f64,
@@ -392,6 +398,7 @@ impl EigStats {
         self.restarts += o.restarts;
         self.block_solves += o.block_solves;
         self.reorth_applied += o.reorth_applied;
+        self.locked = self.locked.max(o.locked);
         self.basis_size = o.basis_size;
         self.block_size = o.block_size;
         self.solve_s += o.solve_s;
@@ -679,6 +686,14 @@ fn local_then_full(
     repeated
 }
 
+/// Locking threshold: at a restart, the leading Ritz pairs whose predicted backward error is at
+/// most `LOCK_FACTOR · ktol` (a hundred times below the tolerance) are locked: their vectors stay
+/// fixed in the basis, their couplings to the rest of the projected matrix (of the size of their
+/// residual) are dropped, and the Rayleigh–Ritz step and the basis compression only work on the
+/// rest. New vectors are still orthogonalized against them. Every returned pair, locked or not,
+/// is verified explicitly; a locked pair that fails is unlocked.
+const LOCK_FACTOR: f64 = 1e-2;
+
 /// Rows per chunk of the in-place basis compression at a thick restart.
 const RESTART_CHUNK: usize = 256;
 
@@ -794,6 +809,8 @@ pub(crate) fn krylov_schur(
     // First column of the current cycle's expansion (its first block couples to every vector
     // kept at the restart, the later ones only to their predecessor block in exact arithmetic).
     let mut cycle_start = p0;
+    // Locked Ritz pairs: V[:, :nl] with H[:nl, :nl] = diag(θ) and no coupling to the rest.
+    let mut nl = 0usize;
     let mut ktol = prm.tol;
     let mut restarts = 0usize;
     loop {
@@ -835,7 +852,8 @@ pub(crate) fn krylov_schur(
             }
             for j in 0..b {
                 for i in 0..cur {
-                    let x = c[(i, j)] + c2[(i, j)];
+                    // Couplings to locked vectors are dropped (deflation, see `LOCK_FACTOR`).
+                    let x = if i < nl { 0.0 } else { c[(i, j)] + c2[(i, j)] };
                     h[(i, active + j)] = x;
                     if i < active {
                         h[(active + j, i)] = x;
@@ -859,22 +877,34 @@ pub(crate) fn krylov_schur(
             stats.orth_s += t_orth.elapsed().as_secs_f64();
         }
 
-        // Rayleigh–Ritz on the projected matrix; θ descending.
+        // Rayleigh–Ritz on the unlocked part of the projected matrix; θ descending.
         let t_rr = Instant::now();
-        let (asc, s_asc) = sym_eig(h.as_ref(), par)?;
-        let theta: Vec<f64> = asc.iter().rev().copied().collect();
-        let mut s = Mat::<f64>::zeros(m, m);
-        for j in 0..m {
-            s.as_mut()
-                .col_mut(j)
-                .copy_from(s_asc.as_ref().col(m - 1 - j));
-        }
+        let (theta, s_act) = loop {
+            let q = m - nl;
+            let (asc, s_asc) = sym_eig(h.as_ref().subrows(nl, q).subcols(nl, q), par)?;
+            let mut theta: Vec<f64> = (0..nl).map(|i| h[(i, i)]).collect();
+            theta.extend(asc.iter().rev());
+            if nl > 0 && theta[nl] > theta[nl - 1] {
+                // A new Ritz value above a locked one: unlock (H stays a valid projection).
+                nl = 0;
+                continue;
+            }
+            let mut s_act = Mat::<f64>::zeros(q, q);
+            for j in 0..q {
+                s_act
+                    .as_mut()
+                    .col_mut(j)
+                    .copy_from(s_asc.as_ref().col(q - 1 - j));
+            }
+            break (theta, s_act);
+        };
+        let q = m - nl;
         let mut es = Mat::<f64>::zeros(b, m);
         matmul(
-            es.as_mut(),
+            es.as_mut().subcols_mut(nl, q),
             Accum::Replace,
-            e.as_ref(),
-            s.as_ref(),
+            e.as_ref().subcols(nl, q),
+            s_act.as_ref(),
             1.0,
             par,
         );
@@ -886,14 +916,19 @@ pub(crate) fn krylov_schur(
         let nconv = (0..k).take_while(|&i| bwd[i] <= ktol).count();
         stats.rayleigh_ritz_s += t_rr.elapsed().as_secs_f64();
         let last = restarts >= prm.max_restarts;
+        let mut unlock = false;
         if nconv == k || (last && nconv > 0) {
             let t_y = Instant::now();
+            // Locked pairs count as converged (bwd = 0 above), so nconv ≥ nl.
             let mut y = Mat::<f64>::zeros(n, nconv);
+            y.as_mut()
+                .subcols_mut(0, nl)
+                .copy_from(v.as_ref().subcols(0, nl));
             matmul(
-                y.as_mut(),
+                y.as_mut().subcols_mut(nl, nconv - nl),
                 Accum::Replace,
-                v.as_ref().subcols(0, m),
-                s.as_ref().subcols(0, nconv),
+                v.as_ref().subcols(nl, q),
+                s_act.as_ref().subcols(0, nconv - nl),
                 1.0,
                 par,
             );
@@ -932,6 +967,9 @@ pub(crate) fn krylov_schur(
             if nconv == k {
                 ktol = (ktol * 1e-2).max(1e-15);
             }
+            // A locked pair that fails verification is unlocked after this restart, so that
+            // its coupling to new vectors is recorded again.
+            unlock = res[..nl].iter().any(|&x| x > prm.tol);
         } else if last {
             let max_residual = (0..k).map(|i| bwd[i]).fold(0.0f64, f64::max);
             return Ok(Err(KsFailure {
@@ -946,27 +984,33 @@ pub(crate) fn krylov_schur(
             }));
         }
 
-        // Thick restart: keep the `keep` leading Ritz vectors and the frontier block.
+        // Thick restart: keep the `keep` leading Ritz vectors and the frontier block; lock the
+        // leading pairs that are converged well below the tolerance.
         restarts += 1;
         stats.restarts = restarts;
         let t_rs = Instant::now();
         let p = prm.keep;
-        // V[:, :p] ← V[:, :m] S[:, :p], in place by row chunks (no n × p temporary).
-        let mut tmp = Mat::<f64>::zeros(RESTART_CHUNK.min(n), p);
+        let nl_new = nl
+            + (nl..k.min(p))
+                .take_while(|&i| bwd[i] <= LOCK_FACTOR * ktol)
+                .count();
+        // V[:, nl..p] ← V[:, nl..m] S_act[:, :p − nl], in place by row chunks (no n × p
+        // temporary); the locked columns are unchanged.
+        let mut tmp = Mat::<f64>::zeros(RESTART_CHUNK.min(n), p - nl);
         let mut r0 = 0;
         while r0 < n {
             let rows = RESTART_CHUNK.min(n - r0);
             matmul(
                 tmp.as_mut().subrows_mut(0, rows),
                 Accum::Replace,
-                v.as_ref().subrows(r0, rows).subcols(0, m),
-                s.as_ref().subcols(0, p),
+                v.as_ref().subrows(r0, rows).subcols(nl, q),
+                s_act.as_ref().subcols(0, p - nl),
                 1.0,
                 par,
             );
             v.as_mut()
                 .subrows_mut(r0, rows)
-                .subcols_mut(0, p)
+                .subcols_mut(nl, p - nl)
                 .copy_from(tmp.as_ref().subrows(0, rows));
             r0 += rows;
         }
@@ -978,8 +1022,10 @@ pub(crate) fn krylov_schur(
         }
         e.fill(0.0);
         e.as_mut()
-            .subcols_mut(0, p)
-            .copy_from(es.as_ref().subcols(0, p));
+            .subcols_mut(nl_new, p - nl_new)
+            .copy_from(es.as_ref().subcols(nl_new, p - nl_new));
+        nl = if unlock { 0 } else { nl_new };
+        stats.locked = nl;
         active = p;
         cycle_start = p;
         stats.restart_s += t_rs.elapsed().as_secs_f64();

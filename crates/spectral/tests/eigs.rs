@@ -372,3 +372,28 @@ fn shift_invert_blocks_agree_with_single_column_solves() {
         }
     }
 }
+
+/// A run long enough to lock converged pairs at its restarts still returns the dense solver's
+/// eigenvalues, with every pair (locked or not) verified below the tolerance.
+#[test]
+fn locked_pairs_match_the_dense_solver() {
+    let mesh = primitives::torus(1.0, 0.3, 50, 25); // 1250 vertices
+    let lap = Laplacian::new(&mesh, LaplacianKind::Cotangent).unwrap();
+    let k = 100;
+    let mut solver = EigSolver::new(lanczos());
+    let b = solver.solve(&lap, k).unwrap();
+    let stats = solver.last_stats().unwrap().clone();
+    assert!(stats.restarts > 0, "no restart: {stats:?}");
+    assert!(stats.locked > 0, "nothing locked: {stats:?}");
+    let d = eigs(&lap, k, &dense()).unwrap();
+    check_basis(&b, 1e-10);
+    for i in 1..k {
+        let rel = (b.eigenvalues[i] - d.eigenvalues[i]).abs() / d.eigenvalues[i];
+        assert!(
+            rel < 1e-9,
+            "λ_{i}: {} vs {}",
+            b.eigenvalues[i],
+            d.eigenvalues[i]
+        );
+    }
+}
