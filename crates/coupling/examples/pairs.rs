@@ -280,21 +280,27 @@ fn main() -> anyhow::Result<()> {
             let q_sp = eval::map_quality(&ms, &mt, &sm.vertex_map, None)?;
             if std::env::var_os("COUPLING_DIAG").is_some() {
                 diagnose(&sm);
-                // the one-to-one rounding at several penalties (units of h², h the mean edge)
+                // the one-to-one rounding at several coverage targets (penalty cap 16 h²,
+                // h the mean edge)
                 let h = mt.mean_edge_length();
                 let ld = geodesics::LocalDistances::new(&mt, 3.0 * h)?;
-                for pen in [1.0, 3.0, 6.0, 10.0] {
+                for target in [0.85, 0.9, 0.95] {
                     let t0 = Instant::now();
-                    let mm =
-                        coupling::assigned_vertex_map(&sm.sub_vertex_map, &mt, &ld, pen * h * h);
+                    let mm = coupling::assigned_vertex_map(
+                        &sm.sub_vertex_map,
+                        &mt,
+                        &ld,
+                        16.0 * h * h,
+                        target,
+                    );
                     let dt = t0.elapsed().as_secs_f64();
                     let pts: Vec<SurfacePoint> =
-                        mm.iter().map(|&v| SurfacePoint::Vertex(v)).collect();
+                        mm.map.iter().map(|&v| SurfacePoint::Vertex(v)).collect();
                     let e = mean(&errors(&ev, &pts, &va, &vb)?);
-                    let q = eval::map_quality(&ms, &mt, &mm, None)?;
                     eprintln!(
-                        "  one-to-one (penalty {pen} h²): error {e:.4}, coverage {:.3}, {dt:.3} s",
-                        q.coverage_vertices
+                        "  one-to-one (coverage target {target}): error {e:.4}, coverage {:.3}, penalty {:.2} h², {dt:.3} s",
+                        mm.coverage,
+                        mm.penalty / (h * h)
                     );
                 }
             }

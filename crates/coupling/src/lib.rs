@@ -71,7 +71,7 @@ mod terms;
 
 pub use error::{CouplingError, Result};
 pub use geometry::{GeodesicKernel, ShapeGeometry, SymCsr};
-pub use maps::{SubVertexRule, assigned_vertex_map, sub_vertex_map, vertex_map};
+pub use maps::{Assignment, SubVertexRule, assigned_vertex_map, sub_vertex_map, vertex_map};
 pub use pipeline::{
     Constraints, InitOptions, Initialization, Problem, SpatialMap, SpatialMapOptions,
     SpatialMapReport, StageTimings, SubVertexMethod, spatial_map, spectral_inverse_map,

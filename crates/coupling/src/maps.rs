@@ -56,41 +56,64 @@ const FREE: u32 = u32::MAX;
 
 /// Bid increment of the auction in [`assigned_vertex_map`], relative to the penalty.
 const ASSIGN_EPS_REL: f64 = 1e-3;
+/// Penalty steps of [`assigned_vertex_map`]'s sweep: `max_penalty · 2^{−k/2}`, k = STEPS..0.
+const ASSIGN_STEPS: i32 = 16;
+
+/// Result of [`assigned_vertex_map`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Assignment {
+    /// Target vertex of every source vertex (`u32::MAX` for an invalid point).
+    pub map: Vec<u32>,
+    /// The duplicate penalty the map is optimal for (squared length units; 0 = nearest-vertex
+    /// rounding).
+    pub penalty: f64,
+    /// Fraction of the target's vertices that are the image of some source vertex.
+    pub coverage: f64,
+}
 
 /// A vertex map that is **one-to-one wherever the geometry allows**, rounded from a sub-vertex
-/// map: the assignment `σ` of source vertices to distinct target vertices minimizing the total
-/// squared distance `Σ_b ‖x_b − p_{σ(b)}‖²` between each sub-vertex image `x_b = points[b]` and
-/// its vertex, where source `b` may instead take its nearest candidate as a duplicate at an extra
-/// cost of `duplicate_penalty` (squared mesh length units; the pipeline passes a multiple of the
-/// squared mean edge length). This is the discrete optimal-transport (W₂) rounding of the
-/// sub-vertex map: with penalty 0 it is the nearest-vertex rounding, and as the penalty grows
-/// every target vertex within reach becomes someone's image, at the least total squared move.
-/// The squared cost spreads the moves over many points: a move `d` across an error `e` raises
-/// the error by about `d² / 2|e|`, so many short moves cost less accuracy than a few long ones.
-/// The vertex map [`vertex_map`] rounds each column on its own, and even the exact ground truth
-/// rounded that way covers only ≈ 78–82 % of the target vertices of two independently meshed
-/// shapes.
+/// map so that it covers at least `target_coverage` of the target's vertices at the least
+/// squared move. For a duplicate penalty λ, the map is the assignment `σ` of source vertices to
+/// distinct target vertices minimizing the total squared distance `Σ_b ‖x_b − p_{σ(b)}‖²`
+/// between each sub-vertex image `x_b = points[b]` and its vertex, where source `b` may instead
+/// keep its nearest candidate as a duplicate at an extra cost λ: the discrete optimal-transport
+/// (W₂) rounding of the sub-vertex map. λ = 0 is the nearest-vertex rounding; as λ grows, more
+/// target vertices become someone's image. The function sweeps λ upwards (`max_penalty ·
+/// 2^{−k/2}`, k = 16 … 0, after λ = 0) and stops at the first λ whose map covers
+/// `target_coverage` (fraction of the target's vertices), or at `max_penalty`.
+///
+/// Why the squared cost: moving a point by `d` across an error `e` raises the error by about
+/// `d² / 2|e|`, so many short moves cost less accuracy than a few long ones. Why a coverage
+/// target: the penalty that reaches a given coverage depends on the meshes (how differently
+/// they are sampled), so a fixed penalty either under-covers or moves points needlessly. The
+/// arg-max [`vertex_map`] rounds each column on its own; even the exact ground truth rounded
+/// that way covers only ≈ 78–82 % of the target vertices of two independently meshed shapes.
 ///
 /// Candidates of `b`: the target vertices within `dist`'s radius (geodesic) of a corner of the
-/// face carrying `x_b` (of the vertex itself for a vertex point); distances are Euclidean, which
-/// at this range equals the geodesic one to within the mesh's curvature. Solved by Bertsekas'
-/// forward auction (one phase from zero prices, bid increment `10⁻³ · duplicate_penalty`), which
-/// terminates because every source has its outside option and ends within `n · ε` of the
-/// optimal total. Deterministic (sources bid in index order, ties go to the smallest vertex).
-/// A non-finite or negative penalty is treated as 0; points on faces or vertices `target` does
-/// not have map to `u32::MAX`. Cost: O(n · candidates) per auction pass, a few passes in
-/// practice (≈ 0.05 s at 5k vertices).
+/// face carrying `x_b` (of the vertex itself for a vertex point), pruned to those that can beat
+/// the outside option at `max_penalty`; distances are Euclidean, which at this range equals the
+/// geodesic one to within the mesh's curvature. Each λ is solved by Bertsekas' forward auction
+/// with bid increment `ε = 10⁻³ λ`, warm-started from the previous λ's prices and assignment
+/// (raising λ only lowers the outside options, so ε-complementary slackness is kept and only
+/// the sources that took their outside option bid again); the map ends within `n · ε` of the
+/// optimal total for its λ. Deterministic (sources bid in index order, ties go to the smallest
+/// vertex). `max_penalty` in squared mesh length units (the pipeline passes a multiple of the
+/// squared mean edge length); non-finite or negative values are treated as 0. Points on faces
+/// or vertices `target` does not have map to `u32::MAX`. Cost: about that of one auction at
+/// the final λ, O(n · candidates) per pass, a few passes in practice (≈ 0.05–0.2 s at 5k
+/// vertices).
 pub fn assigned_vertex_map(
     points: &[SurfacePoint],
     target: &TriMesh,
     dist: &LocalDistances,
-    duplicate_penalty: f64,
-) -> Vec<u32> {
+    max_penalty: f64,
+    target_coverage: f64,
+) -> Assignment {
     let m = target.n_vertices();
     let pos = target.positions();
     let faces = target.faces();
-    let penalty = if duplicate_penalty.is_finite() {
-        duplicate_penalty.max(0.0)
+    let max_penalty = if max_penalty.is_finite() {
+        max_penalty.max(0.0)
     } else {
         0.0
     };
@@ -135,10 +158,10 @@ pub fn assigned_vertex_map(
             benefit.push(w);
         }
         // exact pruning: prices are ≥ 0, so a candidate whose benefit is not above the outside
-        // option's (nearest − penalty) can never win a bid
+        // option's (nearest − max_penalty) can never win a bid
         let mut keep = first;
         for q in first..cand.len() {
-            if benefit[q] > best.0 - penalty {
+            if benefit[q] > best.0 - max_penalty {
                 cand[keep] = cand[q];
                 benefit[keep] = benefit[q];
                 keep += 1;
@@ -150,48 +173,87 @@ pub fn assigned_vertex_map(
         ptr.push(cand.len());
     }
     let n = points.len();
-    if penalty == 0.0 {
-        return nearest.iter().map(|&(_, a)| a).collect();
-    }
-    let eps = ASSIGN_EPS_REL * penalty;
-    let mut price = vec![0.0f64; m];
-    let mut owner = vec![FREE; m];
-    let mut assigned = vec![FREE; n];
-    let mut stack: Vec<u32> = (0..n as u32).rev().collect();
-    while let Some(b) = stack.pop() {
-        let bu = b as usize;
-        let (mut best, mut best_a, mut second) =
-            (nearest[bu].0 - penalty, OUTSIDE, f64::NEG_INFINITY);
-        for q in ptr[bu]..ptr[bu + 1] {
-            let a = cand[q];
-            let v = benefit[q] - price[a as usize];
-            if v > best {
-                second = best;
-                best = v;
-                best_a = a;
-            } else if v > second {
-                second = v;
+    let mut used = vec![false; m];
+    let mut finish = |assigned: &[u32]| -> (Vec<u32>, f64) {
+        used.iter_mut().for_each(|u| *u = false);
+        let map: Vec<u32> = assigned
+            .iter()
+            .zip(&nearest)
+            .map(|(&a, &(_, near))| if a == OUTSIDE || a == FREE { near } else { a })
+            .collect();
+        let mut hit = 0usize;
+        for &a in &map {
+            if (a as usize) < m && !used[a as usize] {
+                used[a as usize] = true;
+                hit += 1;
             }
         }
-        if best_a == OUTSIDE {
-            assigned[bu] = OUTSIDE;
-            continue;
+        let coverage = if m == 0 { 0.0 } else { hit as f64 / m as f64 };
+        (map, coverage)
+    };
+    // λ = 0: the nearest-vertex rounding
+    let mut assigned = vec![OUTSIDE; n];
+    let (map, coverage) = finish(&assigned);
+    if coverage >= target_coverage || max_penalty == 0.0 {
+        return Assignment {
+            map,
+            penalty: 0.0,
+            coverage,
+        };
+    }
+    let mut price = vec![0.0f64; m];
+    let mut owner = vec![FREE; m];
+    let mut stack: Vec<u32> = Vec::with_capacity(n);
+    let mut last = (map, coverage, 0.0);
+    for k in (0..=ASSIGN_STEPS).rev() {
+        let penalty = max_penalty * 2f64.powf(-(k as f64) / 2.0);
+        let eps = ASSIGN_EPS_REL * penalty;
+        // only the sources on their outside option can gain from the lower outside value
+        stack.extend(
+            (0..n as u32)
+                .rev()
+                .filter(|&b| assigned[b as usize] == OUTSIDE),
+        );
+        while let Some(b) = stack.pop() {
+            let bu = b as usize;
+            let (mut best, mut best_a, mut second) =
+                (nearest[bu].0 - penalty, OUTSIDE, f64::NEG_INFINITY);
+            for q in ptr[bu]..ptr[bu + 1] {
+                let a = cand[q];
+                let v = benefit[q] - price[a as usize];
+                if v > best {
+                    second = best;
+                    best = v;
+                    best_a = a;
+                } else if v > second {
+                    second = v;
+                }
+            }
+            if best_a == OUTSIDE {
+                assigned[bu] = OUTSIDE;
+                continue;
+            }
+            let au = best_a as usize;
+            price[au] += best - second + eps;
+            let prev = owner[au];
+            owner[au] = b;
+            assigned[bu] = best_a;
+            if prev != FREE {
+                assigned[prev as usize] = FREE;
+                stack.push(prev);
+            }
         }
-        let au = best_a as usize;
-        price[au] += best - second + eps;
-        let prev = owner[au];
-        owner[au] = b;
-        assigned[bu] = best_a;
-        if prev != FREE {
-            assigned[prev as usize] = FREE;
-            stack.push(prev);
+        let (map, coverage) = finish(&assigned);
+        last = (map, coverage, penalty);
+        if coverage >= target_coverage {
+            break;
         }
     }
-    assigned
-        .iter()
-        .zip(&nearest)
-        .map(|(&a, &(_, near))| if a == OUTSIDE || a == FREE { near } else { a })
-        .collect()
+    Assignment {
+        map: last.0,
+        coverage: last.1,
+        penalty: last.2,
+    }
 }
 
 /// The sub-vertex map: one [`SurfacePoint`] on `target` per source vertex (column of `Ω =

@@ -171,13 +171,19 @@ pub struct SpatialMapOptions {
     pub transport: TransportOptions,
     /// Sub-vertex extraction (default [`SubVertexMethod::ProjectedMean`]).
     pub sub_vertex: SubVertexMethod,
-    /// Duplicate penalty of the one-to-one vertex map [`SpatialMap::matched_vertex_map`] (see
-    /// [`assigned_vertex_map`]), in units of the target's squared mean edge length: a source
-    /// vertex moves from its nearest target vertex to a free one when that costs less than
-    /// `matched_penalty · h²` more squared distance from its sub-vertex image. Default `6.0`
-    /// (tuned on 3 TOSCA_r test pairs for ≥ 0.90 coverage, confirmed on the other test pairs;
-    /// docs/RESULTS.md). `0` gives the nearest-vertex rounding of the sub-vertex map.
+    /// Largest duplicate penalty of the one-to-one vertex map [`SpatialMap::matched_vertex_map`]
+    /// (see [`assigned_vertex_map`]), in units of the target's squared mean edge length h²: a
+    /// source vertex moves from its nearest target vertex to a free one when that costs less
+    /// than the penalty in extra squared distance from its sub-vertex image. The penalty is
+    /// raised until [`SpatialMapOptions::matched_coverage`] is reached or it hits this cap.
+    /// Default `16.0` (moves of up to ≈ 4 edges; on the tuning pairs coverage 0.90 needed 3–6).
+    /// `0` gives the nearest-vertex rounding of the sub-vertex map.
     pub matched_penalty: f64,
+    /// Coverage the one-to-one vertex map aims for: the fraction of the target's vertices that
+    /// are the image of some source vertex (default `0.9`; the arg-max vertex map covers
+    /// ≈ 0.77–0.87 on the benchmarks, the exact correspondence rounded to vertices ≈ 0.78–0.82).
+    /// The least penalty reaching it is used, so the map moves no point more than needed.
+    pub matched_coverage: f64,
 }
 
 impl Default for SpatialMapOptions {
@@ -205,7 +211,8 @@ impl Default for SpatialMapOptions {
             },
             transport: TransportOptions::default(),
             sub_vertex: SubVertexMethod::ProjectedMean,
-            matched_penalty: 6.0,
+            matched_penalty: 16.0,
+            matched_coverage: 0.9,
         }
     }
 }
@@ -259,6 +266,11 @@ pub struct SpatialMapReport {
     pub distance_radius: f64,
     /// Per-iteration log (energy of each term, step, violation).
     pub log: Vec<IterLog>,
+    /// Duplicate penalty of the one-to-one vertex map that reached the coverage target (units
+    /// of the target's squared mean edge length; see [`SpatialMapOptions::matched_penalty`]).
+    pub matched_penalty: f64,
+    /// Fraction of the target's vertices the one-to-one vertex map covers.
+    pub matched_coverage: f64,
     /// Stage timings.
     pub timings: StageTimings,
 }
@@ -278,9 +290,9 @@ pub struct SpatialMap {
     pub vertex_map: Vec<u32>,
     /// One-to-one vertex map: the assignment of source vertices to distinct target vertices
     /// nearest (in total squared distance) to the sub-vertex map, a duplicate of the nearest
-    /// vertex allowed at the cost [`SpatialMapOptions::matched_penalty`]
-    /// ([`assigned_vertex_map`]). Covers ≥ 90 % of the target on the benchmark pairs (the
-    /// arg-max map ≈ 77–80 %), at a small cost in accuracy.
+    /// vertex allowed at a penalty raised until the map covers
+    /// [`SpatialMapOptions::matched_coverage`] of the target ([`assigned_vertex_map`]; the
+    /// penalty and coverage reached are in the report). At a small cost in accuracy.
     pub matched_vertex_map: Vec<u32>,
     /// Sub-vertex map: one point of the target surface per source vertex (face indices are
     /// those of the input target mesh).
@@ -422,6 +434,9 @@ fn validate(opts: &SpatialMapOptions) -> Result<()> {
     }
     if !(opts.matched_penalty >= 0.0 && opts.matched_penalty.is_finite()) {
         return bad("matched_penalty", "must be finite and >= 0");
+    }
+    if !(0.0..=1.0).contains(&opts.matched_coverage) {
+        return bad("matched_coverage", "must be in [0, 1]");
     }
     if opts.row_stages == 0 || !(opts.row_growth > 0.0 && opts.row_growth.is_finite()) {
         return bad(
@@ -852,6 +867,7 @@ pub fn spatial_map(
         &problem.target.mesh,
         &problem.target.distances,
         opts.matched_penalty * h_m * h_m,
+        opts.matched_coverage,
     );
     timings.extract = t.elapsed().as_secs_f64();
     timings.total = t_total.elapsed().as_secs_f64();
@@ -874,6 +890,8 @@ pub fn spatial_map(
         kernel_radius: problem.kernel_radius,
         distance_radius: problem.target.distances.radius(),
         log: res.log,
+        matched_penalty: matched.penalty / (h_m * h_m),
+        matched_coverage: matched.coverage,
         timings,
     };
     Ok(SpatialMap {
@@ -882,7 +900,7 @@ pub fn spatial_map(
         target_areas: s_m,
         source_areas: s_n,
         vertex_map: vmap,
-        matched_vertex_map: matched,
+        matched_vertex_map: matched.map,
         sub_vertex_map: sub,
         report,
     })

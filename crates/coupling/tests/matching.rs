@@ -1,7 +1,8 @@
 //! The one-to-one vertex map ([`coupling::assigned_vertex_map`]) is an optimal assignment of
-//! surface points to distinct vertices with outside options (checked by brute force on a small
-//! grid), reduces to the nearest-vertex rounding at penalty 0, and is a bijection when the
-//! penalty is large and one exists.
+//! surface points to distinct vertices with outside options at the penalty it reports (checked
+//! by brute force on a small grid, through the warm-started penalty sweep), reaches its coverage
+//! target with the least penalty of its sweep, reduces to the nearest-vertex rounding at
+//! penalty 0, and is a bijection when the penalty is large and one exists.
 
 use coupling::assigned_vertex_map;
 use geodesics::LocalDistances;
@@ -67,6 +68,7 @@ proptest! {
         n in 2usize..6,
         seed in 0u64..10_000,
         penalty in 0.001f64..0.3,
+        target in 0.2f64..1.2,
     ) {
         // 3 × 3 vertices on the unit square; the radius reaches every vertex from every corner
         let mesh = primitives::grid(2, 2, 1.0);
@@ -80,7 +82,20 @@ proptest! {
                 pos.iter().map(|&q| sq(x, q)).collect()
             })
             .collect();
-        let map = assigned_vertex_map(&points, &mesh, &dist, penalty);
+        // the sweep stops at the first penalty of its schedule reaching the coverage target
+        // (targets above 1 are never reached: it runs to the cap) and is optimal for it
+        let res = assigned_vertex_map(&points, &mesh, &dist, penalty, target);
+        let m = mesh.n_vertices() as f64;
+        let mut distinct = res.map.clone();
+        distinct.sort_unstable();
+        distinct.dedup();
+        prop_assert!((res.coverage - distinct.len() as f64 / m).abs() < 1e-15);
+        prop_assert!(res.coverage >= target || res.penalty == penalty);
+        let on_schedule = res.penalty == 0.0
+            || (0..=16).any(|k| res.penalty == penalty * 2f64.powf(-(k as f64) / 2.0));
+        prop_assert!(on_schedule, "penalty {} not on the schedule", res.penalty);
+        let penalty = res.penalty;
+        let map = res.map;
         // cost of the returned map: per vertex, at most one point away from its nearest vertex
         // (it is the matched one); the others are duplicates at +penalty
         let mut total = 0.0;
@@ -110,7 +125,7 @@ proptest! {
         let mesh = primitives::grid(3, 3, 1.0);
         let dist = LocalDistances::new(&mesh, 0.5).unwrap();
         let points = random_points(&mesh, 12, seed);
-        let map = assigned_vertex_map(&points, &mesh, &dist, 0.0);
+        let map = assigned_vertex_map(&points, &mesh, &dist, 0.0, 1.0).map;
         for (p, &a) in points.iter().zip(&map) {
             let x = mesh.point_position(p);
             let d = sq(x, mesh.positions()[a as usize]);
@@ -129,7 +144,7 @@ fn large_penalty_gives_a_bijection_when_one_exists() {
     let on_vertex: Vec<SurfacePoint> = (0..mesh.n_vertices() as u32)
         .map(SurfacePoint::Vertex)
         .collect();
-    let id = assigned_vertex_map(&on_vertex, &mesh, &dist, 1.0);
+    let id = assigned_vertex_map(&on_vertex, &mesh, &dist, 1.0, 1.0).map;
     assert_eq!(id, (0..mesh.n_vertices() as u32).collect::<Vec<_>>());
     // 16 points at the centroids of the first 16 faces: nearest rounding collapses some of
     // them, a large penalty spreads them over all 16 vertices
@@ -139,12 +154,14 @@ fn large_penalty_gives_a_bijection_when_one_exists() {
             bary: [0.34, 0.33, 0.33],
         })
         .collect();
-    let nearest = assigned_vertex_map(&points, &mesh, &dist, 0.0);
+    let nearest = assigned_vertex_map(&points, &mesh, &dist, 0.0, 1.0).map;
     let mut distinct = nearest.clone();
     distinct.sort_unstable();
     distinct.dedup();
     assert!(distinct.len() < 16);
-    let mut spread = assigned_vertex_map(&points, &mesh, &dist, 100.0);
+    let full = assigned_vertex_map(&points, &mesh, &dist, 100.0, 1.0);
+    assert_eq!(full.coverage, 1.0);
+    let mut spread = full.map;
     spread.sort_unstable();
     assert_eq!(
         spread,
@@ -165,6 +182,6 @@ fn invalid_points_map_to_no_vertex() {
         },
         SurfacePoint::Vertex(0),
     ];
-    let map = assigned_vertex_map(&points, &mesh, &dist, 0.5);
+    let map = assigned_vertex_map(&points, &mesh, &dist, 0.5, 1.0).map;
     assert_eq!(map, vec![u32::MAX, u32::MAX, 0]);
 }
