@@ -77,9 +77,39 @@ impl SymbolicAnalysis {
 }
 
 /// `L − σM` with the diagonal always present in the pattern.
+///
+/// When every column of L is sorted, duplicate-free and holds its diagonal entry (as the
+/// Laplacians built by this crate are), L's pattern is copied and only the diagonal values
+/// change; otherwise the matrix is assembled from triplets. Both give the same pattern and
+/// the same values (`L_ii + (−σ m_i)`).
 fn shifted(lap: &Laplacian, sigma: f64) -> SparseColMat<usize, f64> {
+    use faer::sparse::SymbolicSparseColMat;
     let l = lap.stiffness.as_ref();
     let n = l.nrows();
+    if l.ncols() == n {
+        let nnz = l.compute_nnz();
+        let mut col_ptr = Vec::with_capacity(n + 1);
+        let mut row_idx = Vec::with_capacity(nnz);
+        let mut val = Vec::with_capacity(nnz);
+        col_ptr.push(0);
+        let mut direct = true;
+        for j in 0..n {
+            let rows = l.row_idx_of_col_raw(j);
+            if !rows.windows(2).all(|w| w[0] < w[1]) || rows.binary_search(&j).is_err() {
+                direct = false;
+                break;
+            }
+            for (&i, &v) in rows.iter().zip(l.val_of_col(j)) {
+                row_idx.push(i);
+                val.push(if i == j { v + -sigma * lap.mass[i] } else { v });
+            }
+            col_ptr.push(row_idx.len());
+        }
+        if direct {
+            let sym = SymbolicSparseColMat::new_checked(n, n, col_ptr, None, row_idx);
+            return SparseColMat::new(sym, val);
+        }
+    }
     let mut trip = Vec::with_capacity(l.compute_nnz() + n);
     for j in 0..l.ncols() {
         for (&i, &v) in l.row_idx_of_col_raw(j).iter().zip(l.val_of_col(j)) {
