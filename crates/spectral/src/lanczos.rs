@@ -514,7 +514,7 @@ fn split_col(w: &mut [f64], n: usize, j: usize) -> (&[f64], &mut [f64]) {
 }
 
 /// Orthonormalizes the columns of `w` (n × b, contiguous) among themselves after they were made
-/// orthogonal to `prior` (MGS, two passes), writing the triangular factor into `r`. A column
+/// orthogonal to `prior` (column by column, CGS with one reorthogonalization), writing the triangular factor into `r`. A column
 /// that is numerically dependent (norm ≤ 1e-13 of its norm before any orthogonalization) is
 /// replaced by a random vector orthogonal to `prior` and the previous columns, with a zero
 /// diagonal entry in `r`: the Krylov–Schur relation stays exact to that level.
@@ -529,14 +529,26 @@ fn block_orthonormalize(
     par: Par,
 ) {
     r.fill(0.0);
+    let mut cj = Mat::<f64>::zeros(b, 1);
     for j in 0..b {
-        for _pass in 0..2 {
-            let (left, wj) = split_col(w, n, j);
-            for i in 0..j {
-                let qi = &left[i * n..(i + 1) * n];
-                let c = dot(qi, wj);
-                axpy(-c, qi, wj);
-                r[(i, j)] += c;
+        if j > 0 {
+            // CGS2 of column j against the previous ones, as two GEMVs per pass.
+            for _pass in 0..2 {
+                let (left, wj) = split_col(w, n, j);
+                let q = MatRef::from_column_major_slice(&left[..j * n], n, j);
+                let mut wm = MatMut::from_column_major_slice_mut(wj, n, 1);
+                project(cj.as_mut().subrows_mut(0, j), q, wm.rb(), par);
+                matmul(
+                    wm.rb_mut(),
+                    Accum::Add,
+                    q,
+                    cj.as_ref().subrows(0, j),
+                    -1.0,
+                    par,
+                );
+                for i in 0..j {
+                    r[(i, j)] += cj[(i, 0)];
+                }
             }
         }
         let (_, wj) = split_col(w, n, j);
