@@ -552,7 +552,11 @@ fn dense(lap: &Laplacian, k: usize, o: &EigOptions) -> Result<Basis> {
 /// Dense for small n ([`EigOptions::dense_threshold`]), otherwise shift-invert block Lanczos on
 /// `M^{1/2}(L − σM)^{-1}M^{1/2}` with σ = `opts.sigma / area`. Cost of the Lanczos path: one
 /// sparse Cholesky (O(nnz(factor)) memory), then per restart about `(m − keep)/b` block solves
-/// and O(n m²) of dense reorthogonalization; typically 2–6 restarts.
+/// and O(n m²) of dense reorthogonalization (full: every new block is made orthogonal to the
+/// whole basis); typically 2–6 restarts. When to stop is decided by a prediction of every
+/// wanted pair's backward error from the Krylov–Schur relation (a b × b Gram matrix per
+/// restart), pairs predicted 100× below `tol` are locked (no longer recombined), and the pairs
+/// returned are always verified explicitly against the definition in [`Basis::residuals`].
 ///
 /// # Errors
 /// [`SpectralError::InvalidArgument`] (k = 0, k > n, σ ≥ 0, ...), [`SpectralError::ZeroMass`]

@@ -410,7 +410,8 @@ pub struct EigStats {
     pub solve_s: f64,
     /// Block Gram–Schmidt against the basis and in-block orthonormalization, seconds.
     pub orth_s: f64,
-    /// Dense eigen-decompositions of the projected matrix, seconds.
+    /// Dense eigen-decompositions of the projected matrix and the backward-error predictions,
+    /// seconds.
     pub rayleigh_ritz_s: f64,
     /// Basis compression at restarts and Ritz vector formation, seconds.
     pub restart_s: f64,
