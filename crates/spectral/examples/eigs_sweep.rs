@@ -1,7 +1,13 @@
 //! Parameter sweep of the Lanczos eigensolver (block size, basis size, restart keep), runs
 //! interleaved so that machine noise hits every configuration alike:
 //! `cargo run --release -p spectral --example eigs_sweep -- RUNS K b:m:keep ... -- MESH.off ...`
-//! (`m` or `keep` may be `-` for the default). Prints the median seconds per mesh and config.
+//! (`m` or `keep` may be `-` for the default). Meshes are read with `meshio::read_mesh` and scaled
+//! to unit area, the cotangent Laplacian is built as the pipeline does (its build time is
+//! printed), then for every mesh and config it prints the median solve time over RUNS runs
+//! (`Par::Seq`, the defaults otherwise) and the median of every phase of
+//! [`spectral::EigStats`]: factorization (with the symbolic analysis), inertia check, block
+//! solves, orthogonalization, Rayleigh–Ritz (with the backward-error predictions), restart
+//! compression and Ritz vectors, explicit residual verification.
 
 use spectral::{EigMethod, EigOptions, EigSolver, Laplacian, LaplacianKind};
 
