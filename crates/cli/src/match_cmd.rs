@@ -89,6 +89,10 @@ pub struct Args {
     /// target by the source colours pulled through the map).
     #[arg(long)]
     export: bool,
+    /// JSON file of spatial-map options (`coupling::SpatialMapOptions`; fields left out keep
+    /// their defaults, e.g. `{"matched_coverage": 0.95, "support": {"radius_edges": 2.0}}`).
+    #[arg(long)]
+    spatial_options: Option<PathBuf>,
 }
 
 /// A validated (possibly repaired) input mesh and the way back to the user's ids.
@@ -364,9 +368,21 @@ pub fn run(a: Args, quiet: bool) -> Result<()> {
         bail!("--partial needs --method spatial");
     }
     let method = a.method.method();
+    let spatial = match &a.spatial_options {
+        Some(path) => {
+            if a.method != MethodArg::Spatial {
+                bail!("--spatial-options needs --method spatial");
+            }
+            let text = std::fs::read_to_string(path).with_context(|| path.display().to_string())?;
+            serde_json::from_str(&text).with_context(|| {
+                format!("{}: not a SpatialMapOptions JSON object", path.display())
+            })?
+        }
+        None => coupling::SpatialMapOptions::default(),
+    };
     let mut popts = pipeline::Options {
         fmap: opts,
-        spatial: coupling::SpatialMapOptions::default(),
+        spatial,
     };
     if a.partial {
         popts.spatial.constraints = coupling::Constraints::Partial;
@@ -450,6 +466,11 @@ pub fn run(a: Args, quiet: bool) -> Result<()> {
         "target": a.tgt.display().to_string(),
         "method": run.method.name(),
         "spatial_map": spatial_report,
+        "spatial_options": if method == pipeline::Method::Spatial {
+            serde_json::to_value(&popts.spatial)?
+        } else {
+            serde_json::Value::Null
+        },
         "map": "map.txt: line i = 0-based target vertex matched to source vertex i (input ids)",
         "parameters": {
             "n_eigen": opts.n_eigen,

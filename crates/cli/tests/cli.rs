@@ -234,6 +234,54 @@ fn match_then_eval_as_a_user_would() {
         v.len()
     };
     assert!(distinct("map_one_to_one.txt") >= distinct("map.txt"));
+    let covered = distinct("map_one_to_one.txt") as f64 / m as f64;
+    let reported = report["spatial_map"]["matched_coverage"].as_f64().unwrap();
+    assert!(
+        (reported - covered).abs() < 1e-12,
+        "{reported} vs {covered}"
+    );
+    // --spatial-options: a partial SpatialMapOptions JSON, recorded in the report; asking
+    // the one-to-one map for full coverage covers at least as much as the default
+    let opts = d.join("spatial.json");
+    std::fs::write(
+        &opts,
+        r#"{"matched_coverage": 1.0, "matched_penalty": 100.0}"#,
+    )
+    .unwrap();
+    let o2 = d.join("out_full");
+    let st = bin()
+        .args(["--quiet", "match", s.to_str().unwrap(), t.to_str().unwrap()])
+        .args([
+            "--out",
+            o2.to_str().unwrap(),
+            "--spatial-options",
+            opts.to_str().unwrap(),
+        ])
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let r2: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(o2.join("report.json")).unwrap()).unwrap();
+    assert_eq!(r2["spatial_options"]["matched_coverage"], 1.0);
+    assert_eq!(r2["spatial_options"]["matched_penalty"], 100.0);
+    assert!(r2["spatial_map"]["matched_coverage"].as_f64().unwrap() >= reported);
+    std::fs::write(&opts, r#"{"matched_coverage": "all"}"#).unwrap();
+    let out = bin()
+        .args(["--quiet", "match", s.to_str().unwrap(), t.to_str().unwrap()])
+        .args([
+            "--out",
+            o2.to_str().unwrap(),
+            "--spatial-options",
+            opts.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("spatial.json") && err.contains("SpatialMapOptions"),
+        "{err}"
+    );
     let j = d.join("e.json");
     let st = bin()
         .args([
