@@ -249,33 +249,22 @@ fn match_then_eval_as_a_user_would() {
     )
     .unwrap();
     let o2 = d.join("out_full");
-    let st = bin()
-        .args(["--quiet", "match", s.to_str().unwrap(), t.to_str().unwrap()])
-        .args([
-            "--out",
-            o2.to_str().unwrap(),
-            "--spatial-options",
-            opts.to_str().unwrap(),
-        ])
-        .status()
-        .unwrap();
-    assert!(st.success());
+    let with_options = || {
+        bin()
+            .args(["--quiet", "match", s.to_str().unwrap(), t.to_str().unwrap()])
+            .args(["--out", o2.to_str().unwrap()])
+            .args(["--spatial-options", opts.to_str().unwrap()])
+            .output()
+            .unwrap()
+    };
+    assert!(with_options().status.success());
     let r2: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(o2.join("report.json")).unwrap()).unwrap();
     assert_eq!(r2["spatial_options"]["matched_coverage"], 1.0);
     assert_eq!(r2["spatial_options"]["matched_penalty"], 100.0);
     assert!(r2["spatial_map"]["matched_coverage"].as_f64().unwrap() >= reported);
     std::fs::write(&opts, r#"{"matched_coverage": "all"}"#).unwrap();
-    let out = bin()
-        .args(["--quiet", "match", s.to_str().unwrap(), t.to_str().unwrap()])
-        .args([
-            "--out",
-            o2.to_str().unwrap(),
-            "--spatial-options",
-            opts.to_str().unwrap(),
-        ])
-        .output()
-        .unwrap();
+    let out = with_options();
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
