@@ -176,7 +176,7 @@ pub struct SpatialMapOptions {
     /// source vertex moves from its nearest target vertex to a free one when that costs less
     /// than the penalty in extra squared distance from its sub-vertex image. The penalty is
     /// raised until [`SpatialMapOptions::matched_coverage`] is reached or it hits this cap.
-    /// Default `16.0` (moves of up to ≈ 4 edges; on the tuning pairs coverage 0.90 needed 3–6).
+    /// Default `16.0` (moves of up to ≈ 4 edges; on the three tuning pairs coverage 0.90 needed 4–5.7).
     /// `0` gives the nearest-vertex rounding of the sub-vertex map.
     pub matched_penalty: f64,
     /// Coverage the one-to-one vertex map aims for: the fraction of the target's vertices that
@@ -268,8 +268,10 @@ pub struct SpatialMapReport {
     pub log: Vec<IterLog>,
     /// Duplicate penalty of the one-to-one vertex map that reached the coverage target (units
     /// of the target's squared mean edge length; see [`SpatialMapOptions::matched_penalty`]).
+    #[serde(default)]
     pub matched_penalty: f64,
     /// Fraction of the target's vertices the one-to-one vertex map covers.
+    #[serde(default)]
     pub matched_coverage: f64,
     /// Stage timings.
     pub timings: StageTimings,
