@@ -504,6 +504,16 @@ pub fn run(a: Args, quiet: bool) -> Result<()> {
             t_all.elapsed().as_secs_f64(),
             a.out.join("map.txt").display()
         );
+        if let Some(sm) = &run.spatial {
+            eprintln!(
+                "  arg-max vertex map covers {:.1} % of the target's vertices; the one-to-one map \
+                 ({}) covers {:.1} %, the sub-vertex map is in {}",
+                100.0 * eval::vertex_coverage(&sm.vertex_map, tgt.mesh.n_vertices()),
+                a.out.join("map_one_to_one.txt").display(),
+                100.0 * sm.report.matched_coverage,
+                a.out.join("map.bary").display()
+            );
+        }
     }
     Ok(())
 }
