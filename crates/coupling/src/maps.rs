@@ -125,15 +125,17 @@ pub fn assigned_vertex_map(
     let mut nearest = Vec::with_capacity(points.len());
     let mut scratch: Vec<usize> = Vec::new();
     for p in points {
-        let corners: Vec<usize> = match *p {
-            SurfacePoint::Vertex(v) if (v as usize) < m => vec![v as usize],
+        // the face's corners (or the vertex itself); none for an invalid point
+        let (corner_buf, n_corners) = match *p {
+            SurfacePoint::Vertex(v) if (v as usize) < m => ([v as usize, 0, 0], 1),
             SurfacePoint::Face { face, .. } if (face as usize) < faces.len() => {
-                faces[face as usize].iter().map(|&v| v as usize).collect()
+                (faces[face as usize].map(|v| v as usize), 3)
             }
-            _ => Vec::new(),
+            _ => ([0; 3], 0),
         };
+        let corners = &corner_buf[..n_corners];
         scratch.clear();
-        for &c in &corners {
+        for &c in corners {
             scratch.push(c);
             if c < dist.n_vertices() {
                 scratch.extend_from_slice(dist.row(c).0);
@@ -173,86 +175,87 @@ pub fn assigned_vertex_map(
         ptr.push(cand.len());
     }
     let n = points.len();
+    // the target vertex of source b: its auction object, or its nearest vertex
+    let image = |b: usize, a: u32| {
+        if a == OUTSIDE || a == FREE {
+            nearest[b].1
+        } else {
+            a
+        }
+    };
     let mut used = vec![false; m];
-    let mut finish = |assigned: &[u32]| -> (Vec<u32>, f64) {
-        used.iter_mut().for_each(|u| *u = false);
-        let map: Vec<u32> = assigned
-            .iter()
-            .zip(&nearest)
-            .map(|(&a, &(_, near))| if a == OUTSIDE || a == FREE { near } else { a })
-            .collect();
+    let mut coverage_of = |assigned: &[u32]| -> f64 {
+        used.fill(false);
         let mut hit = 0usize;
-        for &a in &map {
-            if (a as usize) < m && !used[a as usize] {
-                used[a as usize] = true;
+        for (b, &a) in assigned.iter().enumerate() {
+            let v = image(b, a) as usize;
+            if v < m && !used[v] {
+                used[v] = true;
                 hit += 1;
             }
         }
-        let coverage = if m == 0 { 0.0 } else { hit as f64 / m as f64 };
-        (map, coverage)
+        if m == 0 { 0.0 } else { hit as f64 / m as f64 }
     };
     // λ = 0: the nearest-vertex rounding
     let mut assigned = vec![OUTSIDE; n];
-    let (map, coverage) = finish(&assigned);
-    if coverage >= target_coverage || max_penalty == 0.0 {
-        return Assignment {
-            map,
-            penalty: 0.0,
-            coverage,
-        };
-    }
-    let mut price = vec![0.0f64; m];
-    let mut owner = vec![FREE; m];
-    let mut stack: Vec<u32> = Vec::with_capacity(n);
-    let mut last = (map, coverage, 0.0);
-    for k in (0..=ASSIGN_STEPS).rev() {
-        let penalty = max_penalty * 2f64.powf(-(k as f64) / 2.0);
-        let eps = ASSIGN_EPS_REL * penalty;
-        // only the sources on their outside option can gain from the lower outside value
-        stack.extend(
-            (0..n as u32)
-                .rev()
-                .filter(|&b| assigned[b as usize] == OUTSIDE),
-        );
-        while let Some(b) = stack.pop() {
-            let bu = b as usize;
-            let (mut best, mut best_a, mut second) =
-                (nearest[bu].0 - penalty, OUTSIDE, f64::NEG_INFINITY);
-            for q in ptr[bu]..ptr[bu + 1] {
-                let a = cand[q];
-                let v = benefit[q] - price[a as usize];
-                if v > best {
-                    second = best;
-                    best = v;
-                    best_a = a;
-                } else if v > second {
-                    second = v;
+    let mut coverage = coverage_of(&assigned);
+    let mut penalty = 0.0;
+    if coverage < target_coverage && max_penalty > 0.0 {
+        let mut price = vec![0.0f64; m];
+        let mut owner = vec![FREE; m];
+        let mut stack: Vec<u32> = Vec::with_capacity(n);
+        for k in (0..=ASSIGN_STEPS).rev() {
+            penalty = max_penalty * 2f64.powf(-(k as f64) / 2.0);
+            let eps = ASSIGN_EPS_REL * penalty;
+            // only the sources on their outside option can gain from the lower outside value
+            stack.extend(
+                (0..n as u32)
+                    .rev()
+                    .filter(|&b| assigned[b as usize] == OUTSIDE),
+            );
+            while let Some(b) = stack.pop() {
+                let bu = b as usize;
+                let (mut best, mut best_a, mut second) =
+                    (nearest[bu].0 - penalty, OUTSIDE, f64::NEG_INFINITY);
+                for q in ptr[bu]..ptr[bu + 1] {
+                    let a = cand[q];
+                    let v = benefit[q] - price[a as usize];
+                    if v > best {
+                        second = best;
+                        best = v;
+                        best_a = a;
+                    } else if v > second {
+                        second = v;
+                    }
+                }
+                if best_a == OUTSIDE {
+                    assigned[bu] = OUTSIDE;
+                    continue;
+                }
+                let au = best_a as usize;
+                price[au] += best - second + eps;
+                let prev = owner[au];
+                owner[au] = b;
+                assigned[bu] = best_a;
+                if prev != FREE {
+                    assigned[prev as usize] = FREE;
+                    stack.push(prev);
                 }
             }
-            if best_a == OUTSIDE {
-                assigned[bu] = OUTSIDE;
-                continue;
+            coverage = coverage_of(&assigned);
+            if coverage >= target_coverage {
+                break;
             }
-            let au = best_a as usize;
-            price[au] += best - second + eps;
-            let prev = owner[au];
-            owner[au] = b;
-            assigned[bu] = best_a;
-            if prev != FREE {
-                assigned[prev as usize] = FREE;
-                stack.push(prev);
-            }
-        }
-        let (map, coverage) = finish(&assigned);
-        last = (map, coverage, penalty);
-        if coverage >= target_coverage {
-            break;
         }
     }
     Assignment {
-        map: last.0,
-        coverage: last.1,
-        penalty: last.2,
+        map: assigned
+            .iter()
+            .enumerate()
+            .map(|(b, &a)| image(b, a))
+            .collect(),
+        penalty,
+        coverage,
     }
 }
 
