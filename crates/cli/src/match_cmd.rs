@@ -89,10 +89,35 @@ pub struct Args {
     /// target by the source colours pulled through the map).
     #[arg(long)]
     export: bool,
+    /// Robust initialization of ZoomOut (and so of the spatial map): `K` enumerates the signs
+    /// of the first K − 1 non-constant eigenfunctions (2^(K−1) starts, each refined in two ways,
+    /// beside the descriptor-based starts), more = slower and more robust; `off` starts from
+    /// the single descriptor-based map, as published. Default 6. Landmarks bypass the search.
+    #[arg(long, value_name = "K|off", value_parser = parse_init_search)]
+    init_search: Option<InitSearch>,
     /// JSON file of spatial-map options (`coupling::SpatialMapOptions`; fields left out keep
     /// their defaults, e.g. `{"matched_coverage": 0.95, "support": {"radius_edges": 2.0}}`).
     #[arg(long)]
     spatial_options: Option<PathBuf>,
+}
+
+/// The value of `--init-search`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum InitSearch {
+    /// No search: the published single start.
+    Off,
+    /// Sign flips of this many leading eigenfunctions.
+    Signs(usize),
+}
+
+fn parse_init_search(s: &str) -> std::result::Result<InitSearch, String> {
+    if s == "off" {
+        return Ok(InitSearch::Off);
+    }
+    match s.parse::<usize>() {
+        Ok(k) if (1..=12).contains(&k) => Ok(InitSearch::Signs(k)),
+        _ => Err(format!("expected `off` or a number 1–12, got `{s}`")),
+    }
 }
 
 /// A validated (possibly repaired) input mesh and the way back to the user's ids.
@@ -263,6 +288,16 @@ fn options(a: &Args) -> Result<fmap::PipelineOptions> {
     if let Some(k) = a.k {
         o.k = k;
     }
+    match a.init_search {
+        Some(InitSearch::Off) => o.search = None,
+        Some(InitSearch::Signs(k)) => {
+            if let Some(so) = o.search.as_mut() {
+                so.sign_k = k;
+            }
+        }
+        None => {}
+    }
+
     let need = o.k.max(o.zoomout.k_final).max(o.k_zoomout_start);
     if need > o.n_eigen {
         o.n_eigen = need;
@@ -481,11 +516,13 @@ pub fn run(a: Args, quiet: bool) -> Result<()> {
             "threads": a.threads,
         },
         "sparse_matches": run.matches.len(),
+        "init_search": serde_json::to_value(&run.init_search)?,
         "timings_s": {
             "eigen": tm.eigen,
             "descriptors": tm.descriptors,
             "matching": tm.matching,
             "fm_solve": tm.fm_solve,
+            "init_search": run.init_search.as_ref().map(|r| r.seconds),
             "p2p": tm.p2p,
             "refine": tm.refine,
             "total_pipeline": tm.total(),

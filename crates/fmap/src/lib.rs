@@ -45,6 +45,7 @@ mod nn;
 pub mod operators;
 mod pipeline;
 mod refine;
+pub mod search;
 
 pub use energy::{
     FmapOptions, FmapProblem, LaplacianTerm, Orientation, ShapeData, SolveStats, lap_mask,

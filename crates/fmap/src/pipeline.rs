@@ -13,6 +13,7 @@ use crate::error::{FmapError, Result};
 use crate::map::{FunctionalMap, P2pRule, point_map};
 use crate::matching::{MatcherOptions, game_theoretic_matches};
 use crate::refine::{CpdOptions, IcpOptions, ZoomOutOptions, cpd, icp, zoomout};
+use crate::search::{SearchOptions, SearchReport, search};
 
 /// A shape prepared for matching: its unit-area copy, eigenbasis and descriptors.
 #[derive(Clone, Debug)]
@@ -74,7 +75,9 @@ pub enum Method {
     Idpc,
     /// Coherent point drift refinement (Rodolà et al. 2015) of the [`Method::Idpc`] map.
     Cpd,
-    /// ZoomOut (Melzi et al. 2019) from a fresh `k_zoomout_start` map with `fm_full`.
+    /// ZoomOut (Melzi et al. 2019) from the robust initialization ([`crate::search`],
+    /// [`PipelineOptions::search`]), or from a fresh `k_zoomout_start` map with `fm_full` when
+    /// the search is off or landmarks are given.
     ZoomOut,
 }
 
@@ -130,7 +133,8 @@ pub enum InitialSolve {
     /// [`Method::FmIcp`], [`Method::Cpd`]).
     Full,
     /// Size [`PipelineOptions::k_zoomout_start`], energy [`PipelineOptions::fm_full`]
-    /// ([`Method::ZoomOut`]).
+    /// ([`Method::ZoomOut`]); with [`PipelineOptions::search`] on and no landmarks, the winner
+    /// of the robust initialization search instead.
     ZoomOutStart,
 }
 
@@ -187,6 +191,10 @@ pub struct PipelineOptions {
     pub landmarks: Landmarks,
     /// WKS of the landmark descriptors (default 20 energies, every 4th kept: 5 per landmark).
     pub landmark_wks: WksOptions,
+    /// The robust initialization of ZoomOut ([`crate::search`]; default on with
+    /// [`SearchOptions::default`]). `None`: ZoomOut starts from the single descriptor-based
+    /// solve, as published. Given or automatic landmarks bypass the search.
+    pub search: Option<SearchOptions>,
 }
 
 impl Default for PipelineOptions {
@@ -213,6 +221,7 @@ impl Default for PipelineOptions {
                 stride: 4,
                 ..WksOptions::default()
             },
+            search: Some(SearchOptions::default()),
         }
     }
 }
@@ -387,18 +396,47 @@ pub fn initial_fmap(
     matches: &[(u32, u32)],
     opts: &PipelineOptions,
 ) -> Result<(FunctionalMap, SolveStats)> {
+    initial_fmap_searched(src, tgt, solve, matches, opts).map(|(fm, st, _)| (fm, st))
+}
+
+/// [`initial_fmap`], also returning the report of the robust initialization search when it
+/// ran ([`InitialSolve::ZoomOutStart`] with [`PipelineOptions::search`] on and no `matches`).
+/// The searched map is `k_coarse × k_coarse` ([`SearchOptions::k_coarse`]).
+///
+/// # Errors
+/// As [`initial_fmap`] and [`search`].
+pub fn initial_fmap_searched(
+    src: &PreparedShape,
+    tgt: &PreparedShape,
+    solve: InitialSolve,
+    matches: &[(u32, u32)],
+    opts: &PipelineOptions,
+) -> Result<(FunctionalMap, SolveStats, Option<SearchReport>)> {
     let (k, fm_opts) = solve.size_and_energy(opts);
     check_size(src, tgt, k)?;
-    if matches.is_empty() {
-        solve_fmap(src, tgt, k, fm_opts)
+    if let (InitialSolve::ZoomOutStart, Some(so), true) =
+        (solve, opts.search.as_ref(), matches.is_empty())
+    {
+        // the search stops where ZoomOut ends (short ZoomOuts: small meshes, tests)
+        let kf = opts.zoomout.k_final;
+        let mut so = so.clone();
+        so.k_coarse = so.k_coarse.min(kf);
+        so.k_prune = so.k_prune.min(kf);
+        so.fine_until = so.fine_until.min(kf);
+        let r = search(src, tgt, fm_opts, k, &so)?;
+        return Ok((r.fmap, r.solve, Some(r.report)));
+    }
+    let (fm, st) = if matches.is_empty() {
+        solve_fmap(src, tgt, k, fm_opts)?
     } else {
         let (s2, t2, p) = with_landmark_descriptors(src, tgt, matches, opts)?;
         let o = FmapOptions {
             operator_descriptors: Some(p),
             ..fm_opts.clone()
         };
-        solve_fmap(&s2, &t2, k, &o)
-    }
+        solve_fmap(&s2, &t2, k, &o)?
+    };
+    Ok((fm, st, None))
 }
 
 /// Finishes `method` from its initial functional map `initial` (from [`initial_fmap`] with

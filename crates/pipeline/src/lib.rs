@@ -225,6 +225,9 @@ pub struct MethodRun {
     pub matches: Vec<(u32, u32)>,
     /// Convergence of the initial functional-map solve.
     pub solve: SolveStats,
+    /// The robust initialization search ZoomOut started from ([`fmap::search`]; ZoomOut and
+    /// the spatial map, when [`PipelineOptions::search`] is on and no landmarks are given).
+    pub init_search: Option<fmap::search::SearchReport>,
     /// Seconds per spectral stage (for [`Method::Spatial`], those of its ZoomOut). Shared stages
     /// (matches, a solve several methods start from) are counted in full in every method that
     /// uses them. `eigen` and `descriptors` are zero (see [`PreparedPair`]).
@@ -284,6 +287,7 @@ pub fn spatial_from_zoomout(
         spatial: Some(sm),
         matches: zoomout.matches.clone(),
         solve: zoomout.solve.clone(),
+        init_search: zoomout.init_search.clone(),
         timings: zoomout.timings.clone(),
         spatial_seconds: Some(t0.elapsed().as_secs_f64()),
         other_seconds: zoomout.other_seconds,
@@ -294,8 +298,14 @@ pub fn spatial_from_zoomout(
 /// Sparse matches and the seconds they took.
 type Matches = (Vec<(u32, u32)>, f64);
 
-/// An initial functional map, its solver record and the seconds of the solve.
-type Solve = (FunctionalMap, SolveStats, f64);
+/// An initial functional map, its solver record, the search report (if it was searched) and the
+/// seconds of the solve.
+type Solve = (
+    FunctionalMap,
+    SolveStats,
+    Option<fmap::search::SearchReport>,
+    f64,
+);
 
 /// The stages several methods share, each computed at most once.
 struct Shared<'a> {
@@ -347,10 +357,11 @@ impl<'a> Shared<'a> {
         }
         let r = self.matches().and_then(|(m, _)| {
             let t = Instant::now();
-            let (fm, stats) = fmap::initial_fmap(self.src, self.tgt, which, &m, &self.opts.fmap)?;
+            let (fm, stats, report) =
+                fmap::initial_fmap_searched(self.src, self.tgt, which, &m, &self.opts.fmap)?;
             let secs = t.elapsed().as_secs_f64();
             self.computed += secs;
-            Ok((fm, stats, secs))
+            Ok((fm, stats, report, secs))
         });
         self.solves.push((which, r.clone()));
         r
@@ -366,7 +377,7 @@ impl<'a> Shared<'a> {
         self.take_computed();
         let r = (|| -> Result<MethodRun> {
             let (matches, t_match) = self.matches()?;
-            let (initial, solve, t_solve) = self.solve(m.initial_solve())?;
+            let (initial, solve, init_search, t_solve) = self.solve(m.initial_solve())?;
             let t = Instant::now();
             let (fm, map) = fmap::refine_fmap(self.src, self.tgt, initial, m, &self.opts.fmap)?;
             let t_refine = t.elapsed().as_secs_f64();
@@ -390,6 +401,7 @@ impl<'a> Shared<'a> {
                 spatial: None,
                 matches,
                 solve,
+                init_search,
                 timings,
                 spatial_seconds: None,
                 other_seconds: 0.0,

@@ -14,6 +14,9 @@
 //!   λ_k was skipped ([`EigOptions::inertia_check`]).
 //! * [`descriptors`]: heat and wave kernel signatures ([`hks`], [`wks`]) and their
 //!   landmark-conditioned versions, mass-normalized, n × q.
+//! * [`chiral_descriptors`]: `n · (∇f × ∇g)` of descriptor pairs, which changes sign under
+//!   mirroring (tells left from right).
+//! * [`biharmonic_embedding`]: rows whose Euclidean distances are biharmonic distances.
 //!
 //! ```
 //! use spectral::{basis, EigOptions};
@@ -31,7 +34,9 @@
 //! Units: everything is in the mesh's own units (λ in 1/length²); the shift is specified in
 //! area-normalized units and scaled internally.
 
+mod chiral;
 pub mod descriptors;
+mod distances;
 mod eigs;
 mod error;
 pub mod intrinsic;
@@ -39,7 +44,9 @@ mod lanczos;
 mod laplacian;
 mod rng;
 
+pub use chiral::chiral_descriptors;
 pub use descriptors::{HksOptions, WksOptions, hks, hks_landmarks, wks, wks_landmarks};
+pub use distances::biharmonic_embedding;
 pub use eigs::{Basis, EigMethod, EigOptions, EigSolver, basis, eigs, residuals};
 pub use error::{Result, SpectralError};
 pub use intrinsic::{RobustOptions, RobustReport};

@@ -1,0 +1,487 @@
+//! Robust initialization: several candidate functional maps, each refined cheaply by ZoomOut on
+//! farthest-point samples, scored without ground truth; the best one starts the full ZoomOut.
+//!
+//! A single descriptor-based functional map is globally wrong on a sizeable share of pairs
+//! (mirror flips, arms or legs exchanged, front and back confused), and no local refinement
+//! repairs that. The search considers
+//!
+//! * the descriptor-based solve ([`crate::PipelineOptions::fm_full`], size `k_zoomout_start`) with the
+//!   orientation term preserving and reversing orientation (Ren et al. 2018);
+//! * the sign ambiguity of the first eigenfunctions: every diagonal `diag(1, ±1, …, ±1)` of size
+//!   [`SearchOptions::sign_k`] (`2^(sign_k − 1)` candidates, as Smooth Shells' initial search);
+//!
+//! refines each by ZoomOut on [`SearchOptions::n_samples`] farthest points up to
+//! [`SearchOptions::k_coarse`] (`sampled`), and scores the sample map ([`Scores`]): metric
+//! distortion of biharmonic distances, orientation of small sample triangles, descriptor
+//! mismatch, round trip. The winner's map (`k_coarse × k_coarse`) is returned with every
+//! candidate's scores and the margin of the winner ([`SearchReport`]).
+
+mod sampled;
+mod score;
+
+use std::time::Instant;
+
+use faer::Mat;
+use serde::{Deserialize, Serialize};
+
+pub use sampled::farthest_points;
+pub use score::{Scores, spectral_scores};
+
+use crate::energy::{FmapOptions, Orientation, SolveStats};
+use crate::error::{FmapError, Result};
+use crate::map::FunctionalMap;
+use crate::pipeline::{PreparedShape, solve_fmap};
+use sampled::{Pinv, Sampled, inverse_sample_map, sampled_zoomout};
+
+/// Options of [`search`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct SearchOptions {
+    /// Farthest-point samples per shape (default 300).
+    pub n_samples: usize,
+    /// Eigenpairs in the biharmonic distances of the distortion score (default 60).
+    pub k_dist: usize,
+    /// Size of the sign-flip candidates `diag(1, ±1, …)` (default 6: 32 candidates; 0 or 1
+    /// disables them).
+    pub sign_k: usize,
+    /// The descriptor-based solves included as starts, one per orientation term (default
+    /// preserving and reversing; empty: none).
+    pub descriptor_orientations: Vec<Orientation>,
+    /// Size the sampled ZoomOut grows every candidate to (default 40).
+    pub k_coarse: usize,
+    /// The sampled ZoomOut grows `k` by one up to this size (default 20) ...
+    pub fine_until: usize,
+    /// ... and by this step after it (default 2).
+    pub step: usize,
+    /// The ways every start is refined: each [`Steering`] is one sampled ZoomOut per start
+    /// (default: the plain ZoomOut, and one steered by the chiral descriptors with weight 1).
+    pub steering: Vec<Steering>,
+    /// Number of chiral descriptor pairs (default 12: WKS columns `(a, a + 5)` spread over
+    /// the energies).
+    pub chiral_pairs: usize,
+    /// The chiral descriptors are low-passed onto this many eigenfunctions (default 40; 0 keeps
+    /// them raw).
+    pub chiral_smooth: usize,
+    /// Weight of [`Scores::chirality`] in the total (default 1).
+    pub w_chirality: f64,
+    /// Every run is first refined to this size and scored (default 16) ...
+    pub k_prune: usize,
+    /// ... and only the best this many distinct ones go on to `k_coarse` (default 0: every run
+    /// goes on; pruning at k = 16 with a beam of 12 lost correct candidates on 3 of 107 test
+    /// pairs).
+    pub beam: usize,
+    /// Weight of [`Scores::laplacian`] in the total (default 10).
+    pub w_laplacian: f64,
+    /// Weight of [`Scores::orientation`] in the total (default 1).
+    pub w_orientation: f64,
+    /// Weight of [`Scores::descriptor`] in the total (default 0.3).
+    pub w_descriptor: f64,
+    /// Weight of [`Scores::round_trip`] in the total (default 0).
+    pub w_round_trip: f64,
+}
+
+impl Default for SearchOptions {
+    fn default() -> Self {
+        SearchOptions {
+            n_samples: 300,
+            k_dist: 60,
+            sign_k: 6,
+            descriptor_orientations: vec![Orientation::Preserving, Orientation::Reversing],
+            k_coarse: 40,
+            fine_until: 20,
+            step: 2,
+            steering: vec![
+                Steering::default(),
+                Steering {
+                    descriptors: 0.0,
+                    chiral: 1.0,
+                },
+            ],
+            chiral_pairs: 12,
+            chiral_smooth: 40,
+            w_chirality: 1.0,
+            k_prune: 16,
+            beam: 0,
+            w_laplacian: 10.0,
+            w_orientation: 1.0,
+            w_descriptor: 0.3,
+            w_round_trip: 0.0,
+        }
+    }
+}
+
+/// Weights of pointwise features in the sampled ZoomOut's point-map search: the nearest
+/// neighbour is sought in the joint space of the spectral embedding and these features scaled
+/// by the weights. Both 0: the plain ZoomOut.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct Steering {
+    /// Weight of the (intrinsic) descriptors.
+    pub descriptors: f64,
+    /// Weight of the chiral descriptors ([`spectral::chiral_descriptors`], low-passed).
+    pub chiral: f64,
+}
+
+/// Where a candidate came from.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum CandidateKind {
+    /// The descriptor-based functional map with this orientation term.
+    Descriptors(Orientation),
+    /// `diag(1, s_1, …)`: bit `l − 1` set means `s_l = −1`.
+    Signs(u32),
+}
+
+impl CandidateKind {
+    /// A short label (`descriptors`, `descriptors-reversed`, `signs-+-++`).
+    pub fn label(&self, sign_k: usize) -> String {
+        match self {
+            CandidateKind::Descriptors(Orientation::Preserving) => "descriptors".into(),
+            CandidateKind::Descriptors(Orientation::Reversing) => "descriptors-reversed".into(),
+            CandidateKind::Signs(bits) => {
+                let s: String = (1..sign_k)
+                    .map(|l| if bits >> (l - 1) & 1 == 1 { '-' } else { '+' })
+                    .collect();
+                format!("signs{s}")
+            }
+        }
+    }
+}
+
+/// One candidate's outcome.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Candidate {
+    /// Where it came from.
+    pub kind: CandidateKind,
+    /// How it was refined.
+    pub steering: Steering,
+    /// [`CandidateKind::label`].
+    pub label: String,
+    /// Its scores after the sampled ZoomOut.
+    pub scores: Scores,
+    /// The weighted total (lower is better).
+    pub total: f64,
+    /// Whether it was refined to [`SearchOptions::k_coarse`]; `false`: pruned after
+    /// [`SearchOptions::k_prune`], its scores are those at that size.
+    pub finalist: bool,
+}
+
+/// What [`search`] considered and chose.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SearchReport {
+    /// Every candidate, in the order generated.
+    pub candidates: Vec<Candidate>,
+    /// Index of the winner in `candidates`.
+    pub winner: usize,
+    /// Total of the best candidate whose map differs from the winner's, minus the winner's
+    /// (`None` when every candidate reached the same map). Small margins mean an uncertain choice.
+    pub margin: Option<f64>,
+    /// Wall-clock seconds of the whole search.
+    pub seconds: f64,
+    /// Seconds of its parts: sampling both shapes (farthest points, biharmonic distances),
+    /// the descriptor-based solves, the sampled ZoomOuts and scores of all candidates.
+    pub part_seconds: SearchSeconds,
+}
+
+/// Seconds of the parts of [`search`].
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct SearchSeconds {
+    /// Farthest points, sample bases, biharmonic distances and probes of both shapes.
+    pub sampling: f64,
+    /// The descriptor-based functional-map solves.
+    pub solves: f64,
+    /// The sampled ZoomOut and the scores of every candidate.
+    pub candidates: f64,
+}
+
+/// The result of [`search`].
+#[derive(Clone, Debug)]
+pub struct SearchResult {
+    /// The winner's functional map after the sampled ZoomOut (`k_coarse × k_coarse`, source →
+    /// target), the start of the full ZoomOut.
+    pub fmap: FunctionalMap,
+    /// Every candidate's map after the sampled ZoomOut, in the order of `report.candidates`.
+    pub candidate_maps: Vec<FunctionalMap>,
+    /// The report.
+    pub report: SearchReport,
+    /// Convergence of the first descriptor-based solve (default when there is none).
+    pub solve: SolveStats,
+}
+
+/// Searches the initial functional map `src → tgt` among the candidates of [`SearchOptions`]
+/// (see the module doc). `fm` is the energy of the descriptor-based candidates and `k0` their
+/// size (the pipeline passes `fm_full` and `k_zoomout_start`).
+///
+/// Cost: two sample sets (O(n s)), one or two functional-map solves, and per candidate a
+/// sampled ZoomOut (O(s² k) per step) and the scores (O(s²)).
+///
+/// # Errors
+/// [`FmapError::InvalidArgument`] when the bases are smaller than `k_coarse` or `k0`, or a mesh
+/// has fewer than 8 vertices; solver and linear-algebra failures.
+pub fn search(
+    src: &PreparedShape,
+    tgt: &PreparedShape,
+    fm: &FmapOptions,
+    k0: usize,
+    opts: &SearchOptions,
+) -> Result<SearchResult> {
+    let t0 = Instant::now();
+    let k_max = src.basis.k().min(tgt.basis.k());
+    if opts.k_coarse > k_max || k0 > k_max || opts.sign_k > k_max {
+        return Err(FmapError::InvalidArgument(format!(
+            "robust initialization to k = {} needs that many eigenpairs (have {k_max})",
+            opts.k_coarse.max(k0).max(opts.sign_k)
+        )));
+    }
+    let pairs = chiral_pairs(src.descriptors.ncols(), opts.chiral_pairs);
+    let ss = Sampled::new(src, opts.n_samples, opts.k_dist, &pairs, opts.chiral_smooth)?;
+    let st = Sampled::new(tgt, opts.n_samples, opts.k_dist, &pairs, opts.chiral_smooth)?;
+    let mut pinv = Pinv::new();
+    let mut part = SearchSeconds {
+        sampling: t0.elapsed().as_secs_f64(),
+        ..Default::default()
+    };
+    let t = Instant::now();
+
+    let mut starts: Vec<(CandidateKind, Mat<f64>)> = Vec::new();
+    let mut solve = None;
+    for &o in &opts.descriptor_orientations {
+        let fo = FmapOptions {
+            orientation: o,
+            ..fm.clone()
+        };
+        let (c, stats) = solve_fmap(src, tgt, k0, &fo)?;
+        solve.get_or_insert(stats);
+        starts.push((CandidateKind::Descriptors(o), c.c));
+    }
+    part.solves = t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    if opts.sign_k >= 2 {
+        for bits in 0..(1u32 << (opts.sign_k - 1)) {
+            let c = Mat::from_fn(opts.sign_k, opts.sign_k, |i, j| {
+                if i != j {
+                    0.0
+                } else if i > 0 && (bits >> (i - 1)) & 1 == 1 {
+                    -1.0
+                } else {
+                    1.0
+                }
+            });
+            starts.push((CandidateKind::Signs(bits), c));
+        }
+    }
+    if starts.is_empty() {
+        return Err(FmapError::InvalidArgument(
+            "robust initialization: no candidates (give descriptor orientations or sign_k ≥ 2)"
+                .into(),
+        ));
+    }
+
+    let evaluate = |c: &FunctionalMap, map: &[u32]| -> Result<(Scores, f64)> {
+        let inverse = inverse_sample_map(c.c.as_ref(), &ss, &st)?;
+        let mut scores = score::scores(map, &inverse, &ss, &st);
+        (scores.laplacian, scores.orthogonality) =
+            score::spectral_scores(c.c.as_ref(), &src.basis.eigenvalues, &tgt.basis.eigenvalues);
+        let total = scores.distortion
+            + opts.w_orientation * scores.orientation
+            + opts.w_descriptor * scores.descriptor
+            + opts.w_round_trip * scores.round_trip
+            + opts.w_chirality * scores.chirality
+            + opts.w_laplacian * scores.laplacian;
+        Ok((scores, total))
+    };
+    let runs: Vec<(&CandidateKind, &Mat<f64>, Steering)> = starts
+        .iter()
+        .flat_map(|(kind, c0)| opts.steering.iter().map(move |st| (kind, c0, *st)))
+        .collect();
+    // stage 1: every run to `k_prune`; stage 2: the best `beam` distinct ones to `k_coarse`
+    let prune = opts.beam > 0 && opts.beam < runs.len() && opts.k_prune < opts.k_coarse;
+    let k1 = if prune { opts.k_prune } else { opts.k_coarse };
+    let mut candidates = Vec::with_capacity(runs.len());
+    let mut maps = Vec::with_capacity(runs.len());
+    let mut sample_maps = Vec::with_capacity(runs.len());
+    for &(kind, c0, steering) in &runs {
+        let weights = sampled::MapWeights {
+            descr: steering.descriptors,
+            chiral: steering.chiral,
+        };
+        let (c, map) = sampled_zoomout(
+            c0.as_ref(),
+            &ss,
+            &st,
+            &mut pinv,
+            k1,
+            opts.fine_until,
+            opts.step,
+            weights,
+        )?;
+        let (scores, total) = evaluate(&c, &map)?;
+        let mut label = kind.label(opts.sign_k);
+        if steering != Steering::default() {
+            label += &format!("@d{}c{}", steering.descriptors, steering.chiral);
+        }
+        candidates.push(Candidate {
+            label,
+            kind: kind.clone(),
+            steering,
+            scores,
+            total,
+            finalist: !prune,
+        });
+        maps.push(c);
+        sample_maps.push(map);
+    }
+    if prune {
+        let mut order: Vec<usize> = (0..candidates.len()).collect();
+        order.sort_by(|&a, &b| candidates[a].total.total_cmp(&candidates[b].total));
+        let mut kept: Vec<usize> = Vec::new();
+        for &i in &order {
+            if kept.len() >= opts.beam {
+                break;
+            }
+            if kept
+                .iter()
+                .all(|&j| different(&sample_maps[i], &sample_maps[j], &st))
+            {
+                kept.push(i);
+            }
+        }
+        for &i in &kept {
+            let steering = candidates[i].steering;
+            let weights = sampled::MapWeights {
+                descr: steering.descriptors,
+                chiral: steering.chiral,
+            };
+            let (c, map) = sampled_zoomout(
+                maps[i].c.as_ref(),
+                &ss,
+                &st,
+                &mut pinv,
+                opts.k_coarse,
+                opts.fine_until,
+                opts.step,
+                weights,
+            )?;
+            let (scores, total) = evaluate(&c, &map)?;
+            let cand = &mut candidates[i];
+            cand.scores = scores;
+            cand.total = total;
+            cand.finalist = true;
+            maps[i] = c;
+            sample_maps[i] = map;
+        }
+    }
+    part.candidates = t.elapsed().as_secs_f64();
+    let finalists: Vec<usize> = (0..candidates.len())
+        .filter(|&i| candidates[i].finalist)
+        .collect();
+    let winner = finalists
+        .iter()
+        .copied()
+        .min_by(|&a, &b| candidates[a].total.total_cmp(&candidates[b].total))
+        .expect("non-empty");
+    let margin = finalists
+        .iter()
+        .copied()
+        .filter(|&i| different(&sample_maps[i], &sample_maps[winner], &st))
+        .map(|i| candidates[i].total - candidates[winner].total)
+        .min_by(f64::total_cmp);
+    Ok(SearchResult {
+        fmap: maps[winner].clone(),
+        candidate_maps: maps,
+        report: SearchReport {
+            candidates,
+            winner,
+            margin,
+            seconds: t0.elapsed().as_secs_f64(),
+            part_seconds: part,
+        },
+        solve: solve.unwrap_or_default(),
+    })
+}
+
+/// Scores a full-resolution vertex map `map` (`map[i]` = target vertex of source vertex `i`)
+/// without ground truth, the way [`search`] scores its candidates: the map is restricted to the
+/// source samples and every image is moved to its nearest target sample (Euclidean). The
+/// inverse needed by [`Scores::round_trip`] is the nearest-sample inverse of the same map.
+/// O(n s + s²).
+///
+/// # Errors
+/// As [`search`]; [`FmapError::InvalidArgument`] for a map of the wrong length or with an entry
+/// out of range.
+pub fn score_vertex_map(
+    src: &PreparedShape,
+    tgt: &PreparedShape,
+    map: &[u32],
+    opts: &SearchOptions,
+) -> Result<Scores> {
+    if map.len() != src.mesh.n_vertices()
+        || map.iter().any(|&j| j as usize >= tgt.mesh.n_vertices())
+    {
+        return Err(FmapError::InvalidArgument(
+            "score_vertex_map: the map does not fit the meshes".into(),
+        ));
+    }
+    let pairs = chiral_pairs(src.descriptors.ncols(), opts.chiral_pairs);
+    let ss = Sampled::new(src, opts.n_samples, opts.k_dist, &pairs, opts.chiral_smooth)?;
+    let st = Sampled::new(tgt, opts.n_samples, opts.k_dist, &pairs, opts.chiral_smooth)?;
+    let nearest = |p: [f64; 3], set: &Sampled| -> u32 {
+        let mut best = (f64::INFINITY, 0u32);
+        for (j, q) in set.pos.iter().enumerate() {
+            let d = meshio::vec3::dist(p, *q);
+            if d < best.0 {
+                best = (d, j as u32);
+            }
+        }
+        best.1
+    };
+    let tp = tgt.mesh.positions();
+    let sample_map: Vec<u32> = ss
+        .ids
+        .iter()
+        .map(|&v| nearest(tp[map[v as usize] as usize], &st))
+        .collect();
+    // inverse: each target sample goes to the source sample whose image is nearest to it
+    let images: Vec<[f64; 3]> = sample_map.iter().map(|&j| st.pos[j as usize]).collect();
+    let inverse: Vec<u32> = st
+        .pos
+        .iter()
+        .map(|&q| {
+            let mut best = (f64::INFINITY, 0u32);
+            for (i, p) in images.iter().enumerate() {
+                let d = meshio::vec3::dist(q, *p);
+                if d < best.0 {
+                    best = (d, i as u32);
+                }
+            }
+            best.1
+        })
+        .collect();
+    Ok(score::scores(&sample_map, &inverse, &ss, &st))
+}
+
+/// `count` pairs of descriptor columns `(a, a + gap)` spread evenly over `q` columns.
+fn chiral_pairs(q: usize, count: usize) -> Vec<(usize, usize)> {
+    let gap = (q / 10).max(1);
+    if q <= gap || count == 0 {
+        return Vec::new();
+    }
+    let span = q - gap;
+    (0..count)
+        .map(|i| {
+            let a = i * span / count;
+            (a, a + gap)
+        })
+        .collect()
+}
+
+/// Two sample maps are different solutions when their images are, on average, more than a
+/// tenth of the mean target distance apart.
+fn different(a: &[u32], b: &[u32], tgt: &Sampled) -> bool {
+    let d: f64 = a
+        .iter()
+        .zip(b)
+        .map(|(&x, &y)| tgt.dist[(x as usize, y as usize)])
+        .sum::<f64>()
+        / a.len() as f64;
+    d > 0.1 * tgt.mean_dist
+}

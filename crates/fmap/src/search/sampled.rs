@@ -1,0 +1,363 @@
+//! Shapes reduced to farthest-point samples, and ZoomOut on the samples (Melzi et al. 2019,
+//! §5 "sub-sampled" variant): the point map is searched among target samples only and the
+//! functional map is the least-squares fit on the source samples, so one iteration costs
+//! O(s² k) instead of O(n² k).
+
+use faer::linalg::matmul::matmul;
+use faer::linalg::solvers::Solve;
+use faer::{Accum, Mat, MatRef, Par, Side};
+use meshio::TriMesh;
+use meshio::vec3::{cross, dist, dot, norm, sub};
+
+use crate::error::{FmapError, Result};
+use crate::map::{FunctionalMap, mat_mul, nearest_neighbors};
+use crate::pipeline::PreparedShape;
+
+/// Euclidean farthest-point samples of `mesh`: the first is the vertex farthest from the
+/// centroid, each next one the vertex farthest from those chosen (ties: smallest index). The
+/// choice depends on positions only (not on the vertex order, up to exact ties) and is
+/// invariant to rigid motions and scaling. Returns `min(k, n)` distinct vertices. O(n k).
+pub fn farthest_points(mesh: &TriMesh, k: usize) -> Vec<u32> {
+    let p = mesh.positions();
+    let n = p.len();
+    let k = k.min(n);
+    if k == 0 {
+        return Vec::new();
+    }
+    let c = mesh.centroid();
+    let first = argmax((0..n).map(|i| dist(p[i], c)));
+    let mut d = vec![f64::INFINITY; n];
+    let mut out = Vec::with_capacity(k);
+    let mut cur = first;
+    for _ in 0..k {
+        out.push(cur as u32);
+        for (i, di) in d.iter_mut().enumerate() {
+            let e = dist(p[i], p[cur]);
+            if e < *di {
+                *di = e;
+            }
+        }
+        cur = argmax(d.iter().copied());
+    }
+    out
+}
+
+fn argmax(it: impl Iterator<Item = f64>) -> usize {
+    let mut best = 0;
+    let mut bv = f64::NEG_INFINITY;
+    for (i, v) in it.enumerate() {
+        if v > bv {
+            bv = v;
+            best = i;
+        }
+    }
+    best
+}
+
+/// One shape restricted to its samples: the quantities the sampled ZoomOut and the scores need.
+#[derive(Clone, Debug)]
+pub(crate) struct Sampled {
+    /// Sample vertices (indices into the full mesh).
+    pub ids: Vec<u32>,
+    /// Basis rows at the samples (s × k, all computed eigenpairs).
+    pub phi: Mat<f64>,
+    /// Biharmonic distances between samples (s × s).
+    pub dist: Mat<f64>,
+    /// Mean of the off-diagonal entries of `dist`.
+    pub mean_dist: f64,
+    /// Positions of the samples (area-normalized mesh).
+    pub pos: Vec<[f64; 3]>,
+    /// Unit vertex normals at the samples.
+    pub normals: Vec<[f64; 3]>,
+    /// Descriptor rows at the samples (s × q).
+    pub descr: Mat<f64>,
+    /// Chiral descriptor rows at the samples (s × p, [`spectral::chiral_descriptors`]).
+    pub chiral: Mat<f64>,
+    /// Small triangles of samples (each sample with pairs of its nearest sample neighbours) that
+    /// are well aligned with the surface: the orientation test's probes.
+    pub probes: Vec<[u32; 3]>,
+}
+
+impl Sampled {
+    /// Samples `shape` at `n_samples` farthest points; biharmonic distances from `k_dist`
+    /// eigenpairs. O(n s + s² k).
+    pub fn new(
+        shape: &PreparedShape,
+        n_samples: usize,
+        k_dist: usize,
+        chiral_pairs: &[(usize, usize)],
+        k_smooth: usize,
+    ) -> Result<Sampled> {
+        let ids = farthest_points(&shape.mesh, n_samples);
+        let s = ids.len();
+        if s < 8 {
+            return Err(FmapError::InvalidArgument(format!(
+                "robust initialization needs at least 8 samples, the mesh gives {s}"
+            )));
+        }
+        let b = &shape.basis;
+        let phi = Mat::from_fn(s, b.k(), |i, c| b.vectors[(ids[i] as usize, c)]);
+        let emb = spectral::biharmonic_embedding(b, k_dist, 1e-8)?;
+        let e = Mat::from_fn(s, emb.ncols(), |i, c| emb[(ids[i] as usize, c)]);
+        let dist = pairwise_distances(e.as_ref());
+        let mean_dist = off_diagonal_mean(dist.as_ref());
+        let all_pos = shape.mesh.positions();
+        let all_n = shape.mesh.vertex_normals();
+        let pos: Vec<[f64; 3]> = ids.iter().map(|&v| all_pos[v as usize]).collect();
+        let normals: Vec<[f64; 3]> = ids.iter().map(|&v| all_n[v as usize]).collect();
+        let d = &shape.descriptors;
+        let descr = Mat::from_fn(s, d.ncols(), |i, c| d[(ids[i] as usize, c)]);
+        let probes = orientation_probes(&pos, &normals);
+        let ch = spectral::chiral_descriptors(&shape.mesh, d.as_ref(), chiral_pairs)?;
+        let ch = if k_smooth > 0 {
+            low_pass(b, ch.as_ref(), k_smooth)
+        } else {
+            ch
+        };
+        let chiral = Mat::from_fn(s, ch.ncols(), |i, c| ch[(ids[i] as usize, c)]);
+        Ok(Sampled {
+            ids,
+            phi,
+            dist,
+            mean_dist,
+            pos,
+            normals,
+            descr,
+            chiral,
+            probes,
+        })
+    }
+
+    /// Number of samples.
+    pub fn len(&self) -> usize {
+        self.ids.len()
+    }
+}
+
+/// The projection of the columns of `f` (n × p) onto the first `k` eigenfunctions
+/// (`Φ_k Φ_kᵀ M f`), each column rescaled to unit mass norm. O(n k p).
+fn low_pass(b: &spectral::Basis, f: MatRef<'_, f64>, k: usize) -> Mat<f64> {
+    let k = k.min(b.k());
+    let phi = b.vectors.as_ref().subcols(0, k);
+    let mf = Mat::from_fn(f.nrows(), f.ncols(), |i, c| b.mass[i] * f[(i, c)]);
+    let coef = mat_mul(phi.transpose(), mf.as_ref());
+    let mut out = mat_mul(phi, coef.as_ref());
+    for c in 0..out.ncols() {
+        let n2: f64 = (0..out.nrows())
+            .map(|i| b.mass[i] * out[(i, c)].powi(2))
+            .sum();
+        if n2 > 0.0 {
+            let s = 1.0 / n2.sqrt();
+            for i in 0..out.nrows() {
+                out[(i, c)] *= s;
+            }
+        }
+    }
+    out
+}
+
+/// Euclidean distances between the rows of `e` (s × d), by the Gram matrix. O(s² d).
+fn pairwise_distances(e: MatRef<'_, f64>) -> Mat<f64> {
+    let s = e.nrows();
+    let g = mat_mul(e, e.transpose());
+    Mat::from_fn(s, s, |i, j| {
+        if i == j {
+            0.0
+        } else {
+            (g[(i, i)] + g[(j, j)] - 2.0 * g[(i, j)]).max(0.0).sqrt()
+        }
+    })
+}
+
+fn off_diagonal_mean(d: MatRef<'_, f64>) -> f64 {
+    let s = d.nrows();
+    let mut sum = 0.0;
+    for j in 0..s {
+        for i in 0..s {
+            sum += d[(i, j)];
+        }
+    }
+    sum / (s * (s - 1)).max(1) as f64
+}
+
+/// Nearest sample neighbours used per probe sample.
+const PROBE_NEIGHBOURS: usize = 4;
+/// A probe triangle counts when its normal is within this cosine of the surface normal.
+const PROBE_ALIGNMENT: f64 = 0.5;
+
+/// Triangles `(a, b, c)` of samples, `b` and `c` among the `PROBE_NEIGHBOURS` nearest samples
+/// of `a`, whose plane is close to the tangent plane at `a`, oriented so that
+/// `n_a · ((b − a) × (c − a)) > 0`.
+fn orientation_probes(pos: &[[f64; 3]], normals: &[[f64; 3]]) -> Vec<[u32; 3]> {
+    let s = pos.len();
+    let mut out = Vec::new();
+    for a in 0..s {
+        let mut nb: Vec<(f64, usize)> = (0..s)
+            .filter(|&j| j != a)
+            .map(|j| (dist(pos[a], pos[j]), j))
+            .collect();
+        let m = PROBE_NEIGHBOURS.min(nb.len());
+        nb.select_nth_unstable_by(m - 1, |x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
+        nb.truncate(m);
+        nb.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
+        for u in 0..m {
+            for v in u + 1..m {
+                let (b, c) = (nb[u].1, nb[v].1);
+                let cr = cross(sub(pos[b], pos[a]), sub(pos[c], pos[a]));
+                let len = norm(cr);
+                if len == 0.0 {
+                    continue;
+                }
+                let cosv = dot(cr, normals[a]) / len;
+                if cosv.abs() < PROBE_ALIGNMENT {
+                    continue;
+                }
+                if cosv > 0.0 {
+                    out.push([a as u32, b as u32, c as u32]);
+                } else {
+                    out.push([a as u32, c as u32, b as u32]);
+                }
+            }
+        }
+    }
+    out
+}
+
+/// Least-squares pseudo-inverses of the source sample basis, one per size, shared by every
+/// candidate of a pair.
+pub(crate) struct Pinv {
+    by_k: Vec<Option<Mat<f64>>>,
+}
+
+impl Pinv {
+    pub fn new() -> Pinv {
+        Pinv { by_k: Vec::new() }
+    }
+
+    /// `(AᵀA)⁻¹Aᵀ` with `A = phi[:, :k]` (k × s), computed once per `k`.
+    fn get(&mut self, phi: MatRef<'_, f64>, k: usize) -> Result<&Mat<f64>> {
+        if self.by_k.len() <= k {
+            self.by_k.resize(k + 1, None);
+        }
+        if self.by_k[k].is_none() {
+            let a = phi.subcols(0, k);
+            let g = mat_mul(a.transpose(), a);
+            let llt = g.llt(Side::Lower).map_err(|e| {
+                FmapError::LinearAlgebra(format!(
+                    "sampled ZoomOut: the sample basis of size {k} is rank-deficient ({e:?}); use more samples"
+                ))
+            })?;
+            let mut x = a.transpose().to_owned();
+            llt.solve_in_place(x.as_mut());
+            self.by_k[k] = Some(x);
+        }
+        Ok(self.by_k[k].as_ref().expect("just set"))
+    }
+}
+
+/// The sample point map of `c` (`k_t × k_s`, source → target) by pyFM's rule: source sample `i`
+/// goes to the target sample whose pulled-back delta `Φ_t[j, :k_t] c` is nearest to
+/// `Φ_s[i, :k_s]`.
+///
+/// With `w_descr > 0` the search is in the joint space of the embedding and the descriptors
+/// scaled by `w_descr` (the descriptors steer the map where the low-frequency embedding is
+/// ambiguous, e.g. front and back of a body).
+pub(crate) fn sample_map(
+    c: MatRef<'_, f64>,
+    src: &Sampled,
+    tgt: &Sampled,
+    w: MapWeights,
+) -> Result<Vec<u32>> {
+    let (kt, ks) = (c.nrows(), c.ncols());
+    let emb = mat_mul(tgt.phi.as_ref().subcols(0, kt), c);
+    if w.descr <= 0.0 && w.chiral <= 0.0 {
+        return nearest_neighbors(src.phi.as_ref().subcols(0, ks), emb.as_ref());
+    }
+    let (q, p) = (src.descr.ncols(), src.chiral.ncols());
+    let row = |phi: &dyn Fn(usize, usize) -> f64, set: &Sampled, i: usize, j: usize| -> f64 {
+        if j < ks {
+            phi(i, j)
+        } else if j < ks + q {
+            w.descr * set.descr[(i, j - ks)]
+        } else {
+            w.chiral * set.chiral[(i, j - ks - q)]
+        }
+    };
+    let query = Mat::from_fn(src.len(), ks + q + p, |i, j| {
+        row(&|i, j| src.phi[(i, j)], src, i, j)
+    });
+    let data = Mat::from_fn(tgt.len(), ks + q + p, |i, j| {
+        row(&|i, j| emb[(i, j)], tgt, i, j)
+    });
+    nearest_neighbors(query.as_ref(), data.as_ref())
+}
+
+/// Weights of the descriptors in the sampled point-map search (0 and 0: the embedding only).
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct MapWeights {
+    /// Weight of the intrinsic descriptors.
+    pub descr: f64,
+    /// Weight of the chiral descriptors.
+    pub chiral: f64,
+}
+
+/// The inverse sample map of `c`: target sample `j` goes to the source sample nearest to its
+/// pulled-back delta.
+pub(crate) fn inverse_sample_map(
+    c: MatRef<'_, f64>,
+    src: &Sampled,
+    tgt: &Sampled,
+) -> Result<Vec<u32>> {
+    let (kt, ks) = (c.nrows(), c.ncols());
+    let emb = mat_mul(tgt.phi.as_ref().subcols(0, kt), c);
+    nearest_neighbors(emb.as_ref(), src.phi.as_ref().subcols(0, ks))
+}
+
+/// Sampled ZoomOut from `c0` (square, `k0 × k0`) up to `k_end`: `k` grows by 1 up to
+/// `fine_until`, then by `step`. Returns the final map (`k_end × k_end`, or the largest size the
+/// schedule reaches) and its sample point map.
+pub(crate) fn sampled_zoomout(
+    c0: MatRef<'_, f64>,
+    src: &Sampled,
+    tgt: &Sampled,
+    pinv: &mut Pinv,
+    k_end: usize,
+    fine_until: usize,
+    step: usize,
+    w: MapWeights,
+) -> Result<(FunctionalMap, Vec<u32>)> {
+    let mut c = c0.to_owned();
+    let mut k = c.ncols();
+    let k_end = k_end.min(src.phi.ncols()).min(tgt.phi.ncols());
+    while k < k_end {
+        let map = sample_map(c.as_ref(), src, tgt, w)?;
+        let inc = if k < fine_until { 1 } else { step.max(1) };
+        k = (k + inc).min(k_end);
+        c = fit(&map, src, tgt, pinv, k)?;
+    }
+    let map = sample_map(c.as_ref(), src, tgt, MapWeights::default())?;
+    Ok((FunctionalMap::new(c), map))
+}
+
+/// The `k × k` functional map fitting the sample map `map` in the least-squares sense:
+/// `c = (A⁺ Φ_t[map, :k])ᵀ` with `A = Φ_s[:, :k]` at the source samples.
+pub(crate) fn fit(
+    map: &[u32],
+    src: &Sampled,
+    tgt: &Sampled,
+    pinv: &mut Pinv,
+    k: usize,
+) -> Result<Mat<f64>> {
+    let p = pinv.get(src.phi.as_ref(), k)?;
+    let b = Mat::from_fn(map.len(), k, |i, c| tgt.phi[(map[i] as usize, c)]);
+    let mut pull = Mat::<f64>::zeros(k, k);
+    matmul(
+        pull.as_mut(),
+        Accum::Replace,
+        p.as_ref(),
+        b.as_ref(),
+        1.0,
+        Par::Seq,
+    );
+    Ok(pull.transpose().to_owned())
+}

@@ -1,0 +1,156 @@
+//! The robust initialization (`fmap::search`): mirror solutions are rejected, the truth scores
+//! well without ground truth, and the search is deterministic.
+
+mod common;
+
+use fmap::search::{SearchOptions, score_vertex_map, search};
+use fmap::{PipelineOptions, PreparedShape, ZoomOutOptions, zoomout};
+use meshio::TriMesh;
+
+/// A shape with exactly one reflective symmetry (y → −y, an intrinsic isometry) and no other:
+/// an anisotropic icosphere with a symmetric pair of bumps and one bump on the mirror plane.
+fn symmetric_blob(subdiv: u32) -> TriMesh {
+    let bump = |p: [f64; 3], c: [f64; 3], h: f64| {
+        let d2 = (p[0] - c[0]).powi(2) + (p[1] - c[1]).powi(2) + (p[2] - c[2]).powi(2);
+        h * (-d2 / 0.12).exp()
+    };
+    meshio::primitives::icosphere(subdiv)
+        .map_positions(|p| {
+            let s = 1.0
+                + bump(p, [0.5, 0.6, 0.6], 0.4)
+                + bump(p, [0.5, -0.6, 0.6], 0.4)
+                + bump(p, [-0.8, 0.0, -0.5], 0.6);
+            [1.4 * p[0] * s, 0.9 * p[1] * s, 0.75 * p[2] * s]
+        })
+        .unwrap()
+}
+
+fn opts() -> PipelineOptions {
+    PipelineOptions {
+        n_eigen: 60,
+        zoomout: ZoomOutOptions {
+            k_final: 50,
+            step: 5,
+            ..Default::default()
+        },
+        ..Default::default()
+    }
+}
+
+/// The vertex of `m` nearest to `p`.
+fn nearest(m: &TriMesh, p: [f64; 3]) -> u32 {
+    (0..m.n_vertices())
+        .min_by(|&a, &b| {
+            meshio::vec3::dist(m.positions()[a], p)
+                .total_cmp(&meshio::vec3::dist(m.positions()[b], p))
+        })
+        .unwrap() as u32
+}
+
+struct Case {
+    src: PreparedShape,
+    tgt: PreparedShape,
+    /// `truth[i]`: target vertex of source vertex i.
+    truth: Vec<u32>,
+    /// `mirror[i]`: target vertex of the mirror image of source vertex i (orientation-reversing,
+    /// isometric).
+    mirror: Vec<u32>,
+}
+
+fn case() -> Case {
+    let m = symmetric_blob(4);
+    let (copy, perm) = common::permuted_copy(&m, 7);
+    let o = opts();
+    let (src, _, _) = PreparedShape::new(&m, &o).unwrap();
+    let (tgt, _, _) = PreparedShape::new(&copy, &o).unwrap();
+    let reflect: Vec<u32> = m
+        .positions()
+        .iter()
+        .map(|p| nearest(&m, [p[0], -p[1], p[2]]))
+        .collect();
+    let mirror = reflect.iter().map(|&r| perm[r as usize]).collect();
+    Case {
+        src,
+        tgt,
+        truth: perm,
+        mirror,
+    }
+}
+
+fn agreement(a: &[u32], b: &[u32]) -> f64 {
+    a.iter().zip(b).filter(|(x, y)| x == y).count() as f64 / a.len() as f64
+}
+
+#[test]
+fn truth_and_its_mirror_are_told_apart_by_orientation_only() {
+    let c = case();
+    let so = SearchOptions::default();
+    let t = score_vertex_map(&c.src, &c.tgt, &c.truth, &so).unwrap();
+    let m = score_vertex_map(&c.src, &c.tgt, &c.mirror, &so).unwrap();
+    // both are isometries: distortion and descriptor mismatch are those of rounding the images
+    // to the target's samples (a few percent)
+    assert!(t.distortion < 0.05 && m.distortion < 0.05, "{t:?} {m:?}");
+    assert!(t.descriptor < 0.05 && m.descriptor < 0.05, "{t:?} {m:?}");
+    // orientation and chirality tell them apart
+    assert!(t.orientation < 0.1, "{t:?}");
+    assert!(m.orientation > 0.9, "{m:?}");
+    assert!(t.chirality < 0.05, "{t:?}");
+    assert!(m.chirality > 1.0, "{m:?}");
+}
+
+#[test]
+fn search_picks_the_direct_map_not_its_mirror() {
+    let c = case();
+    let o = opts();
+    let r = search(
+        &c.src,
+        &c.tgt,
+        &o.fm_full,
+        o.k_zoomout_start,
+        &SearchOptions::default(),
+    )
+    .unwrap();
+    // a mirrored solution was among the finalists (the test is not trivially passed)
+    assert!(
+        r.report
+            .candidates
+            .iter()
+            .any(|cand| cand.finalist && cand.scores.orientation > 0.7),
+        "no mirror candidate"
+    );
+    let winner = &r.report.candidates[r.report.winner];
+    assert!(winner.scores.orientation < 0.3, "{winner:?}");
+    let (_, map) = zoomout(&r.fmap, &c.src.basis, &c.tgt.basis, &o.zoomout).unwrap();
+    let direct = agreement(&map, &c.truth);
+    let mirrored = agreement(&map, &c.mirror);
+    assert!(direct > 0.9, "direct {direct}, mirrored {mirrored}");
+    assert!(
+        r.report.margin.is_some_and(|m| m > 0.1),
+        "{:?}",
+        r.report.margin
+    );
+}
+
+#[test]
+fn search_is_deterministic() {
+    let c = case();
+    let o = opts();
+    let so = SearchOptions::default();
+    let a = search(&c.src, &c.tgt, &o.fm_full, o.k_zoomout_start, &so).unwrap();
+    let b = search(&c.src, &c.tgt, &o.fm_full, o.k_zoomout_start, &so).unwrap();
+    assert_eq!(a.report.candidates, b.report.candidates);
+    assert_eq!(a.report.winner, b.report.winner);
+    assert_eq!(a.fmap.c, b.fmap.c);
+}
+
+#[test]
+fn too_few_eigenpairs_are_refused() {
+    let c = case();
+    let o = opts();
+    let so = SearchOptions {
+        k_coarse: 500,
+        ..Default::default()
+    };
+    let e = search(&c.src, &c.tgt, &o.fm_full, o.k_zoomout_start, &so).unwrap_err();
+    assert!(e.to_string().contains("eigenpairs"), "{e}");
+}
