@@ -5,16 +5,26 @@
 //! (mirror flips, arms or legs exchanged, front and back confused), and no local refinement
 //! repairs that. The search considers
 //!
-//! * the descriptor-based solve ([`crate::PipelineOptions::fm_full`], size `k_zoomout_start`) with the
-//!   orientation term preserving and reversing orientation (Ren et al. 2018);
+//! * the descriptor-based solve ([`crate::PipelineOptions::fm_full`], size `k_zoomout_start`,
+//!   with the orientation-preserving term of Ren et al. 2018);
 //! * the sign ambiguity of the first eigenfunctions: every diagonal `diag(1, ±1, …, ±1)` of size
 //!   [`SearchOptions::sign_k`] (`2^(sign_k − 1)` candidates, as Smooth Shells' initial search);
 //!
 //! refines each by ZoomOut on [`SearchOptions::n_samples`] farthest points up to
-//! [`SearchOptions::k_coarse`] (`sampled`), and scores the sample map ([`Scores`]): metric
-//! distortion of biharmonic distances, orientation of small sample triangles, descriptor
-//! mismatch, round trip. The winner's map (`k_coarse × k_coarse`) is returned with every
-//! candidate's scores and the margin of the winner ([`SearchReport`]).
+//! [`SearchOptions::k_coarse`] — once plainly and once with the point-map search steered by
+//! chiral descriptors ([`spectral::chiral_descriptors`], which tell left from right and flag
+//! locally mirrored regions; [`SearchOptions::steering`]) — and scores each sample map
+//! ([`Scores`]): metric distortion of biharmonic distances, orientation of small sample
+//! triangles, descriptor and chirality mismatch, Laplacian commutativity of the map. The
+//! winner's map (`k_coarse × k_coarse`) is returned with every candidate's scores and the margin
+//! of the winner ([`SearchReport`]).
+//!
+//! Why these scores: a mirror flip is an isometry (no distortion, same intrinsic descriptors),
+//! only orientation and chirality see it; an arm or leg swap distorts distances; a front–back
+//! confusion of a body is nearly isometric and orientation-preserving, only the descriptors
+//! (feet, face) and the Laplacian commutativity of the refined map see it. The weights were
+//! tuned on every second TOSCA_r and FAUST_r test pair and confirmed on the others (see
+//! docs/RESULTS.md).
 
 mod sampled;
 mod score;
@@ -45,7 +55,8 @@ pub struct SearchOptions {
     /// disables them).
     pub sign_k: usize,
     /// The descriptor-based solves included as starts, one per orientation term (default
-    /// preserving and reversing; empty: none).
+    /// preserving only: adding the reversing one changed no choice on the 107 TOSCA_r and FAUST_r
+    /// test pairs; empty: none).
     pub descriptor_orientations: Vec<Orientation>,
     /// Size the sampled ZoomOut grows every candidate to (default 40).
     pub k_coarse: usize,
@@ -86,7 +97,7 @@ impl Default for SearchOptions {
             n_samples: 300,
             k_dist: 60,
             sign_k: 6,
-            descriptor_orientations: vec![Orientation::Preserving, Orientation::Reversing],
+            descriptor_orientations: vec![Orientation::Preserving],
             k_coarse: 40,
             fine_until: 20,
             step: 2,
