@@ -8,12 +8,18 @@ use std::path::{Path, PathBuf};
 use anyhow::Result;
 use clap::{Parser, Subcommand};
 
+mod alloc;
 mod bench;
 mod bench_eigs;
+mod fuzz;
 mod methods;
 mod render;
 mod resample;
 mod truth;
+
+/// Every allocation of the xtask binary is counted (the fuzzer's allocation bound).
+#[global_allocator]
+static ALLOCATOR: alloc::Counting = alloc::Counting;
 
 #[derive(Parser)]
 #[command(name = "cargo xtask", about = "spatialmaps project tasks")]
@@ -46,6 +52,9 @@ enum Task {
     /// Coverage of the TOSCA_r ground truth rounded to vertices (the best any vertex map can do
     /// while being exact), through the full-resolution TOSCA meshes.
     TruthCoverage(truth::Args),
+    /// Fuzz every reader, MeshReport and repair with mutated OFF/PLY/OBJ/.vts/.bary files and
+    /// random bytes: no panic, no hang, bounded allocation (see xtask/src/fuzz.rs).
+    Fuzz(fuzz::Args),
     /// Merge the shards of a sharded benchmark run (`DIR/shard-*/pairs.json`).
     Merge {
         /// The benchmark's output folder.
@@ -83,6 +92,7 @@ fn main() -> Result<()> {
         Task::BenchEigs { args } => bench_eigs::run(&args),
         Task::Render(a) => render::run(a),
         Task::TruthCoverage(a) => truth::run(a),
+        Task::Fuzz(a) => fuzz::run(a),
         Task::Merge { dir } => bench::merge(&dir),
     }
 }

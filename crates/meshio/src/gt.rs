@@ -24,10 +24,13 @@ fn corr_err(path: &Path, line: usize, message: impl Into<String>) -> MeshError {
     }
 }
 
-fn read_text(path: &Path) -> Result<String> {
-    let bytes = std::fs::read(path).map_err(|e| MeshError::io(path, e))?;
-    String::from_utf8(bytes).map_err(|e| {
-        let line = 1 + e.as_bytes()[..e.utf8_error().valid_up_to()]
+fn read_bytes(path: &Path) -> Result<Vec<u8>> {
+    std::fs::read(path).map_err(|e| MeshError::io(path, e))
+}
+
+fn as_text<'a>(bytes: &'a [u8], path: &Path) -> Result<&'a str> {
+    std::str::from_utf8(bytes).map_err(|e| {
+        let line = 1 + bytes[..e.valid_up_to()]
             .iter()
             .filter(|&&b| b == b'\n')
             .count();
@@ -89,7 +92,21 @@ pub fn identity(n_source: usize, n_target: usize) -> Result<Correspondence> {
 /// I/O, a non-integer line, an index below the base or ≥ `n_vertices` (with file and line).
 pub fn read_vertex_list(path: impl AsRef<Path>, base: Base, n_vertices: usize) -> Result<Vec<u32>> {
     let path = path.as_ref();
-    let text = read_text(path)?;
+    parse_vertex_list(&read_bytes(path)?, path, base, n_vertices)
+}
+
+/// Like [`read_vertex_list`] on bytes already in memory; `path` is only used in messages.
+/// O(input size); allocates at most one `u32` per line.
+///
+/// # Errors
+/// As [`read_vertex_list`] (without I/O errors), plus binary (non-UTF-8) content.
+pub fn parse_vertex_list(
+    bytes: &[u8],
+    path: &Path,
+    base: Base,
+    n_vertices: usize,
+) -> Result<Vec<u32>> {
+    let text = as_text(bytes, path)?;
     let mut out = Vec::new();
     for (line, rec) in records(&text) {
         let tok = rec.split_whitespace().next().unwrap_or("");
@@ -217,7 +234,21 @@ pub fn read_bary_points(
     n_target_faces: usize,
 ) -> Result<Vec<SurfacePoint>> {
     let path = path.as_ref();
-    let text = read_text(path)?;
+    parse_bary_points(&read_bytes(path)?, path, base, n_target_faces)
+}
+
+/// Like [`read_bary_points`] on bytes already in memory; `path` is only used in messages.
+/// O(input size); allocates at most one point per line.
+///
+/// # Errors
+/// As [`read_bary_points`] (without I/O errors), plus binary (non-UTF-8) content.
+pub fn parse_bary_points(
+    bytes: &[u8],
+    path: &Path,
+    base: Base,
+    n_target_faces: usize,
+) -> Result<Vec<SurfacePoint>> {
+    let text = as_text(bytes, path)?;
     let mut target = Vec::new();
     for (line, rec) in records(&text) {
         let t: Vec<&str> = rec.split_whitespace().collect();

@@ -511,6 +511,10 @@ impl Topology {
         }
         out_edges.sort_unstable();
         let mut used = vec![false; out_edges.len()];
+        // cursor[lo]: no unused edge of the group starting at `lo` lies before it. Cursors only
+        // move forward, so a pinched vertex with many boundary edges costs O(its edges) in all,
+        // not O(its edges) per visit.
+        let mut cursor: Vec<usize> = (0..out_edges.len()).collect();
         let mut loops = Vec::new();
         for start in 0..out_edges.len() {
             if used[start] {
@@ -523,9 +527,12 @@ impl Topology {
             while cur != first {
                 lp.push(cur);
                 let lo = out_edges.partition_point(|&(a, _)| a < cur);
-                let next = (lo..out_edges.len())
-                    .take_while(|&i| out_edges[i].0 == cur)
-                    .find(|&i| !used[i]);
+                let mut i = cursor[lo].max(lo);
+                while i < out_edges.len() && out_edges[i].0 == cur && used[i] {
+                    i += 1;
+                }
+                cursor[lo] = i;
+                let next = (i < out_edges.len() && out_edges[i].0 == cur).then_some(i);
                 match next {
                     Some(i) => {
                         used[i] = true;

@@ -349,3 +349,40 @@ fn demo_pair_is_a_clean_near_isometric_pair_with_exact_truth() {
     );
     assert_eq!(a.point([0.0, 0.0, 1.0]), b.point([0.0, 0.0, 1.0]));
 }
+
+/// Triangles `(2i, 2i+1, hub)` sharing only the last vertex: one boundary loop each, all
+/// pinched at the hub (a non-manifold vertex with `n` boundary edges in and out).
+fn pinched_fan(n: usize) -> TriMesh {
+    let hub = 2 * n as u32;
+    let mut pos = vec![[0.0f64, 0.0, 1.0]; 2 * n + 1];
+    let mut faces = Vec::with_capacity(n);
+    for i in 0..n {
+        pos[2 * i] = [i as f64, 0.0, 0.0];
+        pos[2 * i + 1] = [i as f64, 1.0, 0.0];
+        faces.push([2 * i as u32, 2 * i as u32 + 1, hub]);
+    }
+    TriMesh::new(pos, faces).unwrap()
+}
+
+#[test]
+fn pinched_boundary_loops_are_found_in_linear_time() {
+    // Regression: the loop walk used to rescan a vertex's used boundary edges at every visit,
+    // O(d²) at a pinched vertex of boundary degree d (200k triangles: ≈ 20 s; now ≈ 0.3 s).
+    let small = pinched_fan(3);
+    let loops = small.boundary_loops();
+    assert_eq!(loops.len(), 3);
+    for (i, l) in loops.iter().enumerate() {
+        assert_eq!(l, &vec![2 * i as u32, 2 * i as u32 + 1, 6]);
+    }
+    let n = 200_000;
+    let m = pinched_fan(n);
+    let t = std::time::Instant::now();
+    let loops = m.boundary_loops();
+    let secs = t.elapsed().as_secs_f64();
+    assert_eq!(loops.len(), n);
+    assert!(loops.iter().all(|l| l.len() == 3));
+    assert!(secs < 5.0, "{n} pinched loops took {secs:.1} s");
+    let r = MeshReport::of(&m);
+    assert_eq!(r.boundary_loops, n);
+    assert_eq!(r.non_manifold_vertices.examples, vec![2 * n as u64]);
+}

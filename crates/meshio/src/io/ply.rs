@@ -91,6 +91,16 @@ impl PropertyAccess for PlyFace {
     }
 }
 
+/// A record of an element we do not use: every property is parsed and dropped, so skipping an
+/// element allocates nothing per record (a `DefaultElement` would keep a map of every record).
+struct Skipped;
+
+impl PropertyAccess for Skipped {
+    fn new() -> Self {
+        Skipped
+    }
+}
+
 fn ply_err(path: &Path, e: impl std::fmt::Display, line: Option<usize>) -> MeshError {
     MeshError::parse(path, line.unwrap_or(0), format!("PLY: {e}"))
 }
@@ -99,7 +109,7 @@ pub(super) fn read(bytes: &[u8], path: &Path) -> Result<RawMesh> {
     let mut reader = Reader::new(BufReader::new(Cursor::new(bytes)));
     let vparser = Parser::<PlyVertex>::new();
     let fparser = Parser::<PlyFace>::new();
-    let oparser = Parser::<DefaultElement>::new();
+    let oparser = Parser::<Skipped>::new();
     let header = vparser
         .read_header(&mut reader)
         .map_err(|e| ply_err(path, &e, e.line()))?;
