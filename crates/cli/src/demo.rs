@@ -160,7 +160,9 @@ pub fn run(a: Args, quiet: bool) -> Result<()> {
     // ... and its coverage: even the exact map, rounded to vertices, misses target vertices
     let floor_coverage = eval::vertex_coverage(&best_vertices, tgt.n_vertices());
     if let Some((name, map)) = maps.iter().find(|(n, _)| n == "zoomout").or(maps.last()) {
-        crate::match_cmd::export(&a.out, &src, &tgt, map)?;
+        for (path, bytes) in crate::match_cmd::export(&a.out, &src, &tgt, map)? {
+            meshio::write_atomic(&path, &bytes)?;
+        }
         if !quiet {
             eprintln!("coloured PLYs of the {name} map: source.ply, target.ply");
         }

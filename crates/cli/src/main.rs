@@ -13,6 +13,7 @@ mod eval_cmd;
 mod geodesics_cmd;
 mod info;
 mod match_cmd;
+mod resources;
 
 /// Dense correspondence between deformable 3-D shapes (spatial maps, functional maps).
 #[derive(Parser)]

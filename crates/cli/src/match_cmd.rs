@@ -39,12 +39,12 @@ impl MethodArg {
 }
 
 /// What to do with a mesh that has problems the pipeline cannot take (degenerate or duplicate
-/// faces, unreferenced vertices).
+/// faces, unreferenced vertices, duplicate vertices that cut the mesh into pieces).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum OnBadMesh {
     /// Stop with a message naming the problems (default).
     Refuse,
-    /// Remove them (results still refer to the input's vertex ids).
+    /// Remove them and weld duplicate vertices (results still refer to the input's vertex ids).
     Repair,
 }
 
@@ -109,21 +109,88 @@ struct Input {
     repaired: bool,
 }
 
+impl Input {
+    /// What report.json says about this input.
+    fn json(&self, shape: &fmap::PreparedShape) -> serde_json::Value {
+        serde_json::json!({
+            "vertices": self.n_original,
+            "repaired": self.repaired,
+            "problems": self.report.problems(),
+            "components": self.report.components,
+            "component_sizes": self.report.component_sizes,
+            "matched_vertices": self.mesh.n_vertices(),
+            "matched_faces": self.mesh.n_faces(),
+            "laplacian": match shape.laplacian {
+                spectral::LaplacianKind::Cotangent => "cotangent",
+                spectral::LaplacianKind::Robust => "robust",
+            },
+            "laplacian_reason": shape.laplacian_reason,
+        })
+    }
+}
+
+/// Reads a mesh for matching. Refused: unreadable files (with line numbers), meshes without
+/// faces, and — unless `on_bad` is [`OnBadMesh::Repair`] — degenerate or duplicate faces,
+/// unreferenced vertices, and duplicate vertices that cut the mesh into pieces (others are
+/// matched as they are; repair welds them all). Of a mesh with several components the largest is kept
+/// (ties: the one with the lowest vertex id); the others are reported on standard error and in
+/// report.json, and their vertices take the map of the nearest kept vertex.
 fn load(path: &Path, on_bad: OnBadMesh, quiet: bool) -> Result<Input> {
     let mesh = meshio::read_mesh(path)?;
+    if mesh.n_faces() == 0 {
+        bail!(
+            "{}: the mesh has no faces (a point cloud?): matching needs a triangle mesh",
+            path.display()
+        );
+    }
     let report = MeshReport::of(&mesh);
     let blocking = report.degenerate_faces.count
         + report.duplicate_faces.count
         + report.unreferenced_vertices.count;
     let n_original = mesh.n_vertices();
-    if blocking == 0 {
-        if !quiet && !report.problems().is_empty() {
-            eprintln!(
-                "note: {}: {} (matching anyway)",
+    if blocking > 0 && on_bad == OnBadMesh::Refuse {
+        bail!(
+            "{}: {} — rerun with --on-bad-mesh repair to remove them",
+            path.display(),
+            report.problems().join("; ")
+        );
+    }
+    // Duplicate vertices are matched as they are (a few coincident vertices are common, e.g.
+    // in FAUST_r), unless they cut the mesh into pieces: welding is then the fix.
+    if on_bad == OnBadMesh::Refuse && report.duplicate_vertices.count > 0 && report.components > 1 {
+        let welded = meshio::repair(
+            &mesh,
+            &RepairOptions {
+                weld_duplicate_vertices: true,
+                drop_degenerate_faces: false,
+                drop_duplicate_faces: false,
+                drop_unreferenced_vertices: false,
+                keep_largest_component: false,
+            },
+        )?;
+        let pieces = MeshReport::of(&welded.mesh).components;
+        if pieces < report.components {
+            bail!(
+                "{}: {} duplicate vertices (vertices at the same position, e.g. {:?}) cut the \
+                 mesh into {} pieces that are {} when welded — rerun with --on-bad-mesh \
+                 repair to weld them",
                 path.display(),
-                report.problems().join("; ")
+                report.duplicate_vertices.count,
+                report.duplicate_vertices.examples,
+                report.components,
+                pieces
             );
         }
+    }
+    if !quiet && !report.problems().is_empty() && blocking == 0 {
+        eprintln!(
+            "note: {}: {} (matching anyway)",
+            path.display(),
+            report.problems().join("; ")
+        );
+    }
+    let weld = on_bad == OnBadMesh::Repair && report.duplicate_vertices.count > 0;
+    if blocking == 0 && !weld && report.components <= 1 {
         return Ok(Input {
             vertex_map: (0..n_original as u32).collect(),
             original: mesh.clone(),
@@ -134,35 +201,73 @@ fn load(path: &Path, on_bad: OnBadMesh, quiet: bool) -> Result<Input> {
             repaired: false,
         });
     }
-    match on_bad {
-        OnBadMesh::Refuse => bail!(
-            "{}: {} — rerun with --on-bad-mesh repair to remove them",
-            path.display(),
-            report.problems().join("; ")
-        ),
-        OnBadMesh::Repair => {
-            let rep = meshio::repair(&mesh, &RepairOptions::default())?;
-            if !quiet {
-                eprintln!(
-                    "repaired {}: {} → {} vertices, {} → {} faces",
-                    path.display(),
-                    mesh.n_vertices(),
-                    rep.mesh.n_vertices(),
-                    mesh.n_faces(),
-                    rep.mesh.n_faces()
-                );
-            }
-            Ok(Input {
-                mesh: rep.mesh,
-                vertex_map: rep.vertex_map,
-                face_map: rep.face_map,
-                original: mesh,
-                n_original,
-                report,
-                repaired: true,
-            })
+    let opts = RepairOptions {
+        weld_duplicate_vertices: on_bad == OnBadMesh::Repair,
+        keep_largest_component: true,
+        ..RepairOptions::default()
+    };
+    let rep =
+        meshio::repair(&mesh, &opts).with_context(|| format!("{}: repair", path.display()))?;
+    if !quiet {
+        let after = MeshReport::of(&rep.mesh);
+        let mut what = Vec::new();
+        if blocking > 0 || weld {
+            what.push("removed the problems above".to_string());
         }
+        let count = report.components;
+        if count > after.components {
+            what.push(format!(
+                "kept the largest of {count} components ({} vertices; the vertices of the \
+                 others take the map of their nearest kept vertex)",
+                rep.mesh.n_vertices()
+            ));
+        }
+        eprintln!(
+            "note: {}: {}: {} → {} vertices, {} → {} faces",
+            path.display(),
+            what.join(", "),
+            mesh.n_vertices(),
+            rep.mesh.n_vertices(),
+            mesh.n_faces(),
+            rep.mesh.n_faces()
+        );
     }
+    Ok(Input {
+        mesh: rep.mesh,
+        vertex_map: rep.vertex_map,
+        face_map: rep.face_map,
+        original: mesh,
+        n_original,
+        report,
+        repaired: true,
+    })
+}
+
+/// Refuses, in words, a mesh with fewer vertices than the eigenbasis has functions.
+fn check_size(path: &Path, input: &Input, opts: &fmap::PipelineOptions) -> Result<()> {
+    let n = input.mesh.n_vertices();
+    if n >= opts.n_eigen {
+        return Ok(());
+    }
+    let m = n.max(1);
+    let what = if input.mesh.n_vertices() < input.n_original {
+        format!(
+            "{n} vertices (of {} in the file) are matched",
+            input.n_original
+        )
+    } else {
+        format!("it has {n} vertices")
+    };
+    bail!(
+        "{}: too small to match: {what}, but matching computes {} eigenfunctions per shape and \
+         needs at least as many vertices; use a finer mesh, or fewer eigenfunctions with \
+         --config FILE.json, e.g. {{\"n_eigen\": {m}, \"k\": {k}, \"k_zoomout_start\": {s}, \
+         \"zoomout_k_final\": {m}}}",
+        path.display(),
+        opts.n_eigen,
+        k = opts.k.min(m),
+        s = opts.k_zoomout_start.min(m),
+    )
 }
 
 /// A stage spinner on a terminal (nothing otherwise or with --quiet).
@@ -285,10 +390,15 @@ fn position_colors(mesh: &TriMesh) -> Vec<[u8; 3]> {
         .collect()
 }
 
-/// Writes the two PLY files of `--export`: each target vertex takes the colour of the source
-/// vertex whose image is nearest to it (so every target vertex is coloured, and colours show
-/// where the map sends each part of the source).
-pub fn export(dir: &Path, src: &TriMesh, tgt: &TriMesh, map: &[u32]) -> Result<()> {
+/// The two PLY files of `--export` (paths and bytes): each target vertex takes the colour of
+/// the source vertex whose image is nearest to it (so every target vertex is coloured, and
+/// colours show where the map sends each part of the source).
+pub fn export(
+    dir: &Path,
+    src: &TriMesh,
+    tgt: &TriMesh,
+    map: &[u32],
+) -> Result<Vec<(PathBuf, Vec<u8>)>> {
     let cs = position_colors(src);
     let images: Vec<[f64; 3]> = map.iter().map(|&t| tgt.positions()[t as usize]).collect();
     let tree = kiddo::ImmutableKdTree::<f64, 3>::new_from_slice(&images).context("k-d tree")?;
@@ -303,19 +413,12 @@ pub fn export(dir: &Path, src: &TriMesh, tgt: &TriMesh, map: &[u32]) -> Result<(
             cs[nn.item as usize]
         })
         .collect();
-    meshio::write_ply(
-        src,
-        Some(&cs),
-        meshio::PlyEncoding::BinaryLittleEndian,
-        dir.join("source.ply"),
-    )?;
-    meshio::write_ply(
-        tgt,
-        Some(&ct),
-        meshio::PlyEncoding::BinaryLittleEndian,
-        dir.join("target.ply"),
-    )?;
-    Ok(())
+    let enc = meshio::PlyEncoding::BinaryLittleEndian;
+    let (ps, pt) = (dir.join("source.ply"), dir.join("target.ply"));
+    Ok(vec![
+        (ps.clone(), meshio::encode_ply(src, Some(&cs), enc, &ps)?),
+        (pt.clone(), meshio::encode_ply(tgt, Some(&ct), enc, &pt)?),
+    ])
 }
 
 /// For every original source vertex, the kept (repaired-mesh) vertex that stands for it: itself,
@@ -352,13 +455,16 @@ fn to_original_ids(src: &Input, tgt: &Input, map: &[u32]) -> Result<Vec<u32>> {
         .collect())
 }
 
-/// Runs `match`.
+/// Runs `match`. Nothing is written until every map is computed; then each output is written
+/// atomically (temporary file + rename), report.json last, so an interrupted run (Ctrl-C) leaves
+/// no output of its own, partial or complete, except when interrupted within the final writes.
 pub fn run(a: Args, quiet: bool) -> Result<()> {
     let t_all = Instant::now();
-    std::fs::create_dir_all(&a.out).with_context(|| a.out.display().to_string())?;
     let src = load(&a.src, a.on_bad_mesh, quiet)?;
     let tgt = load(&a.tgt, a.on_bad_mesh, quiet)?;
     let mut opts = options(&a)?;
+    check_size(&a.src, &src, &opts)?;
+    check_size(&a.tgt, &tgt, &opts)?;
     if let Some(path) = &a.landmarks {
         opts.landmarks = fmap::Landmarks::Given(read_landmarks(path, &src, &tgt)?);
     } else if a.auto_landmarks {
@@ -368,6 +474,27 @@ pub fn run(a: Args, quiet: bool) -> Result<()> {
         bail!("--partial needs --method spatial");
     }
     let method = a.method.method();
+    let need = crate::resources::estimate(
+        src.mesh.n_vertices(),
+        tgt.mesh.n_vertices(),
+        &opts,
+        method == pipeline::Method::Spatial,
+    );
+    if let Some(avail) = crate::resources::available()?
+        && need > avail
+    {
+        bail!(
+            "matching {} ({} vertices) to {} ({} vertices) needs about {} of memory, but {} \
+             is available; use coarser meshes (e.g. `cargo xtask resample`), fewer \
+             eigenfunctions (--config with a smaller n_eigen), or a larger machine",
+            a.src.display(),
+            src.mesh.n_vertices(),
+            a.tgt.display(),
+            tgt.mesh.n_vertices(),
+            crate::resources::human(need),
+            crate::resources::human(avail)
+        );
+    }
     let spatial = match &a.spatial_options {
         Some(path) => {
             if a.method != MethodArg::Spatial {
@@ -403,6 +530,14 @@ pub fn run(a: Args, quiet: bool) -> Result<()> {
         let run = pipeline::run_method(&pair.source, &pair.target, spectral, &popts, None)?;
         Ok((pair, run))
     })?;
+    for (path, shape) in [(&a.src, &pair.source), (&a.tgt, &pair.target)] {
+        if let (Some(why), false) = (&shape.laplacian_reason, quiet) {
+            eprintln!(
+                "note: {}: the robust Laplacian is used: {why}",
+                path.display()
+            );
+        }
+    }
     let mut spatial_report = serde_json::Value::Null;
     if method == pipeline::Method::Spatial {
         stages.stage("spatial map (FISTA)");
@@ -425,6 +560,8 @@ pub fn run(a: Args, quiet: bool) -> Result<()> {
             )
         })?;
     }
+    // every output, computed before anything is written
+    let mut outputs: Vec<(PathBuf, Vec<u8>)> = Vec::new();
     if let Some(sm) = &run.spatial {
         // sub-vertex map on the input ids: faces of the (repaired) target → original faces;
         // removed source vertices take the point of the nearest kept vertex
@@ -441,19 +578,27 @@ pub fn run(a: Args, quiet: bool) -> Result<()> {
             })
             .collect();
         let topo = tgt.original.topology();
-        meshio::gt::write_bary_map(a.out.join("map.bary"), &pts, tgt.original.faces(), |v| {
+        let path = a.out.join("map.bary");
+        let text = meshio::gt::format_bary_map(&path, &pts, tgt.original.faces(), |v| {
             topo.vertex_faces(v as usize).first().copied()
         })?;
+        outputs.push((path, text.into_bytes()));
         spatial_report = serde_json::to_value(&sm.report)?;
         let one_to_one = to_original_ids(&src, &tgt, &sm.matched_vertex_map)?;
-        meshio::gt::write_vertex_map(a.out.join("map_one_to_one.txt"), &one_to_one)?;
+        outputs.push((
+            a.out.join("map_one_to_one.txt"),
+            meshio::gt::format_vertex_map(&one_to_one).into_bytes(),
+        ));
     }
     let vertex_map = &run.vertex_map;
     stages.stage("writing");
     let map = to_original_ids(&src, &tgt, vertex_map)?;
-    meshio::gt::write_vertex_map(a.out.join("map.txt"), &map)?;
+    outputs.push((
+        a.out.join("map.txt"),
+        meshio::gt::format_vertex_map(&map).into_bytes(),
+    ));
     if a.export {
-        export(&a.out, &src.original, &tgt.original, &map)?;
+        outputs.extend(export(&a.out, &src.original, &tgt.original, &map)?);
     }
     stages.done();
     let tm = fmap::Timings {
@@ -481,6 +626,7 @@ pub fn run(a: Args, quiet: bool) -> Result<()> {
             "threads": a.threads,
         },
         "sparse_matches": run.matches.len(),
+        "memory_estimate_bytes": need,
         "timings_s": {
             "eigen": tm.eigen,
             "descriptors": tm.descriptors,
@@ -491,10 +637,15 @@ pub fn run(a: Args, quiet: bool) -> Result<()> {
             "total_pipeline": tm.total(),
             "wall": t_all.elapsed().as_secs_f64(),
         },
-        "source_mesh": {"vertices": src.n_original, "repaired": src.repaired, "problems": src.report.problems()},
-        "target_mesh": {"vertices": tgt.n_original, "repaired": tgt.repaired, "problems": tgt.report.problems()},
+        "source_mesh": src.json(&pair.source),
+        "target_mesh": tgt.json(&pair.target),
     });
-    crate::write_json(&a.out.join("report.json"), &report)?;
+    let text = serde_json::to_string_pretty(&report)? + "\n";
+    outputs.push((a.out.join("report.json"), text.into_bytes()));
+    std::fs::create_dir_all(&a.out).with_context(|| a.out.display().to_string())?;
+    for (path, bytes) in &outputs {
+        meshio::write_atomic(path, bytes)?;
+    }
     if !quiet {
         eprintln!(
             "{}: {} → {} in {:.1} s; wrote {}",

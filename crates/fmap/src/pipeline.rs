@@ -6,7 +6,7 @@ use std::time::Instant;
 use faer::Mat;
 use meshio::{Normalization, TriMesh};
 use serde::{Deserialize, Serialize};
-use spectral::{Basis, EigOptions, WksOptions};
+use spectral::{Basis, EigOptions, Laplacian, LaplacianKind, SpectralError, WksOptions};
 
 use crate::energy::{FmapOptions, FmapProblem, ShapeData, SolveStats};
 use crate::error::{FmapError, Result};
@@ -25,17 +25,78 @@ pub struct PreparedShape {
     pub basis: Basis,
     /// WKS descriptors of `mesh` (n × q).
     pub descriptors: Mat<f64>,
+    /// The Laplacian `basis` is an eigenbasis of (see [`PipelineOptions::laplacian`]).
+    pub laplacian: LaplacianKind,
+    /// Why [`LaplacianChoice::Auto`] chose the robust Laplacian (`None` when it did not).
+    pub laplacian_reason: Option<String>,
+}
+
+/// Which Laplace–Beltrami discretization [`PreparedShape::new`] computes the eigenbasis of.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum LaplacianChoice {
+    /// The cotangent Laplacian, unless it is unusable on the mesh: a face it has to skip as
+    /// degenerate ([`spectral::DEGENERATE_FACE_RATIO`]: a needle or zero-area triangle), a
+    /// vertex of zero lumped mass, or a failed eigensolve (factorization, convergence); the
+    /// robust one then, with the reason recorded in [`PreparedShape::laplacian_reason`]. On
+    /// every mesh where the cotangent Laplacian works this is [`LaplacianChoice::Cotangent`],
+    /// bit for bit (default).
+    #[default]
+    Auto,
+    /// Always the cotangent Laplacian ([`LaplacianKind::Cotangent`]).
+    Cotangent,
+    /// Always the robust (intrinsic Delaunay, mollified) Laplacian ([`LaplacianKind::Robust`]).
+    Robust,
+}
+
+/// The eigenbasis of `mesh` under `opts.laplacian`, the kind used and why it was robust.
+fn eigenbasis(
+    mesh: &TriMesh,
+    opts: &PipelineOptions,
+) -> Result<(Basis, LaplacianKind, Option<String>)> {
+    let robust = |reason: Option<String>| -> Result<(Basis, LaplacianKind, Option<String>)> {
+        let lap = Laplacian::new(mesh, LaplacianKind::Robust)?;
+        let basis = spectral::eigs(&lap, opts.n_eigen, &opts.eig)?;
+        Ok((basis, LaplacianKind::Robust, reason))
+    };
+    match opts.laplacian {
+        LaplacianChoice::Cotangent => Ok((
+            spectral::basis(mesh, opts.n_eigen, &opts.eig)?,
+            LaplacianKind::Cotangent,
+            None,
+        )),
+        LaplacianChoice::Robust => robust(None),
+        LaplacianChoice::Auto => {
+            let d = spectral::diagnose(mesh);
+            if d.degenerate_faces > 0 || d.zero_mass_vertices > 0 {
+                return robust(Some(format!(
+                    "the cotangent Laplacian is unusable: {} degenerate (needle or zero-area) \
+                     faces, {} vertices of zero mass",
+                    d.degenerate_faces, d.zero_mass_vertices
+                )));
+            }
+            match spectral::basis(mesh, opts.n_eigen, &opts.eig) {
+                Ok(b) => Ok((b, LaplacianKind::Cotangent, None)),
+                Err(e @ (SpectralError::InvalidArgument(_) | SpectralError::EmptyMesh)) => {
+                    Err(e.into())
+                }
+                Err(e) => robust(Some(format!(
+                    "the cotangent Laplacian's eigensolve failed: {e}"
+                ))),
+            }
+        }
+    }
 }
 
 impl PreparedShape {
-    /// Normalizes `mesh`, computes `n_eigen` eigenpairs and the WKS descriptors.
+    /// Normalizes `mesh`, computes `n_eigen` eigenpairs (of the Laplacian chosen by
+    /// [`PipelineOptions::laplacian`]) and the WKS descriptors.
     ///
     /// # Errors
     /// Mesh normalization (zero area), eigensolver and descriptor failures.
     pub fn new(mesh: &TriMesh, opts: &PipelineOptions) -> Result<(Self, f64, f64)> {
         let t = Instant::now();
         let (unit, normalization) = mesh.normalized()?;
-        let basis = spectral::basis(&unit, opts.n_eigen, &opts.eig)?;
+        let (basis, laplacian, laplacian_reason) = eigenbasis(&unit, opts)?;
         let t_eig = t.elapsed().as_secs_f64();
         let t = Instant::now();
         let descriptors = spectral::wks(&basis, &opts.wks)?;
@@ -46,6 +107,8 @@ impl PreparedShape {
                 normalization,
                 basis,
                 descriptors,
+                laplacian,
+                laplacian_reason,
             },
             t_eig,
             t_descr,
@@ -163,6 +226,9 @@ pub struct PipelineOptions {
     pub n_eigen: usize,
     /// Eigensolver options (default [`EigOptions::default`]: σ = −0.01, tol 1e-10).
     pub eig: EigOptions,
+    /// Which Laplacian the eigenbases are of (default [`LaplacianChoice::Auto`]: the cotangent
+    /// one unless it is unusable on the mesh).
+    pub laplacian: LaplacianChoice,
     /// WKS options (default [`WksOptions::reference_pipeline`]: 100 energies, every 2nd kept).
     pub wks: WksOptions,
     /// Functional map size for Fm / FmIcp / Idpc / Cpd (default 75).
@@ -194,6 +260,7 @@ impl Default for PipelineOptions {
         PipelineOptions {
             n_eigen: 128,
             eig: EigOptions::default(),
+            laplacian: LaplacianChoice::Auto,
             wks: WksOptions::reference_pipeline(),
             k: 75,
             k_zoomout_start: 20,

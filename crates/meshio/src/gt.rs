@@ -297,32 +297,37 @@ pub fn parse_bary_points(
     Ok(target)
 }
 
-/// Writes a vertex map, line i = the 0-based target vertex of source vertex i (atomically).
-///
-/// # Errors
-/// I/O errors.
-pub fn write_vertex_map(path: impl AsRef<Path>, map: &[u32]) -> Result<()> {
+/// The text of a vertex map file: line i = the 0-based target vertex of source vertex i.
+pub fn format_vertex_map(map: &[u32]) -> String {
     use std::fmt::Write;
     let mut s = String::with_capacity(8 * map.len());
     for v in map {
         let _ = writeln!(s, "{v}");
     }
-    crate::io::write_atomic(path.as_ref(), s.as_bytes())
+    s
 }
 
-/// Writes a barycentric map, line i = `face w0 w1 w2` (0-based face) for source vertex i; a
-/// vertex point is written as a face containing it with a unit weight. `faces` are the target's.
+/// Writes a vertex map, line i = the 0-based target vertex of source vertex i (atomically).
 ///
 /// # Errors
-/// I/O errors; [`MeshError::Correspondence`] for a vertex point in no face.
-pub fn write_bary_map(
-    path: impl AsRef<Path>,
+/// I/O errors.
+pub fn write_vertex_map(path: impl AsRef<Path>, map: &[u32]) -> Result<()> {
+    crate::io::write_atomic(path.as_ref(), format_vertex_map(map).as_bytes())
+}
+
+/// The text of a barycentric map file: line i = `face w0 w1 w2` (0-based face) for source
+/// vertex i; a vertex point is written as a face containing it with a unit weight. `faces` are
+/// the target's; `path` names the file in errors.
+///
+/// # Errors
+/// [`MeshError::Correspondence`] for a vertex point in no face.
+pub fn format_bary_map(
+    path: &Path,
     points: &[SurfacePoint],
     target_faces: &[[u32; 3]],
     vertex_faces: impl Fn(u32) -> Option<u32>,
-) -> Result<()> {
+) -> Result<String> {
     use std::fmt::Write;
-    let path = path.as_ref();
     let mut s = String::with_capacity(48 * points.len());
     for (i, p) in points.iter().enumerate() {
         let (f, w) = match *p {
@@ -339,6 +344,21 @@ pub fn write_bary_map(
         };
         let _ = writeln!(s, "{f} {:?} {:?} {:?}", w[0], w[1], w[2]);
     }
+    Ok(s)
+}
+
+/// Writes a barycentric map (see [`format_bary_map`]) atomically.
+///
+/// # Errors
+/// I/O errors; [`MeshError::Correspondence`] for a vertex point in no face.
+pub fn write_bary_map(
+    path: impl AsRef<Path>,
+    points: &[SurfacePoint],
+    target_faces: &[[u32; 3]],
+    vertex_faces: impl Fn(u32) -> Option<u32>,
+) -> Result<()> {
+    let path = path.as_ref();
+    let s = format_bary_map(path, points, target_faces, vertex_faces)?;
     crate::io::write_atomic(path, s.as_bytes())
 }
 

@@ -14,7 +14,7 @@ mod obj;
 mod off;
 mod ply;
 
-pub use ply::{PlyEncoding, write_ply};
+pub use ply::{PlyEncoding, encode_ply, write_ply};
 
 /// The mesh file formats the crate reads and writes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]

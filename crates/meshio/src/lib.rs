@@ -32,12 +32,13 @@ mod surface_point;
 
 pub use error::{MeshError, Result};
 pub use io::{
-    Format, PlyEncoding, RawMesh, read_mesh, read_mesh_bytes, read_raw, read_raw_bytes,
+    Format, PlyEncoding, RawMesh, encode_ply, read_mesh, read_mesh_bytes, read_raw, read_raw_bytes,
     write_atomic, write_mesh, write_ply,
 };
 pub use locate::SurfaceLocator;
 pub use mesh::{Aabb, Normalization, Topology, TriMesh, vec3};
 pub use report::{
-    DEGENERATE_AREA, Finding, MAX_EXAMPLES, MeshReport, RepairOptions, Repaired, repair,
+    DEGENERATE_AREA, Finding, MAX_EXAMPLES, MeshReport, RepairOptions, Repaired,
+    coincident_vertices, repair,
 };
 pub use surface_point::{BARY_TOLERANCE, Correspondence, SurfacePoint};

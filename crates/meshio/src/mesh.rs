@@ -221,7 +221,8 @@ impl TriMesh {
 
     /// Total surface area, in squared units. O(f).
     pub fn total_area(&self) -> f64 {
-        (0..self.n_faces()).map(|f| self.face_area(f)).sum()
+        // `+ 0.0`: the empty sum is -0.0
+        (0..self.n_faces()).map(|f| self.face_area(f)).sum::<f64>() + 0.0
     }
 
     /// Bounding box of all vertices (referenced or not).

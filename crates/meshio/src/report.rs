@@ -69,6 +69,9 @@ pub struct MeshReport {
     pub duplicate_faces: Finding,
     /// Vertices in no face (vertex indices).
     pub unreferenced_vertices: Finding,
+    /// Vertices at exactly the same position as a lower-indexed vertex (vertex indices; see
+    /// [`coincident_vertices`]). Faces on two such copies are not connected through them.
+    pub duplicate_vertices: Finding,
     /// Manifold edges whose two faces traverse them in the same direction (edge indices).
     pub inconsistently_oriented_edges: Finding,
     /// Smallest interior angle over non-degenerate faces, in degrees.
@@ -136,7 +139,7 @@ impl MeshReport {
     }
 
     /// Whether the mesh is a clean manifold: no errors, no degenerate or duplicate faces, no
-    /// unreferenced vertices, consistently oriented (boundary and several components allowed).
+    /// unreferenced or duplicate vertices, consistently oriented (boundary and several components allowed).
     pub fn is_clean(&self) -> bool {
         self.non_finite_vertices.count == 0
             && self.out_of_range_faces.count == 0
@@ -145,7 +148,41 @@ impl MeshReport {
             && self.degenerate_faces.count == 0
             && self.duplicate_faces.count == 0
             && self.unreferenced_vertices.count == 0
+            && self.duplicate_vertices.count == 0
             && self.inconsistently_oriented_edges.count == 0
+    }
+
+    /// What keeps the mesh from being used as it is, one line each (empty when it can be):
+    /// non-finite coordinates, out-of-range indices (a [`TriMesh`] cannot hold either), no
+    /// vertices, no faces with valid indices (a point cloud has no surface to match).
+    pub fn errors(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        if self.vertices == 0 {
+            out.push("no vertices".to_string());
+        }
+        let f = &self.non_finite_vertices;
+        if f.count > 0 {
+            out.push(format!(
+                "{} vertices with non-finite coordinates (e.g. {:?})",
+                f.count, f.examples
+            ));
+        }
+        let f = &self.out_of_range_faces;
+        if f.count > 0 {
+            out.push(format!(
+                "{} faces with out-of-range vertex indices (e.g. {:?})",
+                f.count, f.examples
+            ));
+        }
+        if self.vertices > 0 && self.faces == self.out_of_range_faces.count {
+            out.push("no faces".to_string());
+        }
+        out
+    }
+
+    /// Whether [`MeshReport::errors`] is empty.
+    pub fn is_usable(&self) -> bool {
+        self.errors().is_empty()
     }
 
     /// One line per problem found (empty for a clean mesh), for humans.
@@ -166,6 +203,7 @@ impl MeshReport {
         add("degenerate faces", &self.degenerate_faces);
         add("duplicate faces", &self.duplicate_faces);
         add("unreferenced vertices", &self.unreferenced_vertices);
+        add("duplicate vertices", &self.duplicate_vertices);
         add(
             "inconsistently oriented edges",
             &self.inconsistently_oriented_edges,
@@ -255,6 +293,11 @@ fn analyze(
     }
     sizes.sort_unstable_by(|a, b| b.cmp(a));
     r.component_sizes = sizes;
+    for (v, &c) in coincident_vertices(mesh.positions()).iter().enumerate() {
+        if c as usize != v {
+            r.duplicate_vertices.push(v as u64);
+        }
+    }
     for v in 0..mesh.n_vertices() {
         let vf = topo.vertex_faces(v);
         if vf.is_empty() {
@@ -320,6 +363,10 @@ pub struct RepairOptions {
     pub drop_unreferenced_vertices: bool,
     /// Keep only the component with the most vertices. Default `false`.
     pub keep_largest_component: bool,
+    /// Merge vertices at exactly the same position into the lowest-indexed one (seams of
+    /// exported meshes, triangle soups). Default `false`.
+    #[serde(default)]
+    pub weld_duplicate_vertices: bool,
 }
 
 impl Default for RepairOptions {
@@ -329,6 +376,7 @@ impl Default for RepairOptions {
             drop_duplicate_faces: true,
             drop_unreferenced_vertices: true,
             keep_largest_component: false,
+            weld_duplicate_vertices: false,
         }
     }
 }
@@ -360,26 +408,59 @@ impl Repaired {
     }
 }
 
+/// For every vertex, the lowest-indexed vertex at exactly the same position (itself when none).
+/// `-0.0` and `0.0` count as the same coordinate. O(n log n).
+pub fn coincident_vertices(positions: &[[f64; 3]]) -> Vec<u32> {
+    let key = |p: &[f64; 3]| p.map(|c| if c == 0.0 { 0u64 } else { c.to_bits() });
+    let mut order: Vec<u32> = (0..positions.len() as u32).collect();
+    order.sort_unstable_by_key(|&v| (key(&positions[v as usize]), v));
+    let mut first = (0..positions.len() as u32).collect::<Vec<u32>>();
+    for w in order.windows(2) {
+        let (a, b) = (w[0] as usize, w[1] as usize);
+        if key(&positions[a]) == key(&positions[b]) {
+            first[b] = first[a];
+        }
+    }
+    first
+}
+
 /// Removes what [`RepairOptions`] asks for and returns the index maps to the input, so results
 /// computed on the repaired mesh can be reported on the user's original ids. O(f log f).
+///
+/// With [`RepairOptions::weld_duplicate_vertices`], the faces first refer to the lowest-indexed
+/// vertex at each position ([`coincident_vertices`]); a face that collapses is then degenerate
+/// and a face that becomes equal to another a duplicate. `vertex_map` names the kept vertex (the
+/// lowest index of its position); welded-away vertices are removed.
 ///
 /// # Errors
 /// [`MeshError::Empty`] when nothing is left.
 pub fn repair(mesh: &TriMesh, opts: &RepairOptions) -> Result<Repaired> {
-    let report = MeshReport::of(mesh);
+    let diag = mesh.bounding_box().diagonal();
+    let canon: Vec<u32> = if opts.weld_duplicate_vertices {
+        coincident_vertices(mesh.positions())
+    } else {
+        (0..mesh.n_vertices() as u32).collect()
+    };
+    let tri: Vec<[u32; 3]> = mesh
+        .faces()
+        .iter()
+        .map(|t| t.map(|v| canon[v as usize]))
+        .collect();
     let mut drop_face = vec![false; mesh.n_faces()];
     if opts.drop_degenerate_faces {
-        mark_all(&mut drop_face, mesh, |m, f| {
-            let t = m.faces()[f];
-            t[0] == t[1]
+        for (f, t) in tri.iter().enumerate() {
+            if t[0] == t[1]
                 || t[1] == t[2]
                 || t[0] == t[2]
-                || m.face_area(f) <= DEGENERATE_AREA * report.bbox_diagonal * report.bbox_diagonal
-        });
+                || mesh.face_area(f) <= DEGENERATE_AREA * diag * diag
+            {
+                drop_face[f] = true;
+            }
+        }
     }
     if opts.drop_duplicate_faces {
         let mut seen = std::collections::HashSet::with_capacity(mesh.n_faces());
-        for (f, t) in mesh.faces().iter().enumerate() {
+        for (f, t) in tri.iter().enumerate() {
             let mut key = *t;
             key.sort_unstable();
             if !seen.insert(key) {
@@ -391,7 +472,7 @@ pub fn repair(mesh: &TriMesh, opts: &RepairOptions) -> Result<Repaired> {
         .filter(|&f| !drop_face[f as usize])
         .collect();
     if opts.keep_largest_component && !faces.is_empty() {
-        let kept: Vec<[u32; 3]> = faces.iter().map(|&f| mesh.faces()[f as usize]).collect();
+        let kept: Vec<[u32; 3]> = faces.iter().map(|&f| tri[f as usize]).collect();
         let tmp = TriMesh::new(mesh.positions().to_vec(), kept)?;
         let (labels, count) = tmp.components();
         let mut sizes = vec![0usize; count];
@@ -404,11 +485,18 @@ pub fn repair(mesh: &TriMesh, opts: &RepairOptions) -> Result<Repaired> {
         let best = (0..count)
             .max_by(|&a, &b| sizes[a].cmp(&sizes[b]).then(b.cmp(&a)))
             .unwrap_or(0) as u32;
-        faces.retain(|&f| labels[mesh.faces()[f as usize][0] as usize] == best);
+        faces.retain(|&f| labels[tri[f as usize][0] as usize] == best);
     }
     let mut used = vec![!opts.drop_unreferenced_vertices; mesh.n_vertices()];
+    if opts.weld_duplicate_vertices {
+        for (v, &c) in canon.iter().enumerate() {
+            if c as usize != v {
+                used[v] = false;
+            }
+        }
+    }
     for &f in &faces {
-        for &v in &mesh.faces()[f as usize] {
+        for &v in &tri[f as usize] {
             used[v as usize] = true;
         }
     }
@@ -430,19 +518,11 @@ pub fn repair(mesh: &TriMesh, opts: &RepairOptions) -> Result<Repaired> {
         .collect();
     let new_faces = faces
         .iter()
-        .map(|&f| mesh.faces()[f as usize].map(|v| new_id[v as usize]))
+        .map(|&f| tri[f as usize].map(|v| new_id[v as usize]))
         .collect();
     Ok(Repaired {
         mesh: TriMesh::new(positions, new_faces)?,
         vertex_map,
         face_map: faces,
     })
-}
-
-fn mark_all(drop: &mut [bool], mesh: &TriMesh, pred: impl Fn(&TriMesh, usize) -> bool) {
-    for (f, d) in drop.iter_mut().enumerate() {
-        if pred(mesh, f) {
-            *d = true;
-        }
-    }
 }

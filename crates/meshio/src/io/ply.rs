@@ -283,6 +283,19 @@ pub(super) fn write(
     Ok(out)
 }
 
+/// The bytes of a PLY file (see [`write_ply`]); `path` names the file in errors.
+///
+/// # Errors
+/// [`MeshError::Write`] when `colors` has not one entry per vertex.
+pub fn encode_ply(
+    mesh: &TriMesh,
+    colors: Option<&[[u8; 3]]>,
+    encoding: PlyEncoding,
+    path: &Path,
+) -> Result<Vec<u8>> {
+    write(mesh, colors, encoding, path)
+}
+
 /// Writes a PLY file, optionally with per-vertex colours (for looking at maps in MeshLab,
 /// Blender, …), atomically (temporary file + rename).
 ///

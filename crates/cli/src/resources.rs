@@ -1,0 +1,118 @@
+//! Memory a match needs, estimated from the vertex counts and the options before the heavy
+//! stages, and the memory the machine has available.
+//!
+//! The estimate is an upper-side fit of measured peak resident sizes (`/usr/bin/time -v`,
+//! `spatialmaps match`, one thread) with terms that follow the data structures: per shape the
+//! eigenbasis and the Lanczos workspace (`n × (2k + 3·8)` doubles), the sparse Cholesky factor
+//! (≈ `n log₂ n` entries), the WKS descriptors, the mesh and its topology; for n up to the dense
+//! threshold the dense eigenproblem (`3 n²` doubles); for the spatial map the support, the
+//! local geodesic distances and the energy terms (per source vertex); and a fixed base.
+
+use anyhow::{Result, bail};
+
+/// Environment variable that overrides the available memory (bytes; a `K`, `M` or `G` suffix
+/// multiplies by 2¹⁰, 2²⁰, 2³⁰), for tests and for running beside other jobs.
+pub const MEM_AVAILABLE_ENV: &str = "SPATIALMAPS_MEM_AVAILABLE";
+
+/// Fixed cost of a run (binary, libraries, allocator arenas), bytes.
+const BASE: f64 = 64.0 * (1 << 20) as f64;
+/// Bytes per vertex independent of the basis size (mesh, topology, descriptors, maps).
+const PER_VERTEX: f64 = 4096.0;
+/// Bytes per vertex and eigenfunction (basis, Lanczos workspace, projections).
+const PER_VERTEX_EIGEN: f64 = 48.0;
+/// Bytes per vertex and log₂(n) (Cholesky factor).
+const PER_VERTEX_LOG: f64 = 256.0;
+/// Bytes per source vertex of the spatial map (support, local distances, energy terms).
+const PER_SOURCE_SPATIAL: f64 = 24.0 * 1024.0;
+
+/// Estimated peak memory of matching `n_src` to `n_tgt` vertices, bytes.
+pub fn estimate(n_src: usize, n_tgt: usize, opts: &fmap::PipelineOptions, spatial: bool) -> u64 {
+    let k = opts.n_eigen as f64;
+    let shape = |n: usize| -> f64 {
+        let nf = n as f64;
+        let mut b = nf * (PER_VERTEX + PER_VERTEX_EIGEN * (2.0 * k + 24.0));
+        b += PER_VERTEX_LOG * nf * nf.max(2.0).log2();
+        if n <= opts.eig.dense_threshold {
+            b += 3.0 * 8.0 * nf * nf;
+        }
+        b
+    };
+    let mut total = BASE + shape(n_src) + shape(n_tgt);
+    if spatial {
+        total += PER_SOURCE_SPATIAL * n_src as f64 + PER_VERTEX * n_tgt as f64;
+    }
+    total as u64
+}
+
+fn parse_size(s: &str) -> Option<u64> {
+    let s = s.trim();
+    let (num, mult) = match s.chars().last()? {
+        'K' | 'k' => (&s[..s.len() - 1], 1u64 << 10),
+        'M' | 'm' => (&s[..s.len() - 1], 1 << 20),
+        'G' | 'g' => (&s[..s.len() - 1], 1 << 30),
+        _ => (s, 1),
+    };
+    num.trim().parse::<u64>().ok()?.checked_mul(mult)
+}
+
+/// Memory available for a match, bytes: [`MEM_AVAILABLE_ENV`] when set, else `MemAvailable` of
+/// `/proc/meminfo`; `None` when neither can be read (then nothing is refused).
+///
+/// # Errors
+/// A malformed [`MEM_AVAILABLE_ENV`].
+pub fn available() -> Result<Option<u64>> {
+    if let Ok(v) = std::env::var(MEM_AVAILABLE_ENV) {
+        return match parse_size(&v) {
+            Some(b) => Ok(Some(b)),
+            None => bail!("{MEM_AVAILABLE_ENV}={v}: expected bytes, e.g. 8G or 500M"),
+        };
+    }
+    let Ok(text) = std::fs::read_to_string("/proc/meminfo") else {
+        return Ok(None);
+    };
+    Ok(text
+        .lines()
+        .find_map(|l| l.strip_prefix("MemAvailable:"))
+        .and_then(|rest| rest.trim().strip_suffix("kB"))
+        .and_then(|kb| kb.trim().parse::<u64>().ok())
+        .map(|kb| kb * 1024))
+}
+
+/// Human-readable bytes (MiB or GiB).
+pub fn human(bytes: u64) -> String {
+    let mib = bytes as f64 / (1u64 << 20) as f64;
+    if mib >= 1024.0 {
+        format!("{:.1} GiB", mib / 1024.0)
+    } else {
+        format!("{mib:.0} MiB")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sizes_parse_with_suffixes() {
+        assert_eq!(parse_size("123"), Some(123));
+        assert_eq!(parse_size("2K"), Some(2048));
+        assert_eq!(parse_size(" 3 M"), Some(3 << 20));
+        assert_eq!(parse_size("1g"), Some(1 << 30));
+        assert_eq!(parse_size("lots"), None);
+        assert_eq!(parse_size(""), None);
+    }
+
+    #[test]
+    fn estimate_grows_with_size_and_options() {
+        let o = fmap::PipelineOptions::default();
+        let small = estimate(5000, 5000, &o, false);
+        let big = estimate(50_000, 50_000, &o, false);
+        assert!(big > 9 * small, "{small} {big}");
+        assert!(estimate(5000, 5000, &o, true) > small);
+        let fewer = fmap::PipelineOptions {
+            n_eigen: 30,
+            ..o.clone()
+        };
+        assert!(estimate(50_000, 50_000, &fewer, false) < big);
+    }
+}
