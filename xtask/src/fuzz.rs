@@ -18,7 +18,7 @@
 //!
 //! Every input goes through every reader of its format and, when read, through
 //! [`MeshReport::of_raw`], [`RawMesh::into_mesh`], [`MeshReport::of`] and [`repair`] (default
-//! options and `keep_largest_component`), and their results are checked for consistency (a
+//! options, `keep_largest_component`, and that with `weld_duplicate_vertices`), and their results are checked for consistency (a
 //! validated mesh has in-range indices and finite coordinates, the report of a valid raw mesh
 //! equals the report of the mesh, a repaired mesh has no degenerate or duplicate faces or
 //! unreferenced vertices and index maps into the input, …). A failure is a panic (caught with
@@ -1032,6 +1032,10 @@ fn strictly_increasing_below(v: &[u32], n: usize) -> bool {
     v.windows(2).all(|w| w[0] < w[1]) && v.last().is_none_or(|&x| (x as usize) < n)
 }
 
+fn r_has_duplicates(m: &TriMesh) -> bool {
+    MeshReport::of(m).duplicate_vertices.count > 0
+}
+
 fn check_repair(m: &TriMesh, opts: &RepairOptions) -> Outcome {
     let Ok(rep) = repair(m, opts) else {
         return Ok(true);
@@ -1046,10 +1050,21 @@ fn check_repair(m: &TriMesh, opts: &RepairOptions) -> Outcome {
         return Err("repair: index maps are not increasing into the input".into());
     }
     for (f, &of) in rep.face_map.iter().enumerate() {
-        let new = rep.mesh.faces()[f].map(|v| rep.vertex_map[v as usize]);
-        if new != m.faces()[of as usize] {
+        // the same corners, or (welding) corners at the same positions
+        let new = rep.mesh.faces()[f].map(|v| rep.mesh.positions()[v as usize]);
+        let old = m.faces()[of as usize].map(|v| m.positions()[v as usize]);
+        if new != old {
             return Err(format!("repair: face {f} is not input face {of}"));
         }
+        let ids = rep.mesh.faces()[f].map(|v| rep.vertex_map[v as usize]);
+        if !opts.weld_duplicate_vertices && ids != m.faces()[of as usize] {
+            return Err(format!(
+                "repair: face {f} has other corners than input face {of}"
+            ));
+        }
+    }
+    if opts.weld_duplicate_vertices && r_has_duplicates(&rep.mesh) {
+        return Err("repair left duplicate vertices after welding".into());
     }
     let r = MeshReport::of(&rep.mesh);
     if opts.drop_duplicate_faces && r.duplicate_faces.count > 0 {
@@ -1108,6 +1123,14 @@ fn exercise_mesh(input: &[u8], format: Format) -> Outcome {
             check_repair(
                 &m,
                 &RepairOptions {
+                    keep_largest_component: true,
+                    ..RepairOptions::default()
+                },
+            )?;
+            check_repair(
+                &m,
+                &RepairOptions {
+                    weld_duplicate_vertices: true,
                     keep_largest_component: true,
                     ..RepairOptions::default()
                 },

@@ -45,14 +45,16 @@ fn unreadable_files_exit_1_with_one_line() {
     std::fs::write(&p, "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 5\n").unwrap();
     let t = d.join("truncated.ply");
     std::fs::write(&t, "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nend_header\n0 0 0\n").unwrap();
-    // info reports a bad index (it is what info is for) but cannot read a truncated file
+    // info reports a bad index (it is what info is for), and exits 1 since the mesh cannot
+    // be used as it is; it cannot read a truncated file at all
     let out = bin()
         .args(["info", p.to_str().unwrap(), "--json"])
         .output()
         .unwrap();
-    assert!(out.status.success());
+    assert_eq!(out.status.code(), Some(1));
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["out_of_range_faces"], 1);
+    assert_eq!(v["usable"], false);
     for args in [
         vec!["info", t.to_str().unwrap()],
         vec!["info", "/nonexistent/x.off"],
@@ -347,4 +349,92 @@ fn match_on_a_shared_pair_is_accurate() {
     // the default (spatial) method; the pyFM reference's ZoomOut reaches 0.0148 on this pair,
     // ours 0.0146 and the spatial map 0.0141; a loose bound guards against regressions
     assert!(e["mean"].as_f64().unwrap() < 0.04, "{}", e["mean"]);
+}
+
+/// `info` on `text` saved as `name`: exit code, standard output, standard error.
+fn info(dir: &Path, name: &str, text: &str) -> (Option<i32>, String, String) {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    let out = bin().args(["info", p.to_str().unwrap()]).output().unwrap();
+    (
+        out.status.code(),
+        String::from_utf8(out.stdout).unwrap(),
+        String::from_utf8(out.stderr).unwrap(),
+    )
+}
+
+#[test]
+fn info_exits_1_exactly_when_the_mesh_cannot_be_used_and_hints_fit() {
+    let d = tmp("info-codes");
+    let quad = "0 0 0\n1 0 0\n1 1 0\n0 1 0\n";
+    // usable: exit 0, no stderr, even with problems match can handle or repair
+    for (name, text) in [
+        ("clean.off", format!("OFF\n4 2 0\n{quad}3 0 1 2\n3 0 2 3\n")),
+        (
+            "dup.off",
+            format!("OFF\n4 3 0\n{quad}3 0 1 2\n3 0 2 3\n3 2 1 0\n"),
+        ),
+        (
+            "unref.off",
+            format!("OFF\n5 2 0\n{quad}9 9 9\n3 0 1 2\n3 0 2 3\n"),
+        ),
+    ] {
+        let (code, stdout, stderr) = info(&d, name, &text);
+        assert_eq!(code, Some(0), "{name}: {stderr}");
+        assert!(stderr.is_empty(), "{name}: {stderr}");
+        assert!(
+            !stdout.contains("robust Laplacian (--robust)"),
+            "{name}: {stdout}"
+        );
+    }
+    let (_, stdout, _) = info(
+        &d,
+        "dup2.off",
+        &format!("OFF\n4 3 0\n{quad}3 0 1 2\n3 0 2 3\n3 2 1 0\n"),
+    );
+    assert!(stdout.contains("--on-bad-mesh repair"), "{stdout}");
+    // unusable: exit 1, the report on stdout, one line on stderr naming the file and why
+    for (name, text, why, hint) in [
+        (
+            "onebased.off",
+            format!("OFF\n4 2 0\n{quad}3 1 2 3\n3 1 3 4\n"),
+            "out-of-range",
+            "looks 1-based",
+        ),
+        (
+            "truncated.off",
+            format!("OFF\n4 2 0\n{quad}3 0 1 2\n3 0 2 7\n"),
+            "out-of-range",
+            "vertex list is truncated",
+        ),
+        (
+            "nan.off",
+            format!("OFF\n4 2 0\n0 0 nan\n1 0 0\n1 1 0\n0 1 0\n3 0 1 2\n3 0 2 3\n"),
+            "non-finite",
+            "NaN or infinite",
+        ),
+        (
+            "cloud.off",
+            format!("OFF\n4 0 0\n{quad}"),
+            "no faces",
+            "point cloud",
+        ),
+    ] {
+        let (code, stdout, stderr) = info(&d, name, &text);
+        assert_eq!(code, Some(1), "{name}");
+        assert_eq!(stderr.trim_end().lines().count(), 1, "{name}: {stderr}");
+        assert!(
+            stderr.contains(name) && stderr.contains(why),
+            "{name}: {stderr}"
+        );
+        assert!(
+            stdout.contains("vertices,"),
+            "{name}: the report is printed: {stdout}"
+        );
+        assert!(stdout.contains(hint), "{name}: {stdout}");
+        assert!(
+            !stdout.contains("Laplacian"),
+            "{name}: no Laplacian advice for a mesh that cannot be read as one: {stdout}"
+        );
+    }
 }
