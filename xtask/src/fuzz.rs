@@ -712,7 +712,7 @@ fn mutate_text(b: &mut Vec<u8>, rng: &mut Rng, splice: &[u8]) {
         }
         9 => {
             let at = rng.below(b.len() + 1);
-            let what: &[u8] = *rng.pick(&[
+            let what: &[u8] = rng.pick::<&[u8]>(&[
                 b"\n".as_slice(),
                 b"\r".as_slice(),
                 b"\0".as_slice(),
@@ -770,7 +770,7 @@ fn mutate_bytes(b: &mut Vec<u8>, rng: &mut Rng) {
         }
         _ => {
             // NaN / infinity patterns of f32 and f64
-            let pat: &[u8] = *rng.pick(&[
+            let pat: &[u8] = rng.pick::<&[u8]>(&[
                 [0x7F, 0xC0, 0, 0].as_slice(),
                 [0, 0, 0xC0, 0x7F].as_slice(),
                 [0x7F, 0xF0, 0, 0, 0, 0, 0, 0].as_slice(),
@@ -927,7 +927,7 @@ fn generate(target: Target, seed: u64, case: u64, seeds: &Seeds) -> Vec<u8> {
                 }
             }
             if rng.chance(0.3) {
-                let pre: &[u8] = *rng.pick(&[
+                let pre: &[u8] = rng.pick::<&[u8]>(&[
                     b"OFF\n".as_slice(),
                     b"ply\nformat ascii 1.0\n".as_slice(),
                     b"ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nend_header\n".as_slice(),

@@ -1,12 +1,19 @@
 //! Memory a match needs, estimated from the vertex counts and the options before the heavy
 //! stages, and the memory the machine has available.
 //!
-//! The estimate is an upper-side fit of measured peak resident sizes (`/usr/bin/time -v`,
-//! `spatialmaps match`, one thread) with terms that follow the data structures: per shape the
-//! eigenbasis and the Lanczos workspace (`n × (2k + 3·8)` doubles), the sparse Cholesky factor
-//! (≈ `n log₂ n` entries), the WKS descriptors, the mesh and its topology; for n up to the dense
-//! threshold the dense eigenproblem (`3 n²` doubles); for the spatial map the support, the
-//! local geodesic distances and the energy terms (per source vertex); and a fixed base.
+//! The estimate follows the data structures — per shape the eigenbasis and the Lanczos
+//! workspace (`n × (2k + 24)` doubles for k eigenfunctions), the mesh, topology and descriptors
+//! (per vertex), the sparse Cholesky factor (≈ `n log₂ n`), the dense eigenproblem for n up to
+//! the dense threshold (`3 n²` doubles); for the spatial map the support, local geodesic
+//! distances and energy terms (per source vertex) — with coefficients set 1.5–2× above the
+//! peak resident sizes measured with `/usr/bin/time -v` (one thread, default settings):
+//!
+//! | pair | method | measured | estimate |
+//! |---|---|---:|---:|
+//! | FAUST_r 5k / 5k | zoomout | 58 MiB | 96 MiB |
+//! | TOSCA cat 27.9k / 27.9k | zoomout | 260 MiB | 392 MiB |
+//! | FAUST_r 5k / 5k | spatial | 141 MiB | 213 MiB |
+//! | SCAPE 12.5k / 12.5k | spatial | 244 MiB | 486 MiB |
 
 use anyhow::{Result, bail};
 
@@ -15,13 +22,13 @@ use anyhow::{Result, bail};
 pub const MEM_AVAILABLE_ENV: &str = "SPATIALMAPS_MEM_AVAILABLE";
 
 /// Fixed cost of a run (binary, libraries, allocator arenas), bytes.
-const BASE: f64 = 64.0 * (1 << 20) as f64;
+const BASE: f64 = 32.0 * (1 << 20) as f64;
 /// Bytes per vertex independent of the basis size (mesh, topology, descriptors, maps).
-const PER_VERTEX: f64 = 4096.0;
-/// Bytes per vertex and eigenfunction (basis, Lanczos workspace, projections).
-const PER_VERTEX_EIGEN: f64 = 48.0;
+const PER_VERTEX: f64 = 2048.0;
+/// Bytes per vertex and unit of `2k + 24` (basis, Lanczos workspace, projections).
+const PER_VERTEX_EIGEN: f64 = 16.0;
 /// Bytes per vertex and log₂(n) (Cholesky factor).
-const PER_VERTEX_LOG: f64 = 256.0;
+const PER_VERTEX_LOG: f64 = 16.0;
 /// Bytes per source vertex of the spatial map (support, local distances, energy terms).
 const PER_SOURCE_SPATIAL: f64 = 24.0 * 1024.0;
 
@@ -39,7 +46,7 @@ pub fn estimate(n_src: usize, n_tgt: usize, opts: &fmap::PipelineOptions, spatia
     };
     let mut total = BASE + shape(n_src) + shape(n_tgt);
     if spatial {
-        total += PER_SOURCE_SPATIAL * n_src as f64 + PER_VERTEX * n_tgt as f64;
+        total += PER_SOURCE_SPATIAL * n_src as f64;
     }
     total as u64
 }

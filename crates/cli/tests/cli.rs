@@ -409,7 +409,7 @@ fn info_exits_1_exactly_when_the_mesh_cannot_be_used_and_hints_fit() {
         ),
         (
             "nan.off",
-            format!("OFF\n4 2 0\n0 0 nan\n1 0 0\n1 1 0\n0 1 0\n3 0 1 2\n3 0 2 3\n"),
+            "OFF\n4 2 0\n0 0 nan\n1 0 0\n1 1 0\n0 1 0\n3 0 1 2\n3 0 2 3\n".to_string(),
             "non-finite",
             "NaN or infinite",
         ),

@@ -108,7 +108,7 @@ pub fn parse_vertex_list(
 ) -> Result<Vec<u32>> {
     let text = as_text(bytes, path)?;
     let mut out = Vec::new();
-    for (line, rec) in records(&text) {
+    for (line, rec) in records(text) {
         let tok = rec.split_whitespace().next().unwrap_or("");
         let v: i64 = tok.parse().map_err(|_| {
             corr_err(
@@ -250,7 +250,7 @@ pub fn parse_bary_points(
 ) -> Result<Vec<SurfacePoint>> {
     let text = as_text(bytes, path)?;
     let mut target = Vec::new();
-    for (line, rec) in records(&text) {
+    for (line, rec) in records(text) {
         let t: Vec<&str> = rec.split_whitespace().collect();
         if t.len() < 4 {
             return Err(corr_err(path, line, "expected `face w0 w1 w2`"));

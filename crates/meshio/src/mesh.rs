@@ -528,11 +528,15 @@ impl Topology {
             while cur != first {
                 lp.push(cur);
                 let lo = out_edges.partition_point(|&(a, _)| a < cur);
-                let mut i = cursor[lo].max(lo);
+                // `cur` may have no outgoing boundary edge (an open chain): then `lo` is the
+                // start of another vertex's group or the end
+                let mut i = cursor.get(lo).map_or(lo, |&c| c.max(lo));
                 while i < out_edges.len() && out_edges[i].0 == cur && used[i] {
                     i += 1;
                 }
-                cursor[lo] = i;
+                if lo < cursor.len() && out_edges[lo].0 == cur {
+                    cursor[lo] = i;
+                }
                 let next = (i < out_edges.len() && out_edges[i].0 == cur).then_some(i);
                 match next {
                     Some(i) => {

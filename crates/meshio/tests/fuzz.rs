@@ -95,3 +95,24 @@ fn raw_report_counts_what_the_validator_refuses() {
     assert_eq!(r.faces, 2);
     assert!(raw.into_mesh().is_err());
 }
+
+#[test]
+fn inputs_the_fuzzer_found_are_read_without_panicking() {
+    // `cargo xtask fuzz` inputs that panicked in the boundary-loop walk (an open chain at a
+    // vertex without an outgoing boundary edge): obj #2153 and off #1097 of seed 0x5EED
+    let obj = "v 0.0 0e0 0.000\nv 1e0 0.000 0.0\nv 0e0 1e0 0\nv 2.000 0.000 0.000\n\
+               v 9 9.000 9.000\nf 1 2 3\nf 1 1 3\n";
+    let off = "# generated\nOFF\n5 5 0\n0e0 -1e308 0\n1e0 0.0 0e0\n0.0 1.0 0\n2e0 0e0 0.000\n\
+               \x20 # comment\n\n9.0 9 9.000\n3 0 1 2\n3 2 1 0\n3 0 1 3\n3 0 0 2\n3 0 0 3\n";
+    for (text, name) in [(obj, "x.obj"), (off, "x.off")] {
+        check(text.as_bytes(), name);
+        let m = read_mesh_bytes(text.as_bytes(), Path::new(name)).unwrap();
+        let r = MeshReport::of(&m);
+        assert!(r.degenerate_faces.count > 0 && r.boundary_loops > 0, "{name}");
+        // the OFF's -1e308 coordinate makes every face degenerate at the bbox's scale
+        match meshio::repair(&m, &meshio::RepairOptions::default()) {
+            Ok(rep) => assert_eq!(MeshReport::of(&rep.mesh).degenerate_faces.count, 0),
+            Err(e) => assert!(name == "x.off" && e.to_string().contains("nothing left"), "{e}"),
+        }
+    }
+}

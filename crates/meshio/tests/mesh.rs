@@ -386,3 +386,19 @@ fn pinched_boundary_loops_are_found_in_linear_time() {
     assert_eq!(r.boundary_loops, n);
     assert_eq!(r.non_manifold_vertices.examples, vec![2 * n as u64]);
 }
+
+#[test]
+fn an_open_boundary_chain_ends_where_it_stops() {
+    // Regression (found by `cargo xtask fuzz`, obj #2153): a face with a repeated corner makes
+    // edge 0–2 non-manifold, and the boundary walk 0 → 1 → 2 finds no way on from 2. The
+    // linear-time walk indexed its cursor past the end there.
+    let m = TriMesh::new(
+        vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]],
+        vec![[0, 1, 2], [0, 0, 2]],
+    )
+    .unwrap();
+    assert_eq!(m.boundary_loops(), vec![vec![0, 1, 2]]);
+    let r = MeshReport::of(&m);
+    assert_eq!(r.boundary_loops, 1);
+    assert_eq!(r.degenerate_faces.examples, vec![1]);
+}
