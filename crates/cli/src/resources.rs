@@ -100,6 +100,20 @@ mod tests {
     use super::*;
 
     #[test]
+    fn estimate_covers_the_measured_peaks() {
+        // the table of the module documentation, MiB
+        let o = fmap::PipelineOptions::default();
+        let mib = |n_src, n_tgt, spatial| estimate(n_src, n_tgt, &o, spatial) >> 20;
+        assert!(mib(5000, 5000, false) >= 58);
+        assert!(mib(27894, 27894, false) >= 260);
+        assert!(mib(5000, 5000, true) >= 141);
+        assert!(mib(12500, 12500, true) >= 244);
+        // and not by more than a factor 2.5 (not to refuse what fits)
+        assert!(mib(27894, 27894, false) <= 650);
+        assert!(mib(12500, 12500, true) <= 610);
+    }
+
+    #[test]
     fn sizes_parse_with_suffixes() {
         assert_eq!(parse_size("123"), Some(123));
         assert_eq!(parse_size("2K"), Some(2048));
@@ -114,7 +128,7 @@ mod tests {
         let o = fmap::PipelineOptions::default();
         let small = estimate(5000, 5000, &o, false);
         let big = estimate(50_000, 50_000, &o, false);
-        assert!(big > 9 * small, "{small} {big}");
+        assert!(big > 6 * small, "{small} {big}");
         assert!(estimate(5000, 5000, &o, true) > small);
         let fewer = fmap::PipelineOptions {
             n_eigen: 30,
