@@ -24,10 +24,13 @@ fn corr_err(path: &Path, line: usize, message: impl Into<String>) -> MeshError {
     }
 }
 
-fn read_text(path: &Path) -> Result<String> {
-    let bytes = std::fs::read(path).map_err(|e| MeshError::io(path, e))?;
-    String::from_utf8(bytes).map_err(|e| {
-        let line = 1 + e.as_bytes()[..e.utf8_error().valid_up_to()]
+fn read_bytes(path: &Path) -> Result<Vec<u8>> {
+    std::fs::read(path).map_err(|e| MeshError::io(path, e))
+}
+
+fn as_text<'a>(bytes: &'a [u8], path: &Path) -> Result<&'a str> {
+    std::str::from_utf8(bytes).map_err(|e| {
+        let line = 1 + bytes[..e.valid_up_to()]
             .iter()
             .filter(|&&b| b == b'\n')
             .count();
@@ -89,9 +92,23 @@ pub fn identity(n_source: usize, n_target: usize) -> Result<Correspondence> {
 /// I/O, a non-integer line, an index below the base or ≥ `n_vertices` (with file and line).
 pub fn read_vertex_list(path: impl AsRef<Path>, base: Base, n_vertices: usize) -> Result<Vec<u32>> {
     let path = path.as_ref();
-    let text = read_text(path)?;
+    parse_vertex_list(&read_bytes(path)?, path, base, n_vertices)
+}
+
+/// Like [`read_vertex_list`] on bytes already in memory; `path` is only used in messages.
+/// O(input size); allocates at most one `u32` per line.
+///
+/// # Errors
+/// As [`read_vertex_list`] (without I/O errors), plus binary (non-UTF-8) content.
+pub fn parse_vertex_list(
+    bytes: &[u8],
+    path: &Path,
+    base: Base,
+    n_vertices: usize,
+) -> Result<Vec<u32>> {
+    let text = as_text(bytes, path)?;
     let mut out = Vec::new();
-    for (line, rec) in records(&text) {
+    for (line, rec) in records(text) {
         let tok = rec.split_whitespace().next().unwrap_or("");
         let v: i64 = tok.parse().map_err(|_| {
             corr_err(
@@ -217,9 +234,23 @@ pub fn read_bary_points(
     n_target_faces: usize,
 ) -> Result<Vec<SurfacePoint>> {
     let path = path.as_ref();
-    let text = read_text(path)?;
+    parse_bary_points(&read_bytes(path)?, path, base, n_target_faces)
+}
+
+/// Like [`read_bary_points`] on bytes already in memory; `path` is only used in messages.
+/// O(input size); allocates at most one point per line.
+///
+/// # Errors
+/// As [`read_bary_points`] (without I/O errors), plus binary (non-UTF-8) content.
+pub fn parse_bary_points(
+    bytes: &[u8],
+    path: &Path,
+    base: Base,
+    n_target_faces: usize,
+) -> Result<Vec<SurfacePoint>> {
+    let text = as_text(bytes, path)?;
     let mut target = Vec::new();
-    for (line, rec) in records(&text) {
+    for (line, rec) in records(text) {
         let t: Vec<&str> = rec.split_whitespace().collect();
         if t.len() < 4 {
             return Err(corr_err(path, line, "expected `face w0 w1 w2`"));
@@ -266,32 +297,37 @@ pub fn read_bary_points(
     Ok(target)
 }
 
-/// Writes a vertex map, line i = the 0-based target vertex of source vertex i (atomically).
-///
-/// # Errors
-/// I/O errors.
-pub fn write_vertex_map(path: impl AsRef<Path>, map: &[u32]) -> Result<()> {
+/// The text of a vertex map file: line i = the 0-based target vertex of source vertex i.
+pub fn format_vertex_map(map: &[u32]) -> String {
     use std::fmt::Write;
     let mut s = String::with_capacity(8 * map.len());
     for v in map {
         let _ = writeln!(s, "{v}");
     }
-    crate::io::write_atomic(path.as_ref(), s.as_bytes())
+    s
 }
 
-/// Writes a barycentric map, line i = `face w0 w1 w2` (0-based face) for source vertex i; a
-/// vertex point is written as a face containing it with a unit weight. `faces` are the target's.
+/// Writes a vertex map, line i = the 0-based target vertex of source vertex i (atomically).
 ///
 /// # Errors
-/// I/O errors; [`MeshError::Correspondence`] for a vertex point in no face.
-pub fn write_bary_map(
-    path: impl AsRef<Path>,
+/// I/O errors.
+pub fn write_vertex_map(path: impl AsRef<Path>, map: &[u32]) -> Result<()> {
+    crate::io::write_atomic(path.as_ref(), format_vertex_map(map).as_bytes())
+}
+
+/// The text of a barycentric map file: line i = `face w0 w1 w2` (0-based face) for source
+/// vertex i; a vertex point is written as a face containing it with a unit weight. `faces` are
+/// the target's; `path` names the file in errors.
+///
+/// # Errors
+/// [`MeshError::Correspondence`] for a vertex point in no face.
+pub fn format_bary_map(
+    path: &Path,
     points: &[SurfacePoint],
     target_faces: &[[u32; 3]],
     vertex_faces: impl Fn(u32) -> Option<u32>,
-) -> Result<()> {
+) -> Result<String> {
     use std::fmt::Write;
-    let path = path.as_ref();
     let mut s = String::with_capacity(48 * points.len());
     for (i, p) in points.iter().enumerate() {
         let (f, w) = match *p {
@@ -308,6 +344,21 @@ pub fn write_bary_map(
         };
         let _ = writeln!(s, "{f} {:?} {:?} {:?}", w[0], w[1], w[2]);
     }
+    Ok(s)
+}
+
+/// Writes a barycentric map (see [`format_bary_map`]) atomically.
+///
+/// # Errors
+/// I/O errors; [`MeshError::Correspondence`] for a vertex point in no face.
+pub fn write_bary_map(
+    path: impl AsRef<Path>,
+    points: &[SurfacePoint],
+    target_faces: &[[u32; 3]],
+    vertex_faces: impl Fn(u32) -> Option<u32>,
+) -> Result<()> {
+    let path = path.as_ref();
+    let s = format_bary_map(path, points, target_faces, vertex_faces)?;
     crate::io::write_atomic(path, s.as_bytes())
 }
 

@@ -221,7 +221,8 @@ impl TriMesh {
 
     /// Total surface area, in squared units. O(f).
     pub fn total_area(&self) -> f64 {
-        (0..self.n_faces()).map(|f| self.face_area(f)).sum()
+        // `+ 0.0`: the empty sum is -0.0
+        (0..self.n_faces()).map(|f| self.face_area(f)).sum::<f64>() + 0.0
     }
 
     /// Bounding box of all vertices (referenced or not).
@@ -511,6 +512,10 @@ impl Topology {
         }
         out_edges.sort_unstable();
         let mut used = vec![false; out_edges.len()];
+        // cursor[lo]: no unused edge of the group starting at `lo` lies before it. Cursors only
+        // move forward, so a pinched vertex with many boundary edges costs O(its edges) in all,
+        // not O(its edges) per visit.
+        let mut cursor: Vec<usize> = (0..out_edges.len()).collect();
         let mut loops = Vec::new();
         for start in 0..out_edges.len() {
             if used[start] {
@@ -523,9 +528,16 @@ impl Topology {
             while cur != first {
                 lp.push(cur);
                 let lo = out_edges.partition_point(|&(a, _)| a < cur);
-                let next = (lo..out_edges.len())
-                    .take_while(|&i| out_edges[i].0 == cur)
-                    .find(|&i| !used[i]);
+                // `cur` may have no outgoing boundary edge (an open chain): then `lo` is the
+                // start of another vertex's group or the end
+                let mut i = cursor.get(lo).map_or(lo, |&c| c.max(lo));
+                while i < out_edges.len() && out_edges[i].0 == cur && used[i] {
+                    i += 1;
+                }
+                if lo < cursor.len() && out_edges[lo].0 == cur {
+                    cursor[lo] = i;
+                }
+                let next = (i < out_edges.len() && out_edges[i].0 == cur).then_some(i);
                 match next {
                     Some(i) => {
                         used[i] = true;

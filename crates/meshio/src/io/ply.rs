@@ -91,6 +91,16 @@ impl PropertyAccess for PlyFace {
     }
 }
 
+/// A record of an element we do not use: every property is parsed and dropped, so skipping an
+/// element allocates nothing per record (a `DefaultElement` would keep a map of every record).
+struct Skipped;
+
+impl PropertyAccess for Skipped {
+    fn new() -> Self {
+        Skipped
+    }
+}
+
 fn ply_err(path: &Path, e: impl std::fmt::Display, line: Option<usize>) -> MeshError {
     MeshError::parse(path, line.unwrap_or(0), format!("PLY: {e}"))
 }
@@ -99,7 +109,7 @@ pub(super) fn read(bytes: &[u8], path: &Path) -> Result<RawMesh> {
     let mut reader = Reader::new(BufReader::new(Cursor::new(bytes)));
     let vparser = Parser::<PlyVertex>::new();
     let fparser = Parser::<PlyFace>::new();
-    let oparser = Parser::<DefaultElement>::new();
+    let oparser = Parser::<Skipped>::new();
     let header = vparser
         .read_header(&mut reader)
         .map_err(|e| ply_err(path, &e, e.line()))?;
@@ -271,6 +281,19 @@ pub(super) fn write(
             message: e.to_string(),
         })?;
     Ok(out)
+}
+
+/// The bytes of a PLY file (see [`write_ply`]); `path` names the file in errors.
+///
+/// # Errors
+/// [`MeshError::Write`] when `colors` has not one entry per vertex.
+pub fn encode_ply(
+    mesh: &TriMesh,
+    colors: Option<&[[u8; 3]]>,
+    encoding: PlyEncoding,
+    path: &Path,
+) -> Result<Vec<u8>> {
+    write(mesh, colors, encoding, path)
 }
 
 /// Writes a PLY file, optionally with per-vertex colours (for looking at maps in MeshLab,
