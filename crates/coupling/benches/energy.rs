@@ -1,7 +1,7 @@
 //! One energy + gradient evaluation (all terms, default options) on synthetic pairs of ≈3k,
 //! 12k and 50k vertices: a torus matched to a rotated copy of itself, identity initial map.
 //! The support has a resolution-independent number of entries per column, so the time should
-//! grow linearly with the vertex count. Run: `RAYON_NUM_THREADS=1 cargo bench -p coupling
+//! grow linearly with the vertex count. Run: `RAYON_NUM_THREADS=1 cargo bench -p spatialmaps-coupling
 //! --bench energy`.
 
 use std::hint::black_box;

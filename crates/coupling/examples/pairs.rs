@@ -2,7 +2,7 @@
 //! coverage and stage times.
 //!
 //! ```text
-//! cargo run --release -p coupling --example pairs -- DATASET_DIR N_PAIRS OUT_DIR \
+//! cargo run --release -p spatialmaps-coupling --example pairs -- DATASET_DIR N_PAIRS OUT_DIR \
 //!     [--skip K] [--set key=value,...] [--configs "key=value,...;key=value,..."]
 //! ```
 //! `DATASET_DIR` holds `test_pairs.txt`, `off/<name>.off` and `corres/<name>.vts` (1-based;

@@ -1,7 +1,7 @@
 //! Runs the pipeline on the first N test pairs of a dataset and writes the maps and timings.
 //!
 //! ```text
-//! cargo run --release -p fmap --example fmap_pairs -- DATASET_DIR N_PAIRS OUT_DIR [METHODS]
+//! cargo run --release -p spatialmaps-fmap --example fmap_pairs -- DATASET_DIR N_PAIRS OUT_DIR [METHODS]
 //! ```
 //! `DATASET_DIR` holds `test_pairs.txt` (source TAB target) and `off/<name>.off`; `METHODS` is a
 //! comma list of `fm,fm_icp,idpc,cpd,zoomout` (default all). Output:

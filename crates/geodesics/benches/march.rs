@@ -4,7 +4,7 @@
 //! * the radius-limited balls from every vertex of TOSCA_r `cat0` (~5k vertices) at
 //!   R = 5 % of √area, i.e. building [`geodesics::LocalDistances`] (parallel over sources).
 //!
-//! `cargo bench -p geodesics --bench march -- --sample-size 10`
+//! `cargo bench -p spatialmaps-geodesics --bench march -- --sample-size 10`
 
 use std::hint::black_box;
 use std::path::{Path, PathBuf};

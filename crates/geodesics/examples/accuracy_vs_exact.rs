@@ -4,7 +4,7 @@
 //! ```text
 //! PY=$(../shared/peer/setup.sh)
 //! $PY ../shared/peer/exact_geodesics.py ../shared/data/TOSCA_r/off/cat0.off --random 20 --seed 0 --out /tmp/cat0.txt
-//! cargo run --release -p geodesics --example accuracy_vs_exact -- \
+//! cargo run --release -p spatialmaps-geodesics --example accuracy_vs_exact -- \
 //!     ../shared/data/TOSCA_r/off/cat0.off /tmp/cat0.txt [--plane-wave] [--no-unfold] [--no-reopen] [--split-only] [--show-worst]
 //! ```
 //!

@@ -70,7 +70,7 @@
 //! Building a [`FastMarching`] is O(f · max_unfold_steps); a full march O(n log n); a march
 //! stopped at radius R costs O(m log m) for the m vertices within R. [`LocalDistances`] costs
 //! Σ_i O(m_i log m_i) time and O(nnz) memory; [`all_pairs`] O(n² log n) time, O(n²) memory.
-//! Measured (`cargo bench -p geodesics --bench march -- --sample-size 10`, 2-core shared
+//! Measured (`cargo bench -p spatialmaps-geodesics --bench march -- --sample-size 10`, 2-core shared
 //! machine): one full march on TOSCA david0 (52 565 vertices) 70 ms (gdist/MMP, exact: 4.3 s);
 //! building the solver 104 ms; [`LocalDistances`] on TOSCA_r cat0 (5 000 vertices) at
 //! R = 5 % of √area (254 356 stored pairs) 0.30 s.

@@ -4,7 +4,7 @@
 //! ```text
 //! PY=$(../shared/peer/setup.sh)
 //! $PY ../shared/peer/exact_geodesics.py ../shared/data/TOSCA_r/off/cat0.off --random 20 --seed 0 --out /tmp/cat0.txt
-//! GEODESICS_EXACT=../shared/data/TOSCA_r/off/cat0.off:/tmp/cat0.txt cargo test -p geodesics --test exact -- --nocapture
+//! GEODESICS_EXACT=../shared/data/TOSCA_r/off/cat0.off:/tmp/cat0.txt cargo test -p spatialmaps-geodesics --test exact -- --nocapture
 //! ```
 //!
 //! (several `mesh:exact` pairs may be separated by commas; relative paths are taken from the

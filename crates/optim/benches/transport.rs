@@ -6,7 +6,7 @@
 //! and column j holds the 30 target points nearest to source point j. Areas are random in
 //! [0.5, 1.5] (normalized to sum 1), values random of the feasible magnitude with a third of
 //! them negative (a far-from-feasible input, harder than FISTA's near-feasible ones).
-//! Run: `cargo bench -p optim --bench transport`.
+//! Run: `cargo bench -p spatialmaps-optim --bench transport`.
 
 use std::hint::black_box;
 use std::sync::Arc;

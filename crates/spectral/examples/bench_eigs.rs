@@ -1,5 +1,5 @@
 //! The eigensolver benchmark against scipy, runnable without xtask wiring:
-//! `cargo run --release -p spectral --example bench_eigs -- [--k 100] [--runs 3] ...`
+//! `cargo run --release -p spatialmaps-spectral --example bench_eigs -- [--k 100] [--runs 3] ...`
 //! (the same code as `cargo xtask bench-eigs`; see `xtask/src/bench_eigs.rs` for the options).
 
 #[path = "../../../xtask/src/bench_eigs.rs"]

@@ -1,5 +1,5 @@
 //! Writes the default Lanczos eigenbasis of a unit-area mesh to a file, to compare two builds:
-//! `cargo run --release -p spectral --example eigs_dump -- MESH.off OUT.bin [k]`
+//! `cargo run --release -p spatialmaps-spectral --example eigs_dump -- MESH.off OUT.bin [k]`
 //! (little-endian f64: n, k, eigenvalues, residuals, then Φ column-major; times the solve).
 //! With a third path `OTHER.bin` it instead compares OUT.bin with OTHER.bin (max relative
 //! eigenvalue difference, min |⟨φ_a, φ_b⟩_M| over pairs whose eigenvalue gap is > 1e-6 relative).

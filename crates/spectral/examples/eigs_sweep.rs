@@ -1,6 +1,6 @@
 //! Parameter sweep of the Lanczos eigensolver (block size, basis size, restart keep), runs
 //! interleaved so that machine noise hits every configuration alike:
-//! `cargo run --release -p spectral --example eigs_sweep -- RUNS K b:m:keep ... -- MESH.off ...`
+//! `cargo run --release -p spatialmaps-spectral --example eigs_sweep -- RUNS K b:m:keep ... -- MESH.off ...`
 //! (`m` or `keep` may be `-` for the default). Meshes are read with `meshio::read_mesh` and scaled
 //! to unit area, the cotangent Laplacian is built as the pipeline does (its build time is
 //! printed), then for every mesh and config it prints the median solve time over RUNS runs

@@ -1,0 +1,376 @@
+//! `spatialmaps.match`: the `spatialmaps match` command on arrays.
+//!
+//! The same steps as the command (`crates/cli/src/match_cmd.rs`), so that the same pair and
+//! options give the same maps and report: the meshes are validated (refused, or repaired with
+//! the results carried back to the input ids), the options start from
+//! [`pipeline::Options::default`] with the command's settings applied on top, and the method
+//! runs through [`pipeline::run_method`]. The Python tests compare the two on one pair.
+
+use std::time::Instant;
+
+use meshio::{MeshReport, RepairOptions, SurfacePoint, TriMesh};
+
+use crate::errors::{Error, Kind, Result};
+
+/// What to do with a mesh the pipeline cannot take (degenerate or duplicate faces,
+/// unreferenced vertices): the CLI's `--on-bad-mesh`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum OnBadMesh {
+    /// Stop with a message naming the problems.
+    Refuse,
+    /// Remove them; results still refer to the input's vertex ids.
+    Repair,
+}
+
+impl OnBadMesh {
+    /// Parses `refuse` / `repair`.
+    pub fn parse(s: &str) -> Result<OnBadMesh> {
+        match s {
+            "refuse" => Ok(OnBadMesh::Refuse),
+            "repair" => Ok(OnBadMesh::Repair),
+            other => Err(Error::input(format!(
+                "on_bad_mesh must be \"refuse\" or \"repair\", not {other:?}"
+            ))),
+        }
+    }
+}
+
+/// The settings of one match: the CLI's flags.
+#[derive(Clone, Debug)]
+pub struct Request {
+    /// `spatial`, `zoomout`, `fm`, `fm-icp` (or `fm_icp`), `idpc`, `cpd`.
+    pub method: String,
+    /// Functional-map size of fm / fm-icp / idpc / cpd (`--k`).
+    pub k: Option<usize>,
+    /// Eigenpairs per shape (the `--config` key `n_eigen`).
+    pub n_eigen: Option<usize>,
+    /// ZoomOut start size (`k_zoomout_start`).
+    pub k_zoomout_start: Option<usize>,
+    /// ZoomOut final size (`zoomout_k_final`).
+    pub zoomout_k_final: Option<usize>,
+    /// ZoomOut step (`zoomout_step`).
+    pub zoomout_step: Option<usize>,
+    /// Landmark pairs (source vertex, target vertex), 0-based input ids (`--landmarks`).
+    pub landmarks: Option<Vec<(i64, i64)>>,
+    /// `--auto-landmarks`.
+    pub auto_landmarks: bool,
+    /// `--partial`.
+    pub partial: bool,
+    /// A partial `coupling::SpatialMapOptions` JSON object (`--spatial-options`).
+    pub spatial_options: Option<String>,
+    /// `--on-bad-mesh`.
+    pub on_bad_mesh: OnBadMesh,
+    /// `--threads`.
+    pub threads: usize,
+}
+
+/// A validated (possibly repaired) input mesh and the way back to the user's ids.
+struct Input {
+    mesh: TriMesh,
+    /// `vertex_map[new] = original`.
+    vertex_map: Vec<u32>,
+    /// `face_map[new] = original` face.
+    face_map: Vec<u32>,
+    n_original: usize,
+    original: TriMesh,
+    report: MeshReport,
+    repaired: bool,
+}
+
+fn load(mesh: TriMesh, what: &str, on_bad: OnBadMesh) -> Result<Input> {
+    let report = MeshReport::of(&mesh);
+    let blocking = report.degenerate_faces.count
+        + report.duplicate_faces.count
+        + report.unreferenced_vertices.count;
+    let n_original = mesh.n_vertices();
+    if blocking == 0 {
+        return Ok(Input {
+            vertex_map: (0..n_original as u32).collect(),
+            face_map: (0..mesh.n_faces() as u32).collect(),
+            original: mesh.clone(),
+            mesh,
+            n_original,
+            report,
+            repaired: false,
+        });
+    }
+    match on_bad {
+        OnBadMesh::Refuse => Err(Error::input(format!(
+            "{what}: {} — pass on_bad_mesh=\"repair\" to remove them",
+            report.problems().join("; ")
+        ))),
+        OnBadMesh::Repair => {
+            let rep = meshio::repair(&mesh, &RepairOptions::default())
+                .map_err(|e| Error::from(e).context(what))?;
+            Ok(Input {
+                mesh: rep.mesh,
+                vertex_map: rep.vertex_map,
+                face_map: rep.face_map,
+                original: mesh,
+                n_original,
+                report,
+                repaired: true,
+            })
+        }
+    }
+}
+
+/// `original → kept` vertex ids (`None` for a removed vertex).
+fn inverse(inp: &Input) -> Vec<Option<u32>> {
+    let mut m = vec![None; inp.n_original];
+    for (new, &old) in inp.vertex_map.iter().enumerate() {
+        m[old as usize] = Some(new as u32);
+    }
+    m
+}
+
+fn landmarks(pairs: &[(i64, i64)], src: &Input, tgt: &Input) -> Result<Vec<(u32, u32)>> {
+    let (is, it) = (inverse(src), inverse(tgt));
+    let get = |m: &[Option<u32>], v: i64| usize::try_from(v).ok().and_then(|v| m.get(v).copied());
+    let mut out = Vec::with_capacity(pairs.len());
+    for (k, &(a, b)) in pairs.iter().enumerate() {
+        let (Some(Some(na)), Some(Some(nb))) = (get(&is, a), get(&it, b)) else {
+            return Err(Error::input(format!(
+                "landmarks: pair {k}: vertex out of range or removed by repair ({} source, {} \
+                 target vertices)",
+                src.n_original, tgt.n_original
+            )));
+        };
+        out.push((na, nb));
+    }
+    if out.is_empty() {
+        return Err(Error::input("landmarks: no landmark pairs"));
+    }
+    Ok(out)
+}
+
+fn fmap_options(r: &Request) -> fmap::PipelineOptions {
+    let mut o = pipeline::Options::default().fmap;
+    if let Some(n) = r.n_eigen {
+        o.n_eigen = n;
+    }
+    if let Some(n) = r.k_zoomout_start {
+        o.k_zoomout_start = n;
+    }
+    if let Some(n) = r.zoomout_k_final {
+        o.zoomout.k_final = n;
+    }
+    if let Some(n) = r.zoomout_step {
+        o.zoomout.step = n;
+    }
+    if let Some(k) = r.k {
+        o.k = k;
+    }
+    let need = o.k.max(o.zoomout.k_final).max(o.k_zoomout_start);
+    if need > o.n_eigen {
+        o.n_eigen = need;
+    }
+    o
+}
+
+/// For every original source vertex, the kept vertex that stands for it: itself, or for a
+/// removed vertex the nearest kept vertex in space.
+fn kept_index_of_original(src: &Input) -> Result<Vec<u32>> {
+    if !src.repaired {
+        return Ok((0..src.n_original as u32).collect());
+    }
+    let original = src.original.positions();
+    let tree = kiddo::ImmutableKdTree::<f64, 3>::new_from_slice(src.mesh.positions())
+        .map_err(|e| Error::new(Kind::Computation, format!("k-d tree: {e}")))?;
+    let inv = inverse(src);
+    Ok((0..src.n_original)
+        .map(|v| {
+            inv[v].unwrap_or_else(|| {
+                tree.query(&original[v])
+                    .nearest_one::<kiddo::SquaredEuclidean<f64>>()
+                    .execute()
+                    .item
+            })
+        })
+        .collect())
+}
+
+/// The soft map `Ω = S_M U` (target rows × source columns, each column sums to 1) as triplets.
+pub struct SoftMap {
+    /// Target vertex of each entry.
+    pub rows: Vec<u32>,
+    /// Source vertex of each entry.
+    pub cols: Vec<u32>,
+    /// The entries.
+    pub values: Vec<f64>,
+    /// `(n_target, n_source)`.
+    pub shape: (usize, usize),
+}
+
+/// What a match returns, on the input ids.
+pub struct Output {
+    /// Target vertex of every source vertex (`map.txt`).
+    pub vertex_map: Vec<u32>,
+    /// Target point of every source vertex (`map.bary` for the spatial map; the vertices of
+    /// `vertex_map` for the spectral methods), on the input target's faces.
+    pub points: Vec<SurfacePoint>,
+    /// The one-to-one vertex map (`map_one_to_one.txt`, spatial map only).
+    pub one_to_one: Option<Vec<u32>>,
+    /// The soft map `Ω` on the input ids (spatial map only).
+    pub soft_map: Option<SoftMap>,
+    /// The functional map (k_tgt × k_src, row-major) and its size.
+    pub fmap: (Vec<f64>, usize, usize),
+    /// `report.json` without the file names.
+    pub report: serde_json::Value,
+    /// The target mesh as given (to express points as faces).
+    pub target: TriMesh,
+}
+
+/// Runs the match.
+///
+/// # Errors
+/// [`Kind::Input`] for refused meshes, bad landmarks and options; the pipeline's failures as
+/// [`Kind::Computation`].
+pub fn run(src: TriMesh, tgt: TriMesh, r: &Request) -> Result<Output> {
+    let t_all = Instant::now();
+    let method = pipeline::Method::from_name(&r.method).ok_or_else(|| {
+        Error::input(format!(
+            "unknown method {:?} (expected \"spatial\", \"zoomout\", \"fm\", \"fm-icp\", \
+             \"idpc\" or \"cpd\")",
+            r.method
+        ))
+    })?;
+    let src = load(src, "source", r.on_bad_mesh)?;
+    let tgt = load(tgt, "target", r.on_bad_mesh)?;
+    let mut popts = pipeline::Options {
+        fmap: fmap_options(r),
+        ..Default::default()
+    };
+    if let Some(pairs) = &r.landmarks {
+        popts.fmap.landmarks = fmap::Landmarks::Given(landmarks(pairs, &src, &tgt)?);
+    } else if r.auto_landmarks {
+        popts.fmap.landmarks = fmap::Landmarks::Auto(fmap::MatcherOptions::default());
+    }
+    let spatial = method == pipeline::Method::Spatial;
+    if r.partial && !spatial {
+        return Err(Error::input("partial=True needs method=\"spatial\""));
+    }
+    if let Some(text) = &r.spatial_options {
+        if !spatial {
+            return Err(Error::input("spatial_options needs method=\"spatial\""));
+        }
+        popts.spatial = serde_json::from_str(text).map_err(|e| {
+            Error::input(format!(
+                "spatial_options: not a SpatialMapOptions JSON object: {e}"
+            ))
+        })?;
+    }
+    if r.partial {
+        popts.spatial.constraints = coupling::Constraints::Partial;
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(r.threads.max(1))
+        .build()
+        .map_err(|e| Error::new(Kind::Computation, format!("thread pool: {e}")))?;
+    let (pair, run) = pool.install(|| -> pipeline::Result<_> {
+        let pair = pipeline::PreparedPair::new(&src.mesh, &tgt.mesh, &popts.fmap)?;
+        let run = pipeline::run_method(&pair.source, &pair.target, method, &popts, None)?;
+        Ok((pair, run))
+    })?;
+
+    let kept = kept_index_of_original(&src)?;
+    let to_original = |map: &[u32]| -> Vec<u32> {
+        kept.iter()
+            .map(|&k| tgt.vertex_map[map[k as usize] as usize])
+            .collect()
+    };
+    let vertex_map = to_original(&run.vertex_map);
+    // points on the input ids: faces of the (repaired) target → original faces
+    let points: Vec<SurfacePoint> = kept
+        .iter()
+        .map(|&v| match run.points[v as usize] {
+            SurfacePoint::Face { face, bary } => SurfacePoint::Face {
+                face: tgt.face_map[face as usize],
+                bary,
+            },
+            SurfacePoint::Vertex(t) => SurfacePoint::Vertex(tgt.vertex_map[t as usize]),
+        })
+        .collect();
+    let mut one_to_one = None;
+    let mut soft_map = None;
+    let mut spatial_report = serde_json::Value::Null;
+    if let Some(sm) = &run.spatial {
+        one_to_one = Some(to_original(&sm.matched_vertex_map));
+        spatial_report = serde_json::to_value(&sm.report)
+            .map_err(|e| Error::new(Kind::Computation, e.to_string()))?;
+        let omega = sm.soft_map().map_err(|e| {
+            Error::new(
+                Kind::Computation,
+                format!("soft map: {}", crate::errors::one_line(&e)),
+            )
+        })?;
+        let omega = omega.as_ref();
+        let (mut rows, mut cols, mut vals) = (Vec::new(), Vec::new(), Vec::new());
+        for j in 0..omega.ncols() {
+            let col = src.vertex_map[j];
+            for (&i, &x) in omega.row_idx_of_col_raw(j).iter().zip(omega.val_of_col(j)) {
+                rows.push(tgt.vertex_map[i]);
+                cols.push(col);
+                vals.push(x);
+            }
+        }
+        soft_map = Some(SoftMap {
+            rows,
+            cols,
+            values: vals,
+            shape: (tgt.n_original, src.n_original),
+        });
+    }
+    let c = run.fmap.c.as_ref();
+    let mut fm = Vec::with_capacity(c.nrows() * c.ncols());
+    for i in 0..c.nrows() {
+        for j in 0..c.ncols() {
+            fm.push(c[(i, j)]);
+        }
+    }
+    let opts = &popts.fmap;
+    let tm = fmap::Timings {
+        eigen: pair.eigen_seconds,
+        descriptors: pair.descriptor_seconds,
+        ..run.timings.clone()
+    };
+    let report = serde_json::json!({
+        "method": run.method.name(),
+        "spatial_map": spatial_report,
+        "spatial_options": if spatial {
+            serde_json::to_value(&popts.spatial).map_err(|e| Error::new(Kind::Computation, e.to_string()))?
+        } else {
+            serde_json::Value::Null
+        },
+        "parameters": {
+            "n_eigen": opts.n_eigen,
+            "k": opts.k,
+            "k_zoomout_start": opts.k_zoomout_start,
+            "zoomout_k_final": opts.zoomout.k_final,
+            "zoomout_step": opts.zoomout.step,
+            "threads": r.threads,
+        },
+        "sparse_matches": run.matches.len(),
+        "timings_s": {
+            "eigen": tm.eigen,
+            "descriptors": tm.descriptors,
+            "matching": tm.matching,
+            "fm_solve": tm.fm_solve,
+            "p2p": tm.p2p,
+            "refine": tm.refine,
+            "total_pipeline": tm.total(),
+            "wall": t_all.elapsed().as_secs_f64(),
+        },
+        "source_mesh": {"vertices": src.n_original, "repaired": src.repaired, "problems": src.report.problems()},
+        "target_mesh": {"vertices": tgt.n_original, "repaired": tgt.repaired, "problems": tgt.report.problems()},
+    });
+    Ok(Output {
+        vertex_map,
+        points,
+        one_to_one,
+        soft_map,
+        fmap: (fm, c.nrows(), c.ncols()),
+        report,
+        target: tgt.original,
+    })
+}
