@@ -30,7 +30,8 @@ fn rows3<T: Copy + numpy::Element>(
     let v = a.as_array();
     if v.ncols() != 3 {
         return Err(Error::input(format!(
-            "{what}: {name} must be an (n, 3) array, got shape {}",
+            "{what}: {name} must be an ({}, 3) array, got shape {}",
+            if name == "faces" { "m" } else { "n" },
             shape(v.shape())
         )));
     }

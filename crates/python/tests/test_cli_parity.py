@@ -1,0 +1,139 @@
+"""The Python package gives what the `spatialmaps` command gives on the same pair: the same maps
+(vertex, sub-vertex, one-to-one), the same report figures, the same evaluation, and the same
+error messages."""
+
+import json
+
+import numpy as np
+import pytest
+
+import spatialmaps as sm
+
+from conftest import cli_error
+
+# small settings so that one match takes about a second on the 642-vertex demo pair
+SMALL = {"n_eigen": 40, "k": 20, "k_zoomout_start": 10, "zoomout_k_final": 30}
+
+
+@pytest.fixture(scope="module")
+def pair(tmp_path_factory):
+    """The demo pair written to OFF and read back (the arrays the command sees), its exact
+    truth written as the `--gt-bary` file of `spatialmaps eval`, and the settings file."""
+    d = tmp_path_factory.mktemp("pair")
+    v1, f1, v2, f2, (tf, tb) = sm.demo_pair(3)
+    sm.write_mesh(d / "src.off", v1, f1)
+    sm.write_mesh(d / "tgt.off", v2, f2)
+    v1, f1 = sm.read_mesh(d / "src.off")
+    v2, f2 = sm.read_mesh(d / "tgt.off")
+    with open(d / "truth.bary", "w") as out:
+        for face, w in zip(tf, tb):
+            out.write(f"{face} " + " ".join(repr(float(x)) for x in w) + "\n")
+    (d / "config.json").write_text(json.dumps(SMALL))
+    return d, (v1, f1, v2, f2), (tf, tb)
+
+
+def read_bary(path):
+    rows = [line.split() for line in open(path)]
+    return (np.array([int(r[0]) for r in rows]),
+            np.array([[float(x) for x in r[1:4]] for r in rows]))
+
+
+@pytest.mark.parametrize("method", ["spatial", "fm-icp"])
+def test_match_gives_the_cli_maps_and_report(cli, pair, method):
+    d, (v1, f1, v2, f2), _ = pair
+    out = d / f"cli-{method}"
+    cli("--quiet", "match", d / "src.off", d / "tgt.off", "--out", out, "--method", method,
+        "--config", d / "config.json")
+    r = sm.match(v1, f1, v2, f2, method=method, **SMALL)
+    assert np.array_equal(r.vertex_map, np.loadtxt(out / "map.txt", dtype=np.int64))
+    report = json.loads((out / "report.json").read_text())
+    assert r.report["method"] == report["method"]
+    assert r.report["parameters"] == report["parameters"]
+    assert r.report["sparse_matches"] == report["sparse_matches"]
+    if method == "spatial":
+        assert np.array_equal(r.one_to_one,
+                              np.loadtxt(out / "map_one_to_one.txt", dtype=np.int64))
+        faces, bary = read_bary(out / "map.bary")
+        assert np.array_equal(r.faces, faces)
+        assert np.array_equal(r.bary, bary)  # written with round-trip precision
+        ours, theirs = r.report["spatial_map"], report["spatial_map"]
+        for key in ("iterations", "energy", "initial_energy", "violation", "matched_coverage",
+                    "constraints", "support"):
+            assert ours[key] == theirs[key], key
+        assert r.report["spatial_options"] == report["spatial_options"]
+        # the soft map: columns are distributions, and its arg-max is the vertex map
+        omega = r.soft_map
+        assert omega.shape == (len(v2), len(v1))
+        assert np.allclose(np.asarray(omega.sum(axis=0)).ravel(), 1.0, atol=1e-8)
+        assert np.array_equal(np.asarray(omega.argmax(axis=0)).ravel(), r.vertex_map)
+    else:
+        assert r.one_to_one is None and r.soft_map is None
+
+
+def test_evaluate_gives_the_cli_figures(cli, pair):
+    d, (v1, f1, v2, f2), truth = pair
+    out = d / "cli-spatial-eval"
+    cli("--quiet", "match", d / "src.off", d / "tgt.off", "--out", out, "--config",
+        d / "config.json")
+    r = sm.match(v1, f1, v2, f2, **SMALL)
+    for map_file, ours in [("map.txt", r.vertex_map), ("map.bary", r.points)]:
+        cli("--quiet", "eval", d / "src.off", d / "tgt.off", "--map", out / map_file,
+            "--gt-bary", d / "truth.bary", "--gt-zero-based", "--json", out / "e.json")
+        theirs = json.loads((out / "e.json").read_text())
+        e = sm.evaluate(v1, f1, v2, f2, ours, gt=truth)
+        for key in ("mean", "median", "sym_allowed_mean", "picked", "coverage", "points"):
+            assert e[key] == theirs[key], (map_file, key)
+        assert e["evaluation"]["direct"] == theirs["evaluation"]["direct"]
+        assert e["evaluation"]["quality"] == theirs["evaluation"]["quality"]
+    # a good map on this pair (the demo's spatial map is at about 0.02)
+    assert e["mean"] < 0.05
+
+
+def test_repair_gives_the_cli_maps_on_the_input_ids(cli, pair):
+    """A source with an unreferenced vertex and a duplicated face: refused by default with the
+    problems named, repaired on request, and the maps refer to the input's vertex ids."""
+    d, (v1, f1, v2, f2), _ = pair
+    v1b = np.vstack([v1, [[5.0, 5.0, 5.0]]])           # an unreferenced vertex
+    f1b = np.vstack([f1, f1[:1]])                       # a duplicate face
+    sm.write_mesh(d / "src_bad.off", v1b, f1b)
+    p = cli("match", d / "src_bad.off", d / "tgt.off", "--out", d / "bad", "--config",
+            d / "config.json", "--method", "zoomout", check=False)
+    message = cli_error(p)
+    with pytest.raises(sm.InputError) as e:
+        sm.match(v1b, f1b, v2, f2, method="zoomout", **SMALL)
+    # the same list of problems; the hint names the Python spelling of the option
+    problems = message.split(": ", 1)[1].split(" — ")[0]
+    assert str(e.value) == f'source: {problems} — pass on_bad_mesh="repair" to remove them'
+    out = d / "repaired"
+    cli("--quiet", "match", d / "src_bad.off", d / "tgt.off", "--out", out, "--config",
+        d / "config.json", "--method", "zoomout", "--on-bad-mesh", "repair")
+    r = sm.match(v1b, f1b, v2, f2, method="zoomout", on_bad_mesh="repair", **SMALL)
+    assert len(r.vertex_map) == len(v1b)
+    assert np.array_equal(r.vertex_map, np.loadtxt(out / "map.txt", dtype=np.int64))
+    assert r.report["source_mesh"]["repaired"] is True
+
+
+def test_error_messages_are_the_cli_messages(cli, tmp_path):
+    bad = tmp_path / "truncated.off"
+    bad.write_text("OFF\n3 1 0\n0 0 0\n1 0 0\n")
+    message = cli_error(cli("eigs", bad, "--k", "3", "--json", "-", check=False))
+    with pytest.raises(sm.InputError) as e:
+        sm.read_mesh(bad)
+    assert str(e.value) == message
+    missing = tmp_path / "missing.off"
+    message = cli_error(cli("info", missing, check=False))
+    with pytest.raises(sm.FileError) as e:
+        sm.read_mesh(missing)
+    assert str(e.value) == message
+    # same-id ground truth on meshes of different sizes
+    v1, f1, v2, f2, _ = sm.demo_pair(2)
+    v3, f3, _, _, _ = sm.demo_pair(1)
+    sm.write_mesh(tmp_path / "a.off", v1, f1)
+    sm.write_mesh(tmp_path / "b.off", v3, f3)
+    (tmp_path / "map.txt").write_text("0\n" * len(v1))
+    message = cli_error(cli("eval", tmp_path / "a.off", tmp_path / "b.off", "--map",
+                            tmp_path / "map.txt", "--gt-identity", "--json", "-",
+                            check=False))
+    with pytest.raises(sm.InputError) as e:
+        sm.evaluate(v1, f1, v3, f3, np.zeros(len(v1), dtype=int), gt="identity")
+    assert str(e.value) == message
