@@ -48,7 +48,8 @@ pub struct Args {
     svg: Option<PathBuf>,
 }
 
-fn read_map(
+/// Reads a map to score or show: a vertex list, or with the extension `.bary` sub-vertex points.
+pub fn read_map(
     path: &Path,
     one_based: bool,
     n_src: usize,
@@ -63,39 +64,79 @@ fn read_map(
     Ok(c.target)
 }
 
+/// Ground truth as the command line gives it (`eval`, `view`): exactly one of the options.
+pub struct TruthFiles<'a> {
+    /// `--gt-identity`.
+    pub identity: bool,
+    /// `--gt-vts A.vts B.vts`.
+    pub vts: Option<&'a [PathBuf]>,
+    /// `--gt-map FILE`.
+    pub map: Option<&'a Path>,
+    /// `--gt-bary FILE`.
+    pub bary: Option<&'a Path>,
+    /// `--gt-zero-based`.
+    pub zero_based: bool,
+    /// `--sym FILE`.
+    pub sym: Option<&'a Path>,
+}
+
+impl TruthFiles<'_> {
+    /// Whether any ground truth was given.
+    pub fn given(&self) -> bool {
+        self.identity || self.vts.is_some() || self.map.is_some() || self.bary.is_some()
+    }
+
+    /// Reads the direct and (if given) symmetric ground truth between `src` and `tgt`.
+    pub fn read(
+        &self,
+        src: &TriMesh,
+        tgt: &TriMesh,
+    ) -> Result<(Correspondence, Option<Correspondence>)> {
+        let gt_base = if self.zero_based {
+            Base::Zero
+        } else {
+            Base::One
+        };
+        Ok(if self.identity {
+            if self.sym.is_some() {
+                bail!("--sym needs --gt-vts, --gt-map or --gt-bary");
+            }
+            (gt::identity(src.n_vertices(), tgt.n_vertices())?, None)
+        } else if let Some(v) = self.vts {
+            let av = gt::read_vts(&v[0], src.n_vertices())?;
+            let bv = gt::read_vts(&v[1], tgt.n_vertices())?;
+            let sym = match self.sym {
+                Some(s) => Some(gt::from_vts(&av, &gt::read_vts(s, tgt.n_vertices())?)?),
+                None => None,
+            };
+            (gt::from_vts(&av, &bv)?, sym)
+        } else if let Some(m) = self.map {
+            let rd =
+                |p: &Path| gt::read_vertex_list_map(p, gt_base, src.n_vertices(), tgt.n_vertices());
+            (rd(m)?, self.sym.map(rd).transpose()?)
+        } else if let Some(b) = self.bary {
+            let rd = |p: &Path| gt::read_bary_map(p, gt_base, src.n_vertices(), tgt.n_faces());
+            (rd(b)?, self.sym.map(rd).transpose()?)
+        } else {
+            bail!("no ground truth given")
+        })
+    }
+}
+
 /// Runs `eval`.
 pub fn run(a: Args, quiet: bool) -> Result<()> {
     let src = meshio::read_mesh(&a.src)?;
     let tgt = meshio::read_mesh(&a.tgt)?;
     let map = read_map(&a.map, a.map_one_based, src.n_vertices(), &tgt)?;
-    let gt_base = if a.gt_zero_based {
-        Base::Zero
-    } else {
-        Base::One
-    };
-    let (direct, sym): (Correspondence, Option<Correspondence>) = if a.gt_identity {
-        if a.sym.is_some() {
-            bail!("--sym needs --gt-vts, --gt-map or --gt-bary");
-        }
-        (gt::identity(src.n_vertices(), tgt.n_vertices())?, None)
-    } else if let Some(v) = &a.gt_vts {
-        let av = gt::read_vts(&v[0], src.n_vertices())?;
-        let bv = gt::read_vts(&v[1], tgt.n_vertices())?;
-        let sym = match &a.sym {
-            Some(s) => Some(gt::from_vts(&av, &gt::read_vts(s, tgt.n_vertices())?)?),
-            None => None,
-        };
-        (gt::from_vts(&av, &bv)?, sym)
-    } else if let Some(m) = &a.gt_map {
-        let rd =
-            |p: &Path| gt::read_vertex_list_map(p, gt_base, src.n_vertices(), tgt.n_vertices());
-        (rd(m)?, a.sym.as_deref().map(rd).transpose()?)
-    } else if let Some(b) = &a.gt_bary {
-        let rd = |p: &Path| gt::read_bary_map(p, gt_base, src.n_vertices(), tgt.n_faces());
-        (rd(b)?, a.sym.as_deref().map(rd).transpose()?)
-    } else {
-        unreachable!("clap requires one ground truth")
-    };
+    let (direct, sym) = TruthFiles {
+        identity: a.gt_identity,
+        vts: a.gt_vts.as_deref(),
+        map: a.gt_map.as_deref(),
+        bary: a.gt_bary.as_deref(),
+        zero_based: a.gt_zero_based,
+        sym: a.sym.as_deref(),
+    }
+    .read(&src, &tgt)?;
     let t0 = std::time::Instant::now();
     let ev = eval::Evaluator::new(&tgt);
     let r = eval::evaluate_pair(&ev, &src, &map, &direct, sym.as_ref())?;

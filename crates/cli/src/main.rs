@@ -13,6 +13,7 @@ mod eval_cmd;
 mod geodesics_cmd;
 mod info;
 mod match_cmd;
+mod view;
 
 /// Dense correspondence between deformable 3-D shapes (spatial maps, functional maps).
 #[derive(Parser)]
@@ -57,6 +58,12 @@ enum Command {
         after_help = "Examples:\n  spatialmaps eval cat0.off cat2.off --map out/map.txt --gt-vts cat0.vts cat2.vts --sym cat2.sym.vts --json e.json --svg e.svg\n  spatialmaps eval a.off b.off --map theirs.txt --map-one-based --gt-identity --json -"
     )]
     Eval(eval_cmd::Args),
+    /// Write a map as one self-contained HTML page: both meshes side by side, the colours carried
+    /// through the map, rotate and zoom; with ground truth, the error as colours.
+    #[command(
+        after_help = "Examples:\n  spatialmaps view a.off b.off --map out/map.txt --out pair.html\n  spatialmaps view cat0.off cat2.off --map out/map.bary --gt-vts cat0.vts cat2.vts --up z --out cat.html"
+    )]
+    View(view::Args),
 }
 
 /// faer parallelism for a thread count (1 = sequential).
@@ -103,6 +110,7 @@ fn main() -> ExitCode {
         Command::Geodesics(a) => geodesics_cmd::run(a, cli.quiet),
         Command::Eval(a) => eval_cmd::run(a, cli.quiet),
         Command::Match(a) => match_cmd::run(a, cli.quiet),
+        Command::View(a) => view::run(a, cli.quiet),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

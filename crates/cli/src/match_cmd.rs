@@ -272,7 +272,7 @@ fn options(a: &Args) -> Result<fmap::PipelineOptions> {
 
 /// Colour of a point from its position in the unit cube of the bounding box (smooth, distinct
 /// across the shape).
-fn position_colors(mesh: &TriMesh) -> Vec<[u8; 3]> {
+pub fn position_colors(mesh: &TriMesh) -> Vec<[u8; 3]> {
     let b = mesh.bounding_box();
     mesh.positions()
         .iter()

@@ -78,3 +78,8 @@ pub use pipeline::{
 };
 pub use support::{CountStats, Support, SupportOptions, SupportStats, build_support};
 pub use terms::{DataTerm, DistortionTerm, Energy, HingeTerm, Term, VarianceSide, VarianceTerm};
+
+/// The examples of the crate's README, run as doctests.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+pub struct ReadmeDoctests;

@@ -617,3 +617,8 @@ pub fn markdown_table(rows: &[(String, &PairEvaluation)]) -> String {
     }
     s
 }
+
+/// The examples of the crate's README, run as doctests.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+pub struct ReadmeDoctests;

@@ -57,3 +57,8 @@ pub use map::{
 pub use matching::{MatcherOptions, game_theoretic_matches, replicator_dynamics};
 pub use pipeline::*;
 pub use refine::{CpdOptions, IcpOptions, ZoomOutOptions, cpd, icp, zoomout};
+
+/// The examples of the crate's README, run as doctests.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+pub struct ReadmeDoctests;

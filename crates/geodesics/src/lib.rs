@@ -100,3 +100,8 @@ pub use fmm::{FastMarching, FmmOptions, REOPEN_TOLERANCE, UpdateRule, Workspace,
 pub use fps::farthest_point_sampling;
 pub use local::{LocalDistances, all_pairs};
 pub use surface::{surface_distance, surface_distances};
+
+/// The examples of the crate's README, run as doctests.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+pub struct ReadmeDoctests;

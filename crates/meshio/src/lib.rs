@@ -41,3 +41,8 @@ pub use report::{
     DEGENERATE_AREA, Finding, MAX_EXAMPLES, MeshReport, RepairOptions, Repaired, repair,
 };
 pub use surface_point::{BARY_TOLERANCE, Correspondence, SurfacePoint};
+
+/// The examples of the crate's README, run as doctests.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+pub struct ReadmeDoctests;

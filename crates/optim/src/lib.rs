@@ -106,3 +106,8 @@ pub use transport::{
     TransportMethod, TransportOptions, TransportProjection, project_transport_polytope,
     transport_polytope_violation,
 };
+
+/// The examples of the crate's README, run as doctests.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+pub struct ReadmeDoctests;

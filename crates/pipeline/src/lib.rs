@@ -463,3 +463,8 @@ pub fn run_method(
     let mut shared = Shared::new(src, tgt, opts);
     shared.run(method, progress)
 }
+
+/// The examples of the crate's README, run as doctests.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+pub struct ReadmeDoctests;

@@ -47,3 +47,8 @@ pub use lanczos::{EigStats, ShiftInvert, SymbolicAnalysis};
 pub use laplacian::{
     DEGENERATE_FACE_RATIO, Laplacian, LaplacianDiagnostics, LaplacianKind, diagnose, needs_robust,
 };
+
+/// The examples of the crate's README, run as doctests.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+pub struct ReadmeDoctests;
