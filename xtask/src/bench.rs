@@ -68,7 +68,7 @@ pub struct Args {
     /// Score only N ground-truth points per pair, a seeded random subset (default: all).
     #[arg(long)]
     sample: Option<usize>,
-    /// Output folder (default results/<bench>).
+    /// Output folder (default results/BENCH).
     #[arg(long)]
     out: Option<PathBuf>,
     /// JSON file of spatial-map options (`coupling::SpatialMapOptions`; fields left out keep

@@ -24,7 +24,7 @@ pub struct Args {
     /// Ground truth: same vertex ids (TOSCA, SCAPE).
     #[arg(long)]
     gt_identity: bool,
-    /// Ground truth: template files A.vts B.vts (1-based; A.vts[k] ↔ B.vts[k]).
+    /// Ground truth: template files A.vts B.vts (1-based; line k of A.vts ↔ line k of B.vts).
     #[arg(long, num_args = 2, value_names = ["A_VTS", "B_VTS"])]
     gt_vts: Option<Vec<PathBuf>>,
     /// Ground truth: a vertex list, line v = target vertex of source vertex v (SHREC'19 i_j.txt).

@@ -6,7 +6,7 @@
 //! exact dtypes (vertices `float64 (n, 3)`, faces `int64 (m, 3)`, 0-based), copies them into
 //! the crates' types, **releases the GIL** for the work, and returns new numpy arrays. Errors
 //! become the exceptions of `spatialmaps._errors` with the messages the `spatialmaps` command
-//! prints ([`errors`]).
+//! prints (module `errors`).
 //!
 //! | Python | crates |
 //! |---|---|

@@ -16,7 +16,7 @@ use super::{Format, RawMesh};
 use crate::error::{MeshError, Result};
 use crate::mesh::TriMesh;
 
-/// Binary or ASCII payload for [`write_ply_colored`].
+/// Binary or ASCII payload for [`write_ply`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum PlyEncoding {
     /// Human-readable.
