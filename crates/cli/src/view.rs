@@ -1,8 +1,8 @@
 //! `spatialmaps view SRC TGT --map FILE --out pair.html [ground truth]`: a map to look at.
 //!
 //! Writes one self-contained HTML file (no network: the meshes are inlined as base64 typed
-//! arrays, the renderer is a few hundred lines of plain JavaScript drawing on a 2-D canvas)
-//! with both meshes side by side in linked views. The target is coloured by position; every
+//! arrays, the renderer is a z-buffered rasterizer in plain JavaScript on a 2-D canvas, so no
+//! GPU is needed) with both meshes side by side in linked views. The target is coloured by position; every
 //! source vertex takes the colour of its image on the target (the vertex, or the barycentric
 //! blend of a sub-vertex point's face), so a good map shows the same smooth colouring on both.
 //! With ground truth, a second mode colours the source by the normalized geodesic error of its
@@ -126,22 +126,78 @@ pub fn error_color(t: f64) -> [u8; 3] {
     [0, 1, 2].map(|c| (STOPS[i][c] * (1.0 - f) + STOPS[i + 1][c] * f).round() as u8)
 }
 
-/// Per source vertex, the normalized error of its image (`None` without a ground-truth point):
-/// the errors `spatialmaps eval` computes, put on the ground-truth points' source vertices.
+/// The errors of a map against ground truth, as `spatialmaps eval` computes them.
+pub struct Errors {
+    /// Per source vertex, the mean normalized error of the ground-truth points on it; a vertex
+    /// without one takes the mean of its neighbours' (grown ring by ring, up to
+    /// [`FILL_RINGS`] rings), so that sparse ground truth (5000 `.vts` points) is shown as a
+    /// continuous field. `None` farther away.
+    pub per_vertex: Vec<Option<f64>>,
+    /// The mean over the ground-truth points (`eval`'s `mean`).
+    pub mean: f64,
+    /// Number of ground-truth points.
+    pub points: usize,
+}
+
+/// Rings over which the error of the ground-truth points is spread to vertices without one.
+pub const FILL_RINGS: usize = 8;
+
+/// Fills the `None` entries with the mean of their known neighbours, one ring per round.
+fn fill_from_neighbours(mesh: &TriMesh, values: &mut [Option<f64>], rounds: usize) {
+    let topo = mesh.topology();
+    for _ in 0..rounds {
+        let mut next: Vec<(usize, f64)> = Vec::new();
+        for (v, x) in values.iter().enumerate() {
+            if x.is_some() {
+                continue;
+            }
+            let known: Vec<f64> = topo
+                .neighbors(v)
+                .iter()
+                .filter_map(|&u| values[u as usize])
+                .collect();
+            if !known.is_empty() {
+                next.push((v, known.iter().sum::<f64>() / known.len() as f64));
+            }
+        }
+        if next.is_empty() {
+            break;
+        }
+        for (v, x) in next {
+            values[v] = Some(x);
+        }
+    }
+}
+
+/// The errors of `map` against `truth`: [`eval::Evaluator::errors`] at every ground-truth point,
+/// put on the source vertex of the point (its nearest vertex for a face point).
 pub fn vertex_errors(
     src: &TriMesh,
     tgt: &TriMesh,
     map: &[SurfacePoint],
     truth: &meshio::Correspondence,
-) -> Result<Vec<Option<f64>>> {
+) -> Result<Errors> {
     let ev = eval::Evaluator::new(tgt);
     let pred = eval::predictions(map, truth, src.faces())?;
     let e = ev.errors(&pred, &truth.target)?;
-    let mut out = vec![None; src.n_vertices()];
-    for (s, e) in truth.source.iter().zip(e) {
-        out[s.nearest_vertex(src.faces()) as usize] = Some(e);
+    let mut sum = vec![0.0; src.n_vertices()];
+    let mut count = vec![0usize; src.n_vertices()];
+    for (s, &e) in truth.source.iter().zip(&e) {
+        let v = s.nearest_vertex(src.faces()) as usize;
+        sum[v] += e;
+        count[v] += 1;
     }
-    Ok(out)
+    let mut per_vertex: Vec<Option<f64>> = sum
+        .iter()
+        .zip(&count)
+        .map(|(&s, &c)| (c > 0).then(|| s / c as f64))
+        .collect();
+    fill_from_neighbours(src, &mut per_vertex, FILL_RINGS);
+    Ok(Errors {
+        per_vertex,
+        mean: eval::Summary::new(&e).mean,
+        points: e.len(),
+    })
 }
 
 fn f32_b64(m: &TriMesh) -> String {
@@ -178,8 +234,8 @@ pub struct Page<'a> {
     pub names: [String; 2],
     /// The map, one target point per source vertex.
     pub map: &'a [SurfacePoint],
-    /// Per source vertex error, when ground truth was given.
-    pub errors: Option<Vec<Option<f64>>>,
+    /// The errors, when ground truth was given.
+    pub errors: Option<Errors>,
     /// Initial up axis.
     pub up: Up,
     /// Title.
@@ -204,9 +260,8 @@ impl Page<'_> {
             ],
         });
         if let Some(errors) = &self.errors {
-            let known: Vec<f64> = errors.iter().flatten().copied().collect();
-            let mean = known.iter().sum::<f64>() / known.len().max(1) as f64;
             let ecol: Vec<[u8; 3]> = errors
+                .per_vertex
                 .iter()
                 .map(|e| match e {
                     Some(e) => error_color(e / ERROR_SCALE_MAX),
@@ -215,8 +270,8 @@ impl Page<'_> {
                 .collect();
             data["error"] = serde_json::json!({
                 "col": rgb_b64(&ecol),
-                "mean": mean,
-                "points": known.len(),
+                "mean": errors.mean,
+                "points": errors.points,
             });
         }
         // `</` cannot end the script element early: JSON strings escape it
@@ -290,12 +345,10 @@ pub fn run(a: Args, quiet: bool) -> Result<()> {
             html.len() as f64 / 1e6
         );
         if let Some(e) = &page.errors {
-            let known: Vec<f64> = e.iter().flatten().copied().collect();
             let _ = write!(
                 msg,
                 "; mean error {:.4} over {} points (#error shows it)",
-                known.iter().sum::<f64>() / known.len().max(1) as f64,
-                known.len()
+                e.mean, e.points
             );
         }
         eprintln!("{msg}");
@@ -353,6 +406,26 @@ mod tests {
     }
 
     #[test]
+    fn errors_spread_to_vertices_without_ground_truth_ring_by_ring() {
+        let m = meshio::primitives::icosphere(2);
+        let mut values = vec![None; m.n_vertices()];
+        values[0] = Some(1.0);
+        fill_from_neighbours(&m, &mut values, 1);
+        let ring: Vec<usize> = m
+            .topology()
+            .neighbors(0)
+            .iter()
+            .map(|&v| v as usize)
+            .collect();
+        for v in 0..m.n_vertices() {
+            let expected = (v == 0 || ring.contains(&v)).then_some(1.0);
+            assert_eq!(values[v], expected, "vertex {v}");
+        }
+        fill_from_neighbours(&m, &mut values, 100);
+        assert!(values.iter().all(|x| *x == Some(1.0)));
+    }
+
+    #[test]
     fn page_is_self_contained() {
         let m = meshio::primitives::icosphere(1);
         let map: Vec<SurfacePoint> = (0..m.n_vertices() as u32)
@@ -363,7 +436,11 @@ mod tests {
             tgt: &m,
             names: ["a</script>".into(), "b".into()],
             map: &map,
-            errors: Some(vec![Some(0.0); m.n_vertices()]),
+            errors: Some(Errors {
+                per_vertex: vec![Some(0.0); m.n_vertices()],
+                mean: 0.0,
+                points: m.n_vertices(),
+            }),
             up: Up::Y,
             title: "<t>".into(),
         };
