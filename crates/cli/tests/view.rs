@@ -3,7 +3,8 @@
 //! with ground truth the error colours on the source only.
 //!
 //! Needs Chromium (`chromium`, `chromium-browser` or `google-chrome` on PATH, or `$CHROMIUM`);
-//! without it the test prints `SKIPPED: …` and passes (CI installs Debian's `chromium`).
+//! without it the test prints `SKIPPED: …` and passes, unless `SPATIALMAPS_REQUIRE_BROWSER` is
+//! set (`.ci/run` installs Debian's `chromium` and sets it).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -168,6 +169,11 @@ fn view_page_renders_both_meshes_and_the_error_in_headless_chromium() {
     }
 
     let Some(browser) = chromium() else {
+        // CI installs the browser and sets this, so that the test cannot pass unseen
+        assert!(
+            std::env::var_os("SPATIALMAPS_REQUIRE_BROWSER").is_none(),
+            "SPATIALMAPS_REQUIRE_BROWSER is set but no chromium was found"
+        );
         println!("SKIPPED: chromium not found (install Debian's chromium, or set CHROMIUM)");
         return;
     };

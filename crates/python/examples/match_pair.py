@@ -62,7 +62,7 @@ def main():
         print(f"{label}: mean error {e['mean']:.4f} (median {e['median']:.4f}, symmetry "
               f"allowed {e['sym_allowed_mean']:.4f}) over {e['points']} points in "
               f"{e['seconds']:.2f} s")
-        curves[label] = e["evaluation"]["direct"]["curve"]
+        curves[label] = e["evaluation"]["direct"]["fine_curve"]  # t = 0 ... 0.1
 
     import matplotlib
 
@@ -75,7 +75,7 @@ def main():
     ax.set_xlabel("geodesic error / sqrt(area)")
     ax.set_ylabel("fraction of ground-truth points")
     ax.set_title(f"{a.dataset} {a.source} -> {a.target}")
-    ax.set_xlim(0, 0.25)
+    ax.set_xlim(0, 0.1)
     ax.set_ylim(0, 1)
     ax.grid(alpha=0.3)
     ax.legend(loc="lower right")
