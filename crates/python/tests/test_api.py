@@ -61,7 +61,7 @@ def test_geodesics_are_zero_at_the_sources_and_limited_by_the_radius(demo):
     assert d[0] == 0.0 and np.all(np.isfinite(d)) and np.all(d[1:] > 0)
     # never shorter than the straight line
     assert np.all(d >= np.linalg.norm(v - v[0], axis=1) - 1e-12)
-    near = sm.geodesics(v, f, [0, 7], radius=0.3 * d.max())
+    near = sm.geodesics(v, f, (0, 7), radius=0.3 * d.max())  # a tuple of vertices works too
     assert near[0] == near[7] == 0.0
     assert np.all(np.isinf(near[near > 0.3 * d.max()]))
     # a surface point at a corner of a face is that vertex

@@ -97,13 +97,10 @@ def _index_array(a: ArrayLike, what: str) -> np.ndarray:
 
 def _points(p: PointsLike, what: str) -> tuple:
     """``("vertices", v)`` or ``("bary", faces, weights)`` for the native module."""
-    if isinstance(p, tuple) and len(p) == 2:
+    if isinstance(p, tuple) and len(p) == 2 and np.ndim(p[1]) == 2:
         faces, bary = p
-        w = np.ascontiguousarray(bary, dtype=np.float64)
-        if w.ndim != 2:
-            raise InputError(f"{what} barycentric weights must be an (n, 3) array, "
-                             f"got shape {w.shape}")
-        return ("bary", _index_array(faces, f"{what} faces"), w)
+        return ("bary", _index_array(faces, f"{what} faces"),
+                np.ascontiguousarray(bary, dtype=np.float64))
     return ("vertices", _index_array(p, what))
 
 
