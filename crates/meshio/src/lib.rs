@@ -42,3 +42,8 @@ pub use report::{
     coincident_vertices, repair,
 };
 pub use surface_point::{BARY_TOLERANCE, Correspondence, SurfacePoint};
+
+/// The examples of the crate's README, run as doctests.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+pub struct ReadmeDoctests;
