@@ -108,11 +108,17 @@ fn inputs_the_fuzzer_found_are_read_without_panicking() {
         check(text.as_bytes(), name);
         let m = read_mesh_bytes(text.as_bytes(), Path::new(name)).unwrap();
         let r = MeshReport::of(&m);
-        assert!(r.degenerate_faces.count > 0 && r.boundary_loops > 0, "{name}");
+        assert!(
+            r.degenerate_faces.count > 0 && r.boundary_loops > 0,
+            "{name}"
+        );
         // the OFF's -1e308 coordinate makes every face degenerate at the bbox's scale
         match meshio::repair(&m, &meshio::RepairOptions::default()) {
             Ok(rep) => assert_eq!(MeshReport::of(&rep.mesh).degenerate_faces.count, 0),
-            Err(e) => assert!(name == "x.off" && e.to_string().contains("nothing left"), "{e}"),
+            Err(e) => assert!(
+                name == "x.off" && e.to_string().contains("nothing left"),
+                "{e}"
+            ),
         }
     }
 }
