@@ -75,6 +75,14 @@ pub struct Args {
     /// their defaults, e.g. `{"support": {"radius_edges": 2.5}}`).
     #[arg(long)]
     spatial_options: Option<PathBuf>,
+    /// The spectral method the spatial rows start from (fm, fm_icp, idpc, cpd, zoomout;
+    /// default zoomout), as `match --init`.
+    #[arg(long, default_value = "zoomout")]
+    spatial_init: String,
+    /// `off`: ZoomOut starts from the single descriptor-based map (no initialization search),
+    /// as `match --init-search off`.
+    #[arg(long)]
+    init_search: Option<String>,
 }
 
 fn default_methods() -> Vec<String> {
@@ -367,6 +375,20 @@ pub fn run(bench: Bench, a: Args) -> Result<()> {
         let text = std::fs::read_to_string(path).with_context(|| path.display().to_string())?;
         opts.spatial = serde_json::from_str(&text)
             .with_context(|| format!("{}: not a SpatialMapOptions JSON object", path.display()))?;
+    }
+    opts.spatial_init = match pipeline::Method::from_name(&a.spatial_init) {
+        Some(pipeline::Method::Spatial) | None => {
+            bail!(
+                "--spatial-init {}: expected fm, fm_icp, idpc, cpd or zoomout",
+                a.spatial_init
+            )
+        }
+        Some(m) => pipeline::SpatialInit(m.spectral()),
+    };
+    match a.init_search.as_deref() {
+        None => {}
+        Some("off") => opts.fmap.search = None,
+        Some(o) => bail!("--init-search {o}: only `off` is accepted here"),
     }
     let (root, pairs) = pair_list(bench, &a)?;
     let (shard_i, shard_n) = match &a.shard {

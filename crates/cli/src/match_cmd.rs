@@ -95,6 +95,17 @@ pub struct Args {
     /// the single descriptor-based map, as published. Default 6. Landmarks bypass the search.
     #[arg(long, value_name = "K|off", value_parser = parse_init_search)]
     init_search: Option<InitSearch>,
+    /// The spectral method the spatial map starts from (`--method spatial` only; default
+    /// zoomout). `idpc` or `fm` is the paper's own setting.
+    #[arg(long, value_enum, conflicts_with = "init_map")]
+    init: Option<MethodArg>,
+    /// Start the spatial map from this map instead (`--method spatial` only): a vertex map
+    /// (`.txt`, line i = 0-based target vertex of source vertex i, as `map.txt`) or a
+    /// barycentric map (`.bary`, lines `face w0 w1 w2`, as `map.bary`; each point is taken at
+    /// its corner of largest weight). Input ids; any tool's output, a learned method's for
+    /// example.
+    #[arg(long, value_name = "FILE")]
+    init_map: Option<PathBuf>,
     /// JSON file of spatial-map options (`coupling::SpatialMapOptions`; fields left out keep
     /// their defaults, e.g. `{"matched_coverage": 0.95, "support": {"radius_edges": 2.0}}`).
     #[arg(long)]
@@ -481,6 +492,48 @@ fn kept_index_of_original(src: &Input) -> Result<Vec<u32>> {
         .collect())
 }
 
+/// Reads `--init-map`: a vertex map (`.bary`: a barycentric map, each point at its corner of
+/// largest weight) on the input ids, returned on the kept (repaired) ids of both meshes.
+fn read_init_map(path: &Path, src: &Input, tgt: &Input) -> Result<Vec<u32>> {
+    let is_bary = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("bary"));
+    let on_original: Vec<u32> = if is_bary {
+        let faces = tgt.original.faces();
+        let c =
+            meshio::gt::read_bary_map(path, meshio::gt::Base::Zero, src.n_original, faces.len())?;
+        c.target
+            .iter()
+            .map(|p| match *p {
+                meshio::SurfacePoint::Vertex(v) => v,
+                meshio::SurfacePoint::Face { face, bary } => {
+                    let corner = (0..3)
+                        .max_by(|&x, &y| bary[x].total_cmp(&bary[y]))
+                        .unwrap_or(0);
+                    faces[face as usize][corner]
+                }
+            })
+            .collect()
+    } else {
+        let m = meshio::gt::read_vertex_list(path, meshio::gt::Base::Zero, tgt.n_original)?;
+        if m.len() != src.n_original {
+            bail!(
+                "{}: {} lines for a source mesh of {} vertices (one target vertex per source vertex)",
+                path.display(),
+                m.len(),
+                src.n_original
+            );
+        }
+        m
+    };
+    let tgt_kept = kept_index_of_original(tgt)?;
+    Ok(src
+        .vertex_map
+        .iter()
+        .map(|&orig| tgt_kept[on_original[orig as usize] as usize])
+        .collect())
+}
+
 /// The map on the user's original ids: every original source vertex gets the (original) target
 /// vertex of the kept source vertex that stands for it.
 fn to_original_ids(src: &Input, tgt: &Input, map: &[u32]) -> Result<Vec<u32>> {
@@ -542,9 +595,26 @@ pub fn run(a: Args, quiet: bool) -> Result<()> {
         }
         None => coupling::SpatialMapOptions::default(),
     };
+    if (a.init.is_some() || a.init_map.is_some()) && a.method != MethodArg::Spatial {
+        bail!(
+            "--init and --init-map choose the start of the spatial map: they need --method spatial"
+        );
+    }
+    let spatial_init = match a.init {
+        None => pipeline::SpatialInit::default(),
+        Some(MethodArg::Spatial) => bail!(
+            "--init spatial: the spatial map starts from a spectral method (fm, fm-icp, idpc, cpd or zoomout)"
+        ),
+        Some(m) => pipeline::SpatialInit(m.method().spectral()),
+    };
+    let init_map = match &a.init_map {
+        Some(path) => Some(read_init_map(path, &src, &tgt)?),
+        None => None,
+    };
     let mut popts = pipeline::Options {
         fmap: opts,
         spatial,
+        spatial_init,
     };
     if a.partial {
         popts.spatial.constraints = coupling::Constraints::Partial;
@@ -555,14 +625,19 @@ pub fn run(a: Args, quiet: bool) -> Result<()> {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(a.threads.max(1))
         .build()?;
-    // the spatial map starts from ZoomOut
+    // the spatial map starts from ZoomOut, the method of --init, or the map of --init-map
     let spectral = match method {
-        pipeline::Method::Spatial => pipeline::Method::ZoomOut,
+        pipeline::Method::Spatial => pipeline::Method::from_spectral(popts.spatial_init.0),
         m => m,
     };
     let (pair, mut run) = pool.install(|| -> Result<_, pipeline::PipelineError> {
         let pair = pipeline::PreparedPair::new(&src.mesh, &tgt.mesh, &popts.fmap)?;
-        let run = pipeline::run_method(&pair.source, &pair.target, spectral, &popts, None)?;
+        let run = match &init_map {
+            Some(map) => {
+                pipeline::run_from_point_map(&pair.source, &pair.target, map.clone(), &popts)?
+            }
+            None => pipeline::run_method(&pair.source, &pair.target, spectral, &popts, None)?,
+        };
         Ok((pair, run))
     })?;
     for (path, shape) in [(&a.src, &pair.source), (&a.tgt, &pair.target)] {
@@ -586,7 +661,7 @@ pub fn run(a: Args, quiet: bool) -> Result<()> {
             }
         };
         run = pool.install(|| {
-            pipeline::spatial_from_zoomout(
+            pipeline::spatial_from(
                 &pair.source,
                 &pair.target,
                 &run,
@@ -646,6 +721,11 @@ pub fn run(a: Args, quiet: bool) -> Result<()> {
         "target": a.tgt.display().to_string(),
         "method": run.method.name(),
         "spatial_map": spatial_report,
+        "spatial_init": match (&a.init_map, method) {
+            (Some(p), _) => serde_json::json!({ "map": p.display().to_string() }),
+            (None, pipeline::Method::Spatial) => serde_json::json!(popts.spatial_init.0.name()),
+            _ => serde_json::Value::Null,
+        },
         "spatial_options": if method == pipeline::Method::Spatial {
             serde_json::to_value(&popts.spatial)?
         } else {

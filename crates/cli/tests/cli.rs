@@ -438,3 +438,103 @@ fn info_exits_1_exactly_when_the_mesh_cannot_be_used_and_hints_fit() {
         );
     }
 }
+
+#[test]
+fn the_spatial_map_starts_from_init_or_from_a_given_map() {
+    let d = tmp("init");
+    let (src, tgt, gt) = meshio::primitives::demo_pair(3);
+    let (s, t) = (d.join("a.off"), d.join("b.off"));
+    meshio::write_mesh(&src, &s).unwrap();
+    meshio::write_mesh(&tgt, &t).unwrap();
+    let topo = tgt.topology();
+    let gt_path = d.join("gt.bary");
+    meshio::gt::write_bary_map(&gt_path, &gt.target, tgt.faces(), |v| {
+        topo.vertex_faces(v as usize).first().copied()
+    })
+    .unwrap();
+    let run = |out: &str, extra: &[&str]| {
+        bin()
+            .args(["--quiet", "match", s.to_str().unwrap(), t.to_str().unwrap()])
+            .args(["--out", d.join(out).to_str().unwrap()])
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    let mean = |map: &Path| {
+        let j = d.join("e.json");
+        let st = bin()
+            .args(["--quiet", "eval", s.to_str().unwrap(), t.to_str().unwrap()])
+            .args(["--map", map.to_str().unwrap()])
+            .args(["--gt-bary", gt_path.to_str().unwrap(), "--gt-zero-based"])
+            .args(["--json", j.to_str().unwrap()])
+            .status()
+            .unwrap();
+        assert!(st.success());
+        let e: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&j).unwrap()).unwrap();
+        e["mean"].as_f64().unwrap()
+    };
+    let report = |out: &str| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(d.join(out).join("report.json")).unwrap())
+            .unwrap()
+    };
+    assert!(run("idpc", &["--method", "idpc"]).status.success());
+    assert!(run("from_idpc", &["--init", "idpc"]).status.success());
+    assert_eq!(report("from_idpc")["spatial_init"], "idpc");
+    assert_eq!(report("idpc")["spatial_init"], serde_json::Value::Null);
+    // the spatial map does not make IDPC's map worse
+    let e_idpc = mean(&d.join("idpc/map.txt"));
+    let e_from = mean(&d.join("from_idpc/map.bary"));
+    assert!(e_from <= e_idpc + 1e-3, "{e_from} vs IDPC {e_idpc}");
+    // a given map: the ground truth rounded to the nearest corner, as a .bary file and as a
+    // vertex list; both give the same start, and the spatial map stays near the truth
+    let corners: Vec<u32> = gt
+        .target
+        .iter()
+        .map(|p| match *p {
+            meshio::SurfacePoint::Vertex(v) => v,
+            meshio::SurfacePoint::Face { face, bary } => {
+                let c = (0..3).max_by(|&x, &y| bary[x].total_cmp(&bary[y])).unwrap();
+                tgt.faces()[face as usize][c]
+            }
+        })
+        .collect();
+    let list = d.join("start.txt");
+    let text: String = corners.iter().map(|v| format!("{v}\n")).collect();
+    std::fs::write(&list, text).unwrap();
+    assert!(
+        run("from_list", &["--init-map", list.to_str().unwrap()])
+            .status
+            .success()
+    );
+    assert!(
+        run("from_bary", &["--init-map", gt_path.to_str().unwrap()])
+            .status
+            .success()
+    );
+    let a = std::fs::read(d.join("from_list/map.bary")).unwrap();
+    assert_eq!(a, std::fs::read(d.join("from_bary/map.bary")).unwrap());
+    assert_eq!(
+        report("from_list")["spatial_init"]["map"],
+        list.display().to_string()
+    );
+    let e_truth = mean(&list);
+    let e_given = mean(&d.join("from_list/map.bary"));
+    assert!(e_truth < 0.01, "{e_truth}");
+    assert!(
+        e_given < e_truth + 0.005 && e_given < e_idpc,
+        "{e_given} from {e_truth}"
+    );
+    // refusals, in words
+    std::fs::write(&list, "0\n1\n").unwrap();
+    let out = run("bad", &["--init-map", list.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("start.txt") && err.contains("2 lines"),
+        "{err}"
+    );
+    let out = run("bad2", &["--method", "zoomout", "--init", "idpc"]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--method spatial"));
+}

@@ -13,8 +13,10 @@
 //!   The maps are exactly those of one [`fmap::match_prepared`] call per method.
 //! * [`run_method`]: one method, with an optional progress callback for the spatial map's
 //!   optimization.
-//! * [`spatial_from_zoomout`]: the spatial map initialized from a ZoomOut run (the
-//!   [`coupling::Initialization`] built from its functional and point maps).
+//! * [`spatial_from`]: the spatial map initialized from a spectral run (the
+//!   [`coupling::Initialization`] built from its functional and point maps): ZoomOut by
+//!   default ([`Options::spatial_init`]), any other method, or a vertex map from elsewhere
+//!   ([`run_from_point_map`]).
 //! * [`PreparedPair`]: both shapes area-normalized with eigenbases and WKS descriptors.
 //!
 //! ```
@@ -134,6 +136,21 @@ pub struct Options {
     pub fmap: PipelineOptions,
     /// The spatial map (default [`SpatialMapOptions::default`], the full coupling constraints).
     pub spatial: SpatialMapOptions,
+    /// The spectral method whose run initializes [`Method::Spatial`] (default
+    /// [`fmap::Method::ZoomOut`]; the paper's own setting starts from a plain spectral map such
+    /// as [`fmap::Method::Idpc`]).
+    pub spatial_init: SpatialInit,
+}
+
+/// The spectral method the spatial map starts from ([`Options::spatial_init`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct SpatialInit(pub fmap::Method);
+
+impl Default for SpatialInit {
+    /// ZoomOut.
+    fn default() -> Self {
+        SpatialInit(fmap::Method::ZoomOut)
+    }
 }
 
 /// Failure of one method (or of preparing the pair). Cheap to clone: methods that share a
@@ -149,8 +166,9 @@ pub enum PipelineError {
     /// A spectral stage failed (sparse matches, functional-map solve, point map, refinement).
     #[error(transparent)]
     Fmap(Arc<FmapError>),
-    /// The ZoomOut map the spatial map starts from could not be computed.
-    #[error("zoomout (initialization): {0}")]
+    /// The spectral map the spatial map starts from ([`Options::spatial_init`]) could not be
+    /// computed.
+    #[error("initialization of the spatial map: {0}")]
     Initialization(Arc<FmapError>),
     /// The spatial map failed.
     #[error(transparent)]
@@ -249,18 +267,57 @@ impl MethodRun {
 /// A progress callback of the spatial map's optimization (one call per FISTA iteration).
 pub type Progress<'a> = &'a mut dyn FnMut(&optim::IterLog);
 
-/// The spatial map initialized from a ZoomOut run (paper §4.2: the support, the initial point
-/// and the data term come from ZoomOut's functional map `C` and point map; the descriptors are
-/// the shapes' WKS). `zoomout` may be any [`MethodRun`] with a functional map of
-/// size at most the bases; [`Method::Spatial`] uses [`Method::ZoomOut`]'s.
+/// The spatial map initialized from a spectral run (paper §4.2: the support, the initial point
+/// and the data term come from the run's functional map `C` and point map; the descriptors are
+/// the shapes' WKS). `init` may be any [`MethodRun`] with a functional map of size at most the
+/// bases — ZoomOut ([`Method::Spatial`]'s default), IDPC, FM, FM+ICP, CPD, or a map from
+/// elsewhere ([`run_from_point_map`]).
 ///
 /// Returns the [`Method::Spatial`] run: `vertex_map` and `points` are the spatial map's vertex
-/// and sub-vertex maps, `fmap`, `matches`, `solve` and `timings` those of `zoomout`. Cost: that
+/// and sub-vertex maps, `fmap`, `matches`, `solve` and `timings` those of `init`. Cost: that
 /// of [`coupling::spatial_map`].
 ///
 /// # Errors
 /// [`PipelineError::Coupling`] when the spatial map fails (inconsistent sizes, infeasible
 /// support, optimizer failure).
+pub fn spatial_from(
+    src: &PreparedShape,
+    tgt: &PreparedShape,
+    init: &MethodRun,
+    opts: &SpatialMapOptions,
+    progress: Option<Progress<'_>>,
+) -> Result<MethodRun> {
+    let t0 = Instant::now();
+    let initialization = coupling::Initialization {
+        source_basis: src.basis.vectors.as_ref(),
+        target_basis: tgt.basis.vectors.as_ref(),
+        fmap: init.fmap.c.as_ref(),
+        point_map: &init.vertex_map,
+        inverse_map: None,
+        source_descriptors: src.descriptors.as_ref(),
+        target_descriptors: tgt.descriptors.as_ref(),
+    };
+    let sm = coupling::spatial_map(&src.mesh, &tgt.mesh, &initialization, opts, progress)?;
+    let run = MethodRun {
+        method: Method::Spatial,
+        vertex_map: sm.vertex_map.clone(),
+        points: sm.sub_vertex_map.clone(),
+        fmap: init.fmap.clone(),
+        spatial: Some(sm),
+        matches: init.matches.clone(),
+        solve: init.solve.clone(),
+        init_search: init.init_search.clone(),
+        timings: init.timings.clone(),
+        spatial_seconds: Some(t0.elapsed().as_secs_f64()),
+        other_seconds: init.other_seconds,
+    };
+    Ok(run)
+}
+
+/// [`spatial_from`] a ZoomOut run (the default initialization of [`Method::Spatial`]).
+///
+/// # Errors
+/// As [`spatial_from`].
 pub fn spatial_from_zoomout(
     src: &PreparedShape,
     tgt: &PreparedShape,
@@ -268,31 +325,49 @@ pub fn spatial_from_zoomout(
     opts: &SpatialMapOptions,
     progress: Option<Progress<'_>>,
 ) -> Result<MethodRun> {
+    spatial_from(src, tgt, zoomout, opts, progress)
+}
+
+/// A vertex map from elsewhere (a learned method, another tool) as a run the spatial map can
+/// start from ([`spatial_from`]): its functional map is the `k × k` projection of the map
+/// ([`fmap::fmap_from_point_map`], `k` = `opts.fmap.zoomout.k_final` clamped to the bases),
+/// `method` is [`Method::ZoomOut`] only as a placeholder of the run's kind — the run is the
+/// given map, unrefined — and its timings are those of the projection. O(n_src · k²).
+///
+/// # Errors
+/// [`PipelineError::Fmap`] with [`FmapError::InvalidArgument`] for a map of the wrong length or
+/// with a target vertex out of range.
+pub fn run_from_point_map(
+    src: &PreparedShape,
+    tgt: &PreparedShape,
+    map: Vec<u32>,
+    opts: &Options,
+) -> Result<MethodRun> {
     let t0 = Instant::now();
-    let init = coupling::Initialization {
-        source_basis: src.basis.vectors.as_ref(),
-        target_basis: tgt.basis.vectors.as_ref(),
-        fmap: zoomout.fmap.c.as_ref(),
-        point_map: &zoomout.vertex_map,
-        inverse_map: None,
-        source_descriptors: src.descriptors.as_ref(),
-        target_descriptors: tgt.descriptors.as_ref(),
-    };
-    let sm = coupling::spatial_map(&src.mesh, &tgt.mesh, &init, opts, progress)?;
-    let run = MethodRun {
-        method: Method::Spatial,
-        vertex_map: sm.vertex_map.clone(),
-        points: sm.sub_vertex_map.clone(),
-        fmap: zoomout.fmap.clone(),
-        spatial: Some(sm),
-        matches: zoomout.matches.clone(),
-        solve: zoomout.solve.clone(),
-        init_search: zoomout.init_search.clone(),
-        timings: zoomout.timings.clone(),
-        spatial_seconds: Some(t0.elapsed().as_secs_f64()),
-        other_seconds: zoomout.other_seconds,
-    };
-    Ok(run)
+    let k = opts
+        .fmap
+        .zoomout
+        .k_final
+        .min(src.basis.k())
+        .min(tgt.basis.k());
+    let fm = fmap::fmap_from_point_map(&map, &src.basis, &tgt.basis, k, k)?;
+    let points = map.iter().map(|&v| SurfacePoint::Vertex(v)).collect();
+    Ok(MethodRun {
+        method: Method::ZoomOut,
+        vertex_map: map,
+        points,
+        fmap: fm,
+        spatial: None,
+        matches: Vec::new(),
+        solve: SolveStats::default(),
+        init_search: None,
+        timings: fmap::Timings {
+            p2p: t0.elapsed().as_secs_f64(),
+            ..Default::default()
+        },
+        spatial_seconds: None,
+        other_seconds: 0.0,
+    })
 }
 
 /// Sparse matches and the seconds they took.
@@ -419,11 +494,13 @@ impl<'a> Shared<'a> {
     fn run(&mut self, method: Method, progress: Option<Progress<'_>>) -> Result<MethodRun> {
         match method {
             Method::Spatial => {
-                let zo = self.spectral(fmap::Method::ZoomOut).map_err(|e| match e {
-                    PipelineError::Fmap(e) => PipelineError::Initialization(e),
-                    e => e,
-                })?;
-                spatial_from_zoomout(self.src, self.tgt, &zo, &self.opts.spatial, progress)
+                let init = self
+                    .spectral(self.opts.spatial_init.0)
+                    .map_err(|e| match e {
+                        PipelineError::Fmap(e) => PipelineError::Initialization(e),
+                        e => e,
+                    })?;
+                spatial_from(self.src, self.tgt, &init, &self.opts.spatial, progress)
             }
             m => self.spectral(m.spectral()),
         }

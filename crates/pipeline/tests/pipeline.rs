@@ -206,7 +206,10 @@ fn a_failed_shared_solve_fails_exactly_the_methods_that_need_it() {
     let zo = fmap::match_prepared(&p.source, &p.target, fmap::Method::ZoomOut, &opts.fmap)
         .err()
         .unwrap();
-    assert_eq!(e.to_string(), format!("zoomout (initialization): {zo}"));
+    assert_eq!(
+        e.to_string(),
+        format!("initialization of the spatial map: {zo}")
+    );
     assert!(runs[1].1.is_ok());
 }
 
@@ -243,4 +246,36 @@ fn names_round_trip_and_match_fmap() {
         assert_eq!(Method::from_spectral(m.spectral()), *m);
     }
     assert_eq!(Method::Spatial.spectral(), fmap::Method::ZoomOut);
+}
+
+#[test]
+fn the_spatial_map_starts_from_the_chosen_method_or_a_given_map() {
+    let p = pair();
+    let mut opts = small_opts();
+    opts.spatial_init = pipeline::SpatialInit(fmap::Method::Idpc);
+    let runs = run_methods(
+        &p.source,
+        &p.target,
+        &[Method::Idpc, Method::Spatial],
+        &opts,
+    );
+    let idpc = ok(&runs, Method::Idpc);
+    let sp = ok(&runs, Method::Spatial);
+    // it carries IDPC's functional map and equals the spatial map of that run
+    assert_eq!(max_abs_diff(&sp.fmap.c, &idpc.fmap.c), 0.0);
+    let again = pipeline::spatial_from(&p.source, &p.target, idpc, &opts.spatial, None).unwrap();
+    assert_eq!(again.points, sp.points);
+    // a given map: its functional map is the k_final projection of the map
+    let given =
+        pipeline::run_from_point_map(&p.source, &p.target, idpc.vertex_map.clone(), &opts).unwrap();
+    assert_eq!(given.vertex_map, idpc.vertex_map);
+    assert_eq!((given.fmap.c.nrows(), given.fmap.c.ncols()), (30, 30));
+    let direct =
+        fmap::fmap_from_point_map(&idpc.vertex_map, &p.source.basis, &p.target.basis, 30, 30)
+            .unwrap();
+    assert_eq!(max_abs_diff(&given.fmap.c, &direct.c), 0.0);
+    assert!(pipeline::spatial_from(&p.source, &p.target, &given, &opts.spatial, None).is_ok());
+    // a map of the wrong length is an error, not a panic
+    let short = pipeline::run_from_point_map(&p.source, &p.target, vec![0; 3], &opts);
+    assert!(matches!(short, Err(PipelineError::Fmap(_))));
 }
