@@ -487,7 +487,8 @@ fn the_spatial_map_starts_from_init_or_from_a_given_map() {
     let e_from = mean(&d.join("from_idpc/map.bary"));
     assert!(e_from <= e_idpc + 1e-3, "{e_from} vs IDPC {e_idpc}");
     // a given map: the ground truth rounded to the nearest corner, as a .bary file and as a
-    // vertex list; both give the same start, and the spatial map stays near the truth
+    // vertex list (642 vertices: rounding to corners costs ≈0.014); both give the same start,
+    // and the spatial map stays near the truth
     let corners: Vec<u32> = gt
         .target
         .iter()
@@ -520,7 +521,7 @@ fn the_spatial_map_starts_from_init_or_from_a_given_map() {
     );
     let e_truth = mean(&list);
     let e_given = mean(&d.join("from_list/map.bary"));
-    assert!(e_truth < 0.01, "{e_truth}");
+    assert!(e_truth < 0.02, "{e_truth}");
     assert!(
         e_given < e_truth + 0.005 && e_given < e_idpc,
         "{e_given} from {e_truth}"
