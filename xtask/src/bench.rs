@@ -83,6 +83,13 @@ pub struct Args {
     /// as `match --init-search off`.
     #[arg(long)]
     init_search: Option<String>,
+    /// Eigenpairs per shape (default that of `fmap::PipelineOptions`, 128), as `n_eigen` in
+    /// `match --config`.
+    #[arg(long)]
+    n_eigen: Option<usize>,
+    /// Size ZoomOut ends at (default 100), as `zoomout_k_final` in `match --config`.
+    #[arg(long)]
+    zoomout_k_final: Option<usize>,
 }
 
 fn default_methods() -> Vec<String> {
@@ -385,6 +392,12 @@ pub fn run(bench: Bench, a: Args) -> Result<()> {
         }
         Some(m) => pipeline::SpatialInit(m.spectral()),
     };
+    if let Some(n) = a.n_eigen {
+        opts.fmap.n_eigen = n;
+    }
+    if let Some(k) = a.zoomout_k_final {
+        opts.fmap.zoomout.k_final = k;
+    }
     match a.init_search.as_deref() {
         None => {}
         Some("off") => opts.fmap.search = None,
