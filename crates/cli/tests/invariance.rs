@@ -11,6 +11,13 @@ use meshio::TriMesh;
 
 const ZOOMOUT: &[&str] = &["--method", "zoomout"];
 
+/// ZoomOut as published: from the single descriptor-based start (`--init-search off`).
+fn published_args(cfg: &Path) -> Vec<&str> {
+    let mut v = zoomout_args(cfg);
+    v.extend_from_slice(&["--init-search", "off"]);
+    v
+}
+
 fn zoomout_args(cfg: &Path) -> Vec<&str> {
     let mut v = vec!["--config", cfg.to_str().unwrap()];
     v.extend_from_slice(ZOOMOUT);
@@ -95,8 +102,8 @@ fn a_target_moved_rotated_and_in_other_units_gives_the_same_map() {
     let s = write(&src, &d, "s.off");
     let (t, tm) = (write(&tgt, &d, "t.off"), write(&moved, &d, "tm.off"));
     let (o, om) = (d.join("o"), d.join("om"));
-    match_ok(&s, &t, &o, &zoomout_args(&cfg));
-    match_ok(&s, &tm, &om, &zoomout_args(&cfg));
+    match_ok(&s, &t, &o, &published_args(&cfg));
+    match_ok(&s, &tm, &om, &published_args(&cfg));
     let (a, b) = (read_map(&o), read_map(&om));
     assert_eq!(
         a,
@@ -104,6 +111,18 @@ fn a_target_moved_rotated_and_in_other_units_gives_the_same_map() {
         "agreement {:.4}, differing images up to {:.1} edge lengths apart",
         agreement(&a, &b),
         worst_disagreement(&a, &b, &tgt)
+    );
+    // with the initialization search (the default) the sampled ZoomOuts of its candidates pass
+    // the last-bit differences on through many point-map rounds: the same candidate wins and
+    // the maps agree on almost every vertex, the others a neighbour or two away
+    let (o, om) = (d.join("o_search"), d.join("om_search"));
+    match_ok(&s, &t, &o, &zoomout_args(&cfg));
+    match_ok(&s, &tm, &om, &zoomout_args(&cfg));
+    let (a, b) = (read_map(&o), read_map(&om));
+    let (agree, worst) = (agreement(&a, &b), worst_disagreement(&a, &b, &tgt));
+    assert!(
+        agree > 0.95 && worst < 3.0,
+        "agreement {agree:.4}, worst {worst:.1} edges"
     );
 }
 
@@ -122,24 +141,41 @@ fn permuting_the_vertices_permutes_the_map() {
     let (ps, pt) = (permuted(&src, &pi), permuted(&tgt, &sigma));
     let (s, t) = (write(&src, &d, "s.off"), write(&tgt, &d, "t.off"));
     let (s2, t2) = (write(&ps, &d, "ps.off"), write(&pt, &d, "pt.off"));
-    let (o, op) = (d.join("o"), d.join("op"));
-    match_ok(&s, &t, &o, &zoomout_args(&cfg));
-    match_ok(&s2, &t2, &op, &zoomout_args(&cfg));
-    let (a, b) = (read_map(&o), read_map(&op));
-    // b is on permuted ids: bring it back
     let mut inv_sigma = vec![0u32; sigma.len()];
     for (i, &p) in sigma.iter().enumerate() {
         inv_sigma[p as usize] = i as u32;
     }
-    let back: Vec<u32> = (0..a.len())
-        .map(|i| inv_sigma[b[pi[i] as usize] as usize])
-        .collect();
+    // b is on permuted ids: bring it back
+    let back_of = |b: &[u32]| -> Vec<u32> {
+        (0..src.n_vertices())
+            .map(|i| inv_sigma[b[pi[i] as usize] as usize])
+            .collect()
+    };
+    let (o, op) = (d.join("o"), d.join("op"));
+    match_ok(&s, &t, &o, &published_args(&cfg));
+    match_ok(&s2, &t2, &op, &published_args(&cfg));
+    let (a, b) = (read_map(&o), read_map(&op));
+    let back = back_of(&b);
     assert_eq!(
         a,
         back,
         "agreement {:.4}, differing images up to {:.1} edge lengths apart",
         agreement(&a, &back),
         worst_disagreement(&a, &back, &tgt)
+    );
+    // with the initialization search (the default): its sampled ZoomOuts carry the bases'
+    // rounding-level differences (and index tie-breaks) through many point-map rounds; the
+    // same candidate wins and the maps agree on most vertices (0.85 here), the others within a
+    // few edges (a flip or a swap would be tens of edges away)
+    let (o, op) = (d.join("o_search"), d.join("op_search"));
+    match_ok(&s, &t, &o, &zoomout_args(&cfg));
+    match_ok(&s2, &t2, &op, &zoomout_args(&cfg));
+    let (a, b) = (read_map(&o), read_map(&op));
+    let back = back_of(&b);
+    let (agree, worst) = (agreement(&a, &back), worst_disagreement(&a, &back, &tgt));
+    assert!(
+        agree > 0.8 && worst < 4.0,
+        "agreement {agree:.4}, worst {worst:.1} edges"
     );
 }
 
@@ -156,6 +192,10 @@ fn outputs(dir: &Path) -> Vec<(String, Vec<u8>)> {
                 let mut r: serde_json::Value = serde_json::from_slice(&bytes).unwrap();
                 r["timings_s"] = serde_json::Value::Null;
                 r["parameters"]["threads"] = serde_json::Value::Null;
+                if r["init_search"].is_object() {
+                    r["init_search"]["seconds"] = serde_json::Value::Null;
+                    r["init_search"]["part_seconds"] = serde_json::Value::Null;
+                }
                 if r["spatial_map"].is_object() {
                     r["spatial_map"]["timings"] = serde_json::Value::Null;
                     if let Some(log) = r["spatial_map"]["log"].as_array_mut() {
