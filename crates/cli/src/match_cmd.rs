@@ -71,7 +71,9 @@ pub struct Args {
     /// Threads (default 1).
     #[arg(long, default_value_t = 1)]
     threads: usize,
-    /// JSON file of pipeline settings: n_eigen, k, k_zoomout_start, zoomout_k_final, zoomout_step.
+    /// JSON file of pipeline settings: n_eigen, k, k_zoomout_start, zoomout_k_final, zoomout_step,
+    /// zoomout_sampled_above (vertex count above which ZoomOut is sub-sampled, default 10000),
+    /// zoomout_samples (default 3000), zoomout_local_cells (default 24).
     #[arg(long)]
     config: Option<PathBuf>,
     /// Landmarks: a file of lines `source_vertex target_vertex` (0-based, input ids) used as
@@ -386,6 +388,9 @@ fn options(a: &Args) -> Result<fmap::PipelineOptions> {
                 "k_zoomout_start" => o.k_zoomout_start = n,
                 "zoomout_k_final" => o.zoomout.k_final = n,
                 "zoomout_step" => o.zoomout.step = n,
+                "zoomout_sampled_above" => o.zoomout.sampled_above = n,
+                "zoomout_samples" => o.zoomout.n_samples = n,
+                "zoomout_local_cells" => o.zoomout.local_cells = n,
                 other => bail!("{}: unknown setting `{other}`", path.display()),
             }
         }
@@ -590,6 +595,7 @@ pub fn run(a: Args, quiet: bool) -> Result<()> {
                 &pair.source,
                 &pair.target,
                 &run,
+                &popts.fmap,
                 &popts.spatial,
                 Some(&mut progress),
             )
@@ -658,11 +664,20 @@ pub fn run(a: Args, quiet: bool) -> Result<()> {
             "k_zoomout_start": opts.k_zoomout_start,
             "zoomout_k_final": opts.zoomout.k_final,
             "zoomout_step": opts.zoomout.step,
+            "zoomout_sampled_above": opts.zoomout.sampled_above,
+            "zoomout_samples": opts.zoomout.n_samples,
+            "zoomout_local_cells": opts.zoomout.local_cells,
+            "zoomout_sampled": fmap::uses_sampled_zoomout(
+                pair.source.basis.n(),
+                pair.target.basis.n(),
+                &opts.zoomout,
+            ),
             "threads": a.threads,
         },
         "sparse_matches": run.matches.len(),
         "init_search": serde_json::to_value(&run.init_search)?,
         "memory_estimate_bytes": need,
+        "peak_resident_bytes": crate::resources::peak_resident(),
         "timings_s": {
             "eigen": tm.eigen,
             "descriptors": tm.descriptors,

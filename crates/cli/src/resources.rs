@@ -85,6 +85,17 @@ pub fn available() -> Result<Option<u64>> {
         .map(|kb| kb * 1024))
 }
 
+/// Peak resident set size of this process so far (`VmHWM` of `/proc/self/status`), bytes;
+/// `None` where that file cannot be read (not Linux).
+pub fn peak_resident() -> Option<u64> {
+    let text = std::fs::read_to_string("/proc/self/status").ok()?;
+    text.lines()
+        .find_map(|l| l.strip_prefix("VmHWM:"))
+        .and_then(|rest| rest.trim().strip_suffix("kB"))
+        .and_then(|kb| kb.trim().parse::<u64>().ok())
+        .map(|kb| kb * 1024)
+}
+
 /// Human-readable bytes (MiB or GiB).
 pub fn human(bytes: u64) -> String {
     let mib = bytes as f64 / (1u64 << 20) as f64;

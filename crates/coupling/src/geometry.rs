@@ -56,6 +56,9 @@ pub struct GeodesicKernel {
 impl GeodesicKernel {
     /// Builds the kernel from local distances (their radius must be ≥ R, otherwise pairs
     /// between the two radii are silently missing — the pipeline guarantees it). O(nnz).
+    /// On capped distances ([`LocalDistances::from_solver_capped`]) the pair `(i, j)` is kept
+    /// when `d_ij < R · max(λ_i, λ_j)`, `λ = reach / radius` (≤ 1): the kernel is truncated
+    /// where the mesh is dense, so that its rows stay bounded; σ and `c` are unchanged.
     ///
     /// # Errors
     /// [`CouplingError::InvalidOptions`] for a non-positive σ or R, or R above the radius of
@@ -85,10 +88,15 @@ impl GeodesicKernel {
         let mut col = Vec::new();
         let mut val = Vec::new();
         let inv = 1.0 / (2.0 * sigma * sigma);
+        // where a march was capped (dense regions), the cut-off shrinks with its reach, so that
+        // every kept pair is one the distance matrix holds for sure (symmetric: the larger
+        // reach of the two vertices decides)
+        let scale = |i: usize| (dist.reach(i) / dist.radius()).min(1.0);
         for i in 0..n {
             let (cols, ds) = dist.row(i);
+            let si = scale(i);
             for (&j, &d) in cols.iter().zip(ds) {
-                if d < radius {
+                if d < radius * si.max(scale(j)) {
                     col.push(j as u32);
                     val.push((-d * d * inv).exp());
                 }
@@ -129,8 +137,23 @@ impl ShapeGeometry {
     /// # Errors
     /// [`CouplingError::Geodesics`] for an invalid radius.
     pub fn new(mesh: TriMesh, distance_radius: f64, which: &'static str) -> Result<Self> {
+        Self::with_cap(mesh, distance_radius, usize::MAX, which)
+    }
+
+    /// [`ShapeGeometry::new`] with the local distances capped at the `max_per_row` nearest
+    /// vertices per march ([`LocalDistances::from_solver_capped`]): bounded balls on meshes
+    /// much denser in places than their mean edge length says. Cost linear in n.
+    ///
+    /// # Errors
+    /// [`CouplingError::Geodesics`] for an invalid radius.
+    pub fn with_cap(
+        mesh: TriMesh,
+        distance_radius: f64,
+        max_per_row: usize,
+        which: &'static str,
+    ) -> Result<Self> {
         let solver = FastMarching::new(&mesh);
-        let distances = LocalDistances::from_solver(&solver, distance_radius)
+        let distances = LocalDistances::from_solver_capped(&solver, distance_radius, max_per_row)
             .map_err(|source| CouplingError::Geodesics { which, source })?;
         let areas = mesh.vertex_areas();
         let mean_edge = mesh.mean_edge_length();

@@ -114,6 +114,21 @@ pub struct SpatialMapOptions {
     /// capped at ρ) and for the candidate balls, as a multiple of the support radius `r` of each
     /// shape. Must be ≥ `support.candidate_factor`. Default `2.0` (the support diameter).
     pub distance_factor: f64,
+    /// At most this many vertices per local-distance march (the nearest ones;
+    /// [`geodesics::LocalDistances::from_solver_capped`]). Radii in mean edge lengths assume a
+    /// uniform mesh: where a mesh is much denser than its mean (TOSCA's hands and faces at full
+    /// resolution), a ball of `ρ` covers very many vertices, and the support, the kernel and
+    /// the variance blocks grow with its square. Capped marches shrink every ball centred there
+    /// (support, kernel, variance cap) to the reach of the march, so each column stays bounded
+    /// and every stage linear in n. A ball of ρ = 3 mean edges holds ≈ 35 vertices on a uniform
+    /// mesh. Default `40`, applied only to shapes of more than `cap_above` vertices.
+    /// `usize::MAX`: no cap.
+    pub max_ball_vertices: usize,
+    /// [`SpatialMapOptions::max_ball_vertices`] applies to shapes with more vertices than this
+    /// (default 10 000, the threshold of the sub-sampled ZoomOut): the 5k benchmark meshes keep
+    /// their uncapped balls, bit for bit (a cap of 96 would already shrink 627 of the 5k balls
+    /// of TOSCA_r cat0, whose vertex density varies too).
+    pub cap_above: usize,
     /// Cut-off R of the Gaussian kernel of eq. 24 in mean edge lengths (mean of the two
     /// shapes', so both shapes use the same R and σ). Default `1.5`.
     pub kernel_radius_edges: f64,
@@ -191,6 +206,8 @@ impl Default for SpatialMapOptions {
         Self {
             support: SupportOptions::default(),
             distance_factor: 2.0,
+            max_ball_vertices: 40,
+            cap_above: 10_000,
             kernel_radius_edges: 1.5,
             kernel_sigma_ratio: 0.5,
             w_data: 1.0,
@@ -273,6 +290,10 @@ pub struct SpatialMapReport {
     /// Fraction of the target's vertices the one-to-one vertex map covers.
     #[serde(default)]
     pub matched_coverage: f64,
+    /// Vertices (source, target) whose local-distance march hit
+    /// [`SpatialMapOptions::max_ball_vertices`] (balls shrunk there).
+    #[serde(default)]
+    pub capped_balls: [usize; 2],
     /// Stage timings.
     pub timings: StageTimings,
 }
@@ -544,8 +565,15 @@ impl Problem {
         let rho = |h: f64| {
             (opts.distance_factor * opts.support.radius_edges * h).max(kernel_radius * 1.000001)
         };
-        let source = ShapeGeometry::new(src_u, rho(h_n), "source")?;
-        let target = ShapeGeometry::new(tgt_u, rho(h_m), "target")?;
+        let cap = |n: usize| {
+            if n > opts.cap_above {
+                opts.max_ball_vertices
+            } else {
+                usize::MAX
+            }
+        };
+        let source = ShapeGeometry::with_cap(src_u, rho(h_n), cap(n), "source")?;
+        let target = ShapeGeometry::with_cap(tgt_u, rho(h_m), cap(m), "target")?;
         timings.geometry = t.elapsed().as_secs_f64();
 
         let t = Instant::now();
@@ -891,6 +919,10 @@ pub fn spatial_map(
         kernel_sigma: problem.kernel_sigma,
         kernel_radius: problem.kernel_radius,
         distance_radius: problem.target.distances.radius(),
+        capped_balls: [
+            problem.source.distances.capped_rows(),
+            problem.target.distances.capped_rows(),
+        ],
         log: res.log,
         matched_penalty: matched.penalty / (h_m * h_m),
         matched_coverage: matched.coverage,

@@ -138,7 +138,10 @@ fn row_major(m: MatRef<'_, f64>) -> Vec<f64> {
 /// ball `B_M(p(b), r)`, plus the `top_t` largest `U₀` entries within `candidate_factor · r`;
 /// for every target vertex `a` the source ball `B_N(q(a), row_factor · r)` and at least
 /// `row_min` entries. The initial map's pairs `(p(b), b)` and the inverse pairs `(a, q(a))`
-/// are in by construction.
+/// are in by construction. Where the local distances were capped
+/// ([`geodesics::LocalDistances::from_solver_capped`]: a dense region), every radius around a
+/// centre `v` is scaled by `λ = reach(v) / ρ ≤ 1`, so a column holds a bounded number of
+/// entries whatever the local density.
 /// `U₀` is only evaluated on candidates, as `(Ψ C)[a, :] · Φ[b, :]`: O(nnz_cand · k).
 ///
 /// `phi` is n × k_s, `psi_c = Ψ C` is m × k_s. Both geometries must have local distances with
@@ -224,10 +227,16 @@ pub fn build_support(
 
     let mut entries: Vec<(usize, usize)> = Vec::with_capacity(n * 40);
     let mut cand: Vec<(f64, usize)> = Vec::new();
+    // where the local distances were capped (dense regions), the balls shrink with the reach
+    // of the march at their centre (λ = 1 elsewhere: the radii above)
+    let lambda =
+        |g: &ShapeGeometry, v: usize| (g.distances.reach(v) / g.distances.radius()).min(1.0);
     for b in 0..n {
         let pb = point_map[b] as usize;
         let (cols, ds) = tgt.distances.row(pb);
         cand.clear();
+        let l = lambda(tgt, pb);
+        let (r_m, r_cand) = (r_m * l, r_cand * l);
         for (&a, &d) in cols.iter().zip(ds) {
             if d <= r_m {
                 entries.push((a, b));
@@ -263,6 +272,8 @@ pub fn build_support(
         let (cols, ds) = src.distances.row(qa);
         rowc.clear();
         let mut added = 1;
+        let l = lambda(src, qa);
+        let (r_row, r_n) = (r_row * l, r_n * l);
         for (&b, &d) in cols.iter().zip(ds) {
             if b == qa {
                 continue;

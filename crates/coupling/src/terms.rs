@@ -393,7 +393,9 @@ pub enum VarianceSide {
 /// with `V(p) ∈ [Var(p), 4 Var(p)]` (Theorem 1). Only the distances between entries of the
 /// same column (resp. row) of the fixed support enter; they are read once from a
 /// [`LocalDistances`] matrix of radius `ρ` and stored per segment (packed upper triangle,
-/// `f32`). **Pairs farther apart than `ρ` get `d = ρ`** (capped): the penalty of mass split
+/// `f32`). **Pairs farther apart than `ρ` get `d = ρ`** (capped; on distances capped per row,
+/// [`LocalDistances::from_solver_capped`], the larger reach of the two vertices, a lower bound
+/// of their distance): the penalty of mass split
 /// between far-apart vertices is then underestimated but still the largest possible, which is
 /// what the term needs to concentrate mass; the pipeline takes `ρ` ≥ the support diameter of
 /// most columns. Gradient: `∂V_M/∂U_ab = 2 s_N[b] s_M[a] Σ_a' d²(a, a') Ω_a'b` (and likewise
@@ -478,10 +480,14 @@ impl VarianceTerm {
         let mut pack_ptr = vec![0usize];
         let mut d2 = Vec::new();
         let cap2 = (cap * cap) as f32;
+        // a missing pair is farther than both marches reached: at least the larger reach
+        // (= ρ unless the distances were capped in a dense region)
+        let capped = dist.capped_rows() > 0;
         for s in 0..seg_weight.len() {
             let idx = &other[seg_ptr[s]..seg_ptr[s + 1]];
             for i in 0..idx.len() {
                 let (cols, ds) = dist.row(idx[i]);
+                let reach_i = dist.reach(idx[i]);
                 // two-pointer merge of the sorted row with idx[i+1..]
                 let mut c = 0usize;
                 for &j in &idx[i + 1..] {
@@ -490,6 +496,9 @@ impl VarianceTerm {
                     }
                     if c < cols.len() && cols[c] == j {
                         d2.push((ds[c] * ds[c]) as f32);
+                    } else if capped {
+                        let r = reach_i.max(dist.reach(j));
+                        d2.push((r * r) as f32);
                     } else {
                         d2.push(cap2);
                     }
@@ -735,6 +744,8 @@ impl Term for HingeTerm {
 pub struct Energy {
     terms: Vec<(f64, Box<dyn Term>)>,
     last: Vec<(&'static str, f64)>,
+    /// One gradient buffer per term (the terms are evaluated in parallel).
+    scratch: Vec<Vec<f64>>,
 }
 
 impl std::fmt::Debug for Energy {
@@ -758,6 +769,7 @@ impl Energy {
         Self {
             terms: Vec::new(),
             last: Vec::new(),
+            scratch: Vec::new(),
         }
     }
 
@@ -768,18 +780,40 @@ impl Energy {
 
     /// Evaluates every term: returns the weighted total, overwrites `grad` with its gradient,
     /// and records the unweighted per-term values ([`Energy::last_terms`]).
+    ///
+    /// The terms are evaluated in parallel (rayon, one gradient buffer each) and their
+    /// gradients summed in term order afterwards, so the result is the same for any number of
+    /// threads. Extra memory: one `f64` per entry and term.
     pub fn evaluate(&mut self, u: &[f64], grad: &mut [f64]) -> f64 {
+        use rayon::prelude::*;
+        self.scratch.resize_with(self.terms.len(), Vec::new);
+        let values: Vec<Option<f64>> = self
+            .terms
+            .par_iter_mut()
+            .zip(self.scratch.par_iter_mut())
+            .map(|((w, t), g)| {
+                if *w == 0.0 {
+                    return None;
+                }
+                g.clear();
+                g.resize(u.len(), 0.0);
+                Some(t.eval_add(u, *w, g))
+            })
+            .collect();
         grad.fill(0.0);
         self.last.clear();
         let mut total = 0.0;
-        for (w, t) in &mut self.terms {
-            if *w == 0.0 {
-                self.last.push((t.name(), f64::NAN));
-                continue;
+        for (((w, t), g), v) in self.terms.iter().zip(&self.scratch).zip(values) {
+            match v {
+                None => self.last.push((t.name(), f64::NAN)),
+                Some(v) => {
+                    for (a, b) in grad.iter_mut().zip(g) {
+                        *a += b;
+                    }
+                    self.last.push((t.name(), v));
+                    total += *w * v;
+                }
             }
-            let v = t.eval_add(u, *w, grad);
-            self.last.push((t.name(), v));
-            total += *w * v;
         }
         total
     }

@@ -13,7 +13,8 @@
 //!   maps, by block-Jacobi preconditioned CG otherwise.
 //! * [`point_map`] / [`nearest_neighbors`]: exact nearest neighbours in the spectral
 //!   embedding (a blocked GEMM brute force), and [`fmap_from_point_map`].
-//! * Refinements: [`icp`], [`zoomout`], [`cpd`] (coherent point drift in the embedding).
+//! * Refinements: [`icp`], [`zoomout`], [`cpd`] (coherent point drift in the embedding);
+//!   [`zoomout_auto`]: the sub-sampled ZoomOut above 10k vertices (linear in the vertex count).
 //! * [`game_theoretic_matches`]: sparse matches (Rodolà et al. 2012) by replicator dynamics
 //!   on a geodesic-consistency payoff.
 //! * [`match_shapes`]: the one-call pipeline (area normalization, 128 eigenpairs, WKS, the
@@ -45,6 +46,7 @@ mod nn;
 pub mod operators;
 mod pipeline;
 mod refine;
+mod scale;
 pub mod search;
 
 pub use energy::{
@@ -58,6 +60,10 @@ pub use map::{
 pub use matching::{MatcherOptions, game_theoretic_matches, replicator_dynamics};
 pub use pipeline::*;
 pub use refine::{CpdOptions, IcpOptions, ZoomOutOptions, cpd, icp, zoomout};
+pub use scale::{
+    Sampling, inverse_point_map_sampled, local_nearest, uses_sampled_zoomout, zoomout_auto,
+    zoomout_sampled,
+};
 
 /// The examples of the crate's README, run as doctests.
 #[cfg(doctest)]

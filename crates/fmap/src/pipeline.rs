@@ -12,7 +12,8 @@ use crate::energy::{FmapOptions, FmapProblem, ShapeData, SolveStats};
 use crate::error::{FmapError, Result};
 use crate::map::{FunctionalMap, P2pRule, point_map};
 use crate::matching::{MatcherOptions, game_theoretic_matches};
-use crate::refine::{CpdOptions, IcpOptions, ZoomOutOptions, cpd, icp, zoomout};
+use crate::refine::{CpdOptions, IcpOptions, ZoomOutOptions, cpd, icp};
+use crate::scale::zoomout_auto;
 use crate::search::{SearchOptions, SearchReport, search};
 
 /// A shape prepared for matching: its unit-area copy, eigenbasis and descriptors.
@@ -508,7 +509,8 @@ pub fn initial_fmap_searched(
 
 /// Finishes `method` from its initial functional map `initial` (from [`initial_fmap`] with
 /// [`Method::initial_solve`]): the point map for [`Method::Fm`] / [`Method::Idpc`] (the map is
-/// returned unchanged), [`icp`], [`cpd`] or [`zoomout`] otherwise. Returns the final
+/// returned unchanged), [`icp`], [`cpd`] or [`zoomout_auto`] (sub-sampled above
+/// [`ZoomOutOptions::sampled_above`] vertices) otherwise. Returns the final
 /// functional map and the point map (`map[i]` = target vertex of source vertex `i`).
 ///
 /// `match_prepared(s, t, method, opts)` is exactly `sparse_matches`, `initial_fmap` and this.
@@ -528,7 +530,12 @@ pub fn refine_fmap(
             Ok((initial, map))
         }
         Method::FmIcp => icp(&initial, &src.basis, &tgt.basis, &opts.icp),
-        Method::ZoomOut => zoomout(&initial, &src.basis, &tgt.basis, &opts.zoomout),
+        Method::ZoomOut => zoomout_auto(
+            &initial,
+            (&src.mesh, &src.basis),
+            (&tgt.mesh, &tgt.basis),
+            &opts.zoomout,
+        ),
         Method::Cpd => cpd(&initial, &src.basis, &tgt.basis, opts.rule, &opts.cpd),
     }
 }

@@ -68,6 +68,29 @@ pub struct ZoomOutOptions {
     pub step: usize,
     /// Point-map rule (default pyFM's).
     pub rule: P2pRule,
+    /// [`crate::zoomout_auto`] runs the sub-sampled ZoomOut ([`crate::zoomout_sampled`]) when
+    /// the larger mesh has more vertices than this (default 10 000: the 5k benchmark meshes keep
+    /// the exact ZoomOut, bit for bit; a 12.5k SCAPE pair and the 15k–52k TOSCA meshes are
+    /// sampled). `usize::MAX`: never sampled.
+    #[serde(default = "default_sampled_above")]
+    pub sampled_above: usize,
+    /// Farthest-point samples per shape of the sub-sampled ZoomOut (default 3000).
+    #[serde(default = "default_n_samples")]
+    pub n_samples: usize,
+    /// Target samples around the image of a source sample whose cells the final full-resolution
+    /// point map searches ([`crate::local_nearest`]; default 24).
+    #[serde(default = "default_local_cells")]
+    pub local_cells: usize,
+}
+
+fn default_sampled_above() -> usize {
+    10_000
+}
+fn default_n_samples() -> usize {
+    3000
+}
+fn default_local_cells() -> usize {
+    24
 }
 
 impl Default for ZoomOutOptions {
@@ -76,6 +99,9 @@ impl Default for ZoomOutOptions {
             k_final: 100,
             step: 5,
             rule: P2pRule::PyFm,
+            sampled_above: default_sampled_above(),
+            n_samples: default_n_samples(),
+            local_cells: default_local_cells(),
         }
     }
 }

@@ -263,12 +263,15 @@ pub(crate) struct Stop<'a> {
     pub radius: f64,
     /// Stop once all these vertices are accepted (ignored when empty).
     pub targets: &'a [u32],
+    /// Stop once this many vertices are accepted (`usize::MAX`: no limit).
+    pub max_accept: usize,
 }
 
 impl Stop<'_> {
     pub(crate) const NONE: Stop<'static> = Stop {
         radius: f64::INFINITY,
         targets: &[],
+        max_accept: usize::MAX,
     };
 }
 
@@ -628,6 +631,9 @@ impl FastMarching {
             if first_time {
                 ws.accepted_epoch[vi] = ws.epoch;
                 ws.order.push(v);
+                if ws.order.len() >= stop.max_accept {
+                    break;
+                }
             } else {
                 ws.reopened += 1;
                 // guard against pathological meshes: past the budget, finish as one pass
@@ -714,6 +720,7 @@ impl FastMarching {
             Stop {
                 radius,
                 targets: &[],
+                max_accept: usize::MAX,
             },
         );
         Ok(())
@@ -760,8 +767,15 @@ impl FastMarching {
     }
 
     /// Vertices within `radius` of vertex `v` with their distances, sorted by vertex index
-    /// (`v` itself included with 0). Cost proportional to the ball.
-    pub(crate) fn ball(&self, ws: &mut Workspace, v: u32, radius: f64) -> Vec<(u32, f64)> {
+    /// (`v` itself included with 0), at most the `max_count` nearest (the march stops there).
+    /// Cost proportional to the ball.
+    pub(crate) fn ball(
+        &self,
+        ws: &mut Workspace,
+        v: u32,
+        radius: f64,
+        max_count: usize,
+    ) -> Vec<(u32, f64)> {
         ws.begin(true);
         ws.relax(v, 0.0, 0, false);
         self.run(
@@ -769,6 +783,7 @@ impl FastMarching {
             Stop {
                 radius,
                 targets: &[],
+                max_accept: max_count.max(1),
             },
         );
         let mut row: Vec<(u32, f64)> = ws.order.iter().map(|&w| (w, ws.dist[w as usize])).collect();

@@ -24,6 +24,11 @@ use crate::fmm::{FastMarching, check_radius};
 pub struct LocalDistances {
     n: usize,
     radius: f64,
+    /// Per vertex, how far its own march reached: `radius`, or the distance of the farthest
+    /// of the `max_per_row` nearest vertices when the march was capped (empty: `radius` for
+    /// every vertex).
+    #[serde(default)]
+    reach: Vec<f64>,
     row_ptr: Vec<usize>,
     col_idx: Vec<usize>,
     values: Vec<f64>,
@@ -45,11 +50,39 @@ impl LocalDistances {
     /// # Errors
     /// [`GeodesicError::InvalidRadius`] for a negative or NaN radius.
     pub fn from_solver(fm: &FastMarching, radius: f64) -> Result<Self, GeodesicError> {
+        Self::from_solver_capped(fm, radius, usize::MAX)
+    }
+
+    /// [`LocalDistances::from_solver`] with every march stopped after its `max_per_row` nearest
+    /// vertices (itself included): where the mesh is much denser than `radius` suggests, the
+    /// row of a vertex keeps its `max_per_row` nearest vertices, and [`LocalDistances::reach`]
+    /// records how far that is. Rows can still be longer than `max_per_row` (pairs found by the
+    /// other vertex's march are kept, as always), but the total is at most
+    /// `2 n max_per_row`: time and memory linear in n whatever the local density.
+    ///
+    /// # Errors
+    /// [`GeodesicError::InvalidRadius`] for a negative or NaN radius.
+    pub fn from_solver_capped(
+        fm: &FastMarching,
+        radius: f64,
+        max_per_row: usize,
+    ) -> Result<Self, GeodesicError> {
         let radius = check_radius(Some(radius))?;
         let n = fm.n_vertices();
+        let cap = max_per_row.max(1);
         let rows: Vec<Vec<(u32, f64)>> = (0..n as u32)
             .into_par_iter()
-            .map_init(|| fm.workspace(), |ws, v| fm.ball(ws, v, radius))
+            .map_init(|| fm.workspace(), |ws, v| fm.ball(ws, v, radius, cap))
+            .collect();
+        let reach: Vec<f64> = rows
+            .iter()
+            .map(|r| {
+                if r.len() >= cap {
+                    r.iter().fold(0.0f64, |m, e| m.max(e.1)).min(radius)
+                } else {
+                    radius
+                }
+            })
             .collect();
         // the one-sided matrix A (row i = march from i), CSR
         let mut a_ptr = Vec::with_capacity(n + 1);
@@ -114,6 +147,7 @@ impl LocalDistances {
         Ok(LocalDistances {
             n,
             radius,
+            reach,
             row_ptr,
             col_idx,
             values,
@@ -128,6 +162,18 @@ impl LocalDistances {
     /// The radius `R` the matrix was built with (mesh units).
     pub fn radius(&self) -> f64 {
         self.radius
+    }
+
+    /// How far the march from vertex `i` reached (mesh units): [`LocalDistances::radius`],
+    /// or less where [`LocalDistances::from_solver_capped`] stopped it at its cap. Every vertex
+    /// within `reach(i)` of `i` is in row `i` (up to ties at the cap).
+    pub fn reach(&self, i: usize) -> f64 {
+        self.reach.get(i).copied().unwrap_or(self.radius)
+    }
+
+    /// Number of vertices whose march was capped (`reach < radius`).
+    pub fn capped_rows(&self) -> usize {
+        self.reach.iter().filter(|&&r| r < self.radius).count()
     }
 
     /// Number of stored entries (pairs kept, the n diagonal zeros included).

@@ -126,6 +126,7 @@ impl FastMarching {
             Stop {
                 radius: f64::INFINITY,
                 targets: &stop,
+                max_accept: usize::MAX,
             },
         );
         Ok(targets

@@ -338,6 +338,44 @@ impl TriMesh {
         })
     }
 
+    /// The midpoint subdivision: every edge gets a vertex at its midpoint (vertex
+    /// `n + e` for the `e`-th edge of [`Topology::edges`], sorted, so two meshes with the same
+    /// face list get the same numbering) and every face becomes four. The surface is unchanged
+    /// (no smoothing), so corresponding edges of two meshes give exactly corresponding new
+    /// vertices: a larger pair with exact same-id truth. Vertices: n + e; faces: 4 f; O(f log e).
+    ///
+    /// # Errors
+    /// [`MeshError`] only if the result fails validation (it cannot for a valid input; a
+    /// degenerate face, whose corners coincide, is kept as one face).
+    pub fn subdivided_midpoint(&self) -> Result<TriMesh> {
+        let n = self.positions.len() as u32;
+        let topo = self.topology();
+        let mut positions = self.positions.clone();
+        positions.extend(topo.edges().iter().map(|&[a, b]| {
+            let (pa, pb) = (self.positions[a as usize], self.positions[b as usize]);
+            [
+                0.5 * (pa[0] + pb[0]),
+                0.5 * (pa[1] + pb[1]),
+                0.5 * (pa[2] + pb[2]),
+            ]
+        }));
+        let mut faces = Vec::with_capacity(4 * self.faces.len());
+        for (f, &[a, b, c]) in self.faces.iter().enumerate() {
+            let e = topo.face_edges(f);
+            if e.contains(&u32::MAX) {
+                faces.push([a, b, c]);
+                continue;
+            }
+            // edge k joins corners k and k + 1
+            let (ab, bc, ca) = (n + e[0], n + e[1], n + e[2]);
+            faces.push([a, ab, ca]);
+            faces.push([ab, b, bc]);
+            faces.push([ca, bc, c]);
+            faces.push([ab, bc, ca]);
+        }
+        TriMesh::new(positions, faces)
+    }
+
     /// Position in space of a surface point. Out-of-range indices are a programmer error (panic);
     /// use [`SurfacePoint::check`] on user data first.
     pub fn point_position(&self, p: &SurfacePoint) -> [f64; 3] {

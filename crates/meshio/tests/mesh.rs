@@ -402,3 +402,28 @@ fn an_open_boundary_chain_ends_where_it_stops() {
     assert_eq!(r.boundary_loops, 1);
     assert_eq!(r.degenerate_faces.examples, vec![1]);
 }
+
+#[test]
+fn midpoint_subdivision_keeps_the_surface_and_numbers_new_vertices_by_edge() {
+    let m = meshio::primitives::icosphere(2);
+    let s = m.subdivided_midpoint().unwrap();
+    let e = m.topology().n_edges();
+    assert_eq!(s.n_vertices(), m.n_vertices() + e);
+    assert_eq!(s.n_faces(), 4 * m.n_faces());
+    assert!((s.total_area() - m.total_area()).abs() < 1e-12 * m.total_area());
+    assert_eq!(&s.positions()[..m.n_vertices()], m.positions());
+    for (k, &[a, b]) in m.topology().edges().iter().enumerate() {
+        let (pa, pb) = (m.positions()[a as usize], m.positions()[b as usize]);
+        let q = s.positions()[m.n_vertices() + k];
+        for c in 0..3 {
+            assert!((q[c] - 0.5 * (pa[c] + pb[c])).abs() < 1e-15);
+        }
+    }
+    // a closed mesh stays closed, with Euler characteristic 2
+    let st = s.topology();
+    assert!(st.boundary_edges().is_empty());
+    assert_eq!(
+        s.n_vertices() as i64 - st.n_edges() as i64 + s.n_faces() as i64,
+        2
+    );
+}

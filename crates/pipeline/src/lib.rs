@@ -256,25 +256,46 @@ pub type Progress<'a> = &'a mut dyn FnMut(&optim::IterLog);
 ///
 /// Returns the [`Method::Spatial`] run: `vertex_map` and `points` are the spatial map's vertex
 /// and sub-vertex maps, `fmap`, `matches`, `solve` and `timings` those of `zoomout`. Cost: that
-/// of [`coupling::spatial_map`].
+/// of [`coupling::spatial_map`]; above [`fmap::ZoomOutOptions::sampled_above`] vertices (from
+/// `fmap_opts`) the inverse map of the support is searched locally
+/// ([`fmap::inverse_point_map_sampled`], linear in the vertex count), below exactly.
 ///
 /// # Errors
+/// [`PipelineError::Initialization`] when the sampled inverse map fails;
 /// [`PipelineError::Coupling`] when the spatial map fails (inconsistent sizes, infeasible
 /// support, optimizer failure).
 pub fn spatial_from_zoomout(
     src: &PreparedShape,
     tgt: &PreparedShape,
     zoomout: &MethodRun,
+    fmap_opts: &PipelineOptions,
     opts: &SpatialMapOptions,
     progress: Option<Progress<'_>>,
 ) -> Result<MethodRun> {
     let t0 = Instant::now();
+    // above the sampling threshold the inverse map is searched locally around a sampled one
+    // (linear in the vertex count) instead of all-against-all
+    let zo = &fmap_opts.zoomout;
+    let inverse = if fmap::uses_sampled_zoomout(src.basis.n(), tgt.basis.n(), zo) {
+        Some(
+            fmap::inverse_point_map_sampled(
+                zoomout.fmap.c.as_ref(),
+                (&src.mesh, &src.basis),
+                (&tgt.mesh, &tgt.basis),
+                zo.n_samples,
+                zo.local_cells,
+            )
+            .map_err(|e| PipelineError::Initialization(Arc::new(e)))?,
+        )
+    } else {
+        None
+    };
     let init = coupling::Initialization {
         source_basis: src.basis.vectors.as_ref(),
         target_basis: tgt.basis.vectors.as_ref(),
         fmap: zoomout.fmap.c.as_ref(),
         point_map: &zoomout.vertex_map,
-        inverse_map: None,
+        inverse_map: inverse.as_deref(),
         source_descriptors: src.descriptors.as_ref(),
         target_descriptors: tgt.descriptors.as_ref(),
     };
@@ -423,7 +444,14 @@ impl<'a> Shared<'a> {
                     PipelineError::Fmap(e) => PipelineError::Initialization(e),
                     e => e,
                 })?;
-                spatial_from_zoomout(self.src, self.tgt, &zo, &self.opts.spatial, progress)
+                spatial_from_zoomout(
+                    self.src,
+                    self.tgt,
+                    &zo,
+                    &self.opts.fmap,
+                    &self.opts.spatial,
+                    progress,
+                )
             }
             m => self.spectral(m.spectral()),
         }

@@ -126,7 +126,8 @@ fn spatial_from_the_pipeline_equals_coupling_directly() {
     assert!(sp.spatial_seconds.unwrap() > 0.0);
     assert!(sp.seconds() > zo.seconds());
     // and spatial_from_zoomout on that ZoomOut run is the same map again
-    let again = spatial_from_zoomout(&p.source, &p.target, zo, &opts.spatial, None).unwrap();
+    let again =
+        spatial_from_zoomout(&p.source, &p.target, zo, &opts.fmap, &opts.spatial, None).unwrap();
     assert_eq!(again.points, sp.points);
 }
 

@@ -26,7 +26,7 @@
 //! tuned on every second TOSCA_r and FAUST_r test pair and confirmed on the others (see
 //! docs/RESULTS.md).
 
-mod sampled;
+pub(crate) mod sampled;
 mod score;
 
 use std::time::Instant;
@@ -34,7 +34,7 @@ use std::time::Instant;
 use faer::Mat;
 use serde::{Deserialize, Serialize};
 
-pub use sampled::farthest_points;
+pub use sampled::{farthest_points, farthest_points_with_owner};
 pub use score::{Scores, spectral_scores};
 
 use crate::energy::{FmapOptions, Orientation, SolveStats};

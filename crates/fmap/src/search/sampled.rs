@@ -18,28 +18,38 @@ use crate::pipeline::PreparedShape;
 /// choice depends on positions only (not on the vertex order, up to exact ties) and is
 /// invariant to rigid motions and scaling. Returns `min(k, n)` distinct vertices. O(n k).
 pub fn farthest_points(mesh: &TriMesh, k: usize) -> Vec<u32> {
+    farthest_points_with_owner(mesh, k).0
+}
+
+/// [`farthest_points`], also returning for every vertex the position (in the sample list) of
+/// its Euclidean-nearest sample (ties: the earlier sample): the samples' Voronoi cells, a
+/// by-product of the farthest-point sweep. O(n k).
+pub fn farthest_points_with_owner(mesh: &TriMesh, k: usize) -> (Vec<u32>, Vec<u32>) {
     let p = mesh.positions();
     let n = p.len();
     let k = k.min(n);
     if k == 0 {
-        return Vec::new();
+        return (Vec::new(), vec![0; n]);
     }
     let c = mesh.centroid();
     let first = argmax((0..n).map(|i| dist(p[i], c)));
     let mut d = vec![f64::INFINITY; n];
+    let mut owner = vec![0u32; n];
     let mut out = Vec::with_capacity(k);
     let mut cur = first;
-    for _ in 0..k {
+    for s in 0..k {
         out.push(cur as u32);
-        for (i, di) in d.iter_mut().enumerate() {
-            let e = dist(p[i], p[cur]);
+        let pc = p[cur];
+        for ((di, oi), pi) in d.iter_mut().zip(owner.iter_mut()).zip(p) {
+            let e = dist(*pi, pc);
             if e < *di {
                 *di = e;
+                *oi = s as u32;
             }
         }
         cur = argmax(d.iter().copied());
     }
-    out
+    (out, owner)
 }
 
 fn argmax(it: impl Iterator<Item = f64>) -> usize {
@@ -126,6 +136,22 @@ impl Sampled {
             chiral,
             probes,
         })
+    }
+
+    /// The samples `ids` of a shape with basis rows `phi` only (what the sampled ZoomOut without
+    /// descriptor steering needs; the other fields are empty).
+    pub fn basis_only(ids: Vec<u32>, phi: Mat<f64>) -> Sampled {
+        Sampled {
+            ids,
+            phi,
+            dist: Mat::zeros(0, 0),
+            mean_dist: 0.0,
+            pos: Vec::new(),
+            normals: Vec::new(),
+            descr: Mat::zeros(0, 0),
+            chiral: Mat::zeros(0, 0),
+            probes: Vec::new(),
+        }
     }
 
     /// Number of samples.

@@ -1,0 +1,327 @@
+//! ZoomOut and point maps for large meshes, without an all-against-all search.
+//!
+//! The exact point map of a functional map ([`crate::point_map`]) compares every source vertex
+//! with every target vertex: O(n_src n_tgt k), 120 s per ZoomOut on a pair of 52k-vertex
+//! meshes. Above [`ZoomOutOptions::sampled_above`] vertices, [`zoomout_auto`] runs the
+//! sub-sampled ZoomOut of Melzi et al. 2019 (§5, "spectral upsampling"): every iteration
+//! searches the point map among [`ZoomOutOptions::n_samples`] farthest-point samples per shape
+//! and fits the next map by least squares on the source samples (O(s² k) per iteration), and
+//! only the final point map is computed at full resolution. That last search is **local**
+//! ([`local_nearest`]): the vertices of each source sample's Voronoi cell are compared with the
+//! target vertices in the cells of the [`ZoomOutOptions::local_cells`] target samples nearest
+//! (in space) to the sample's image, O(n · c · s_cell · k) in all — linear in the vertex count.
+//! It is exact wherever the exact nearest neighbour lies in that neighbourhood (a smooth map
+//! from a good ZoomOut); a vertex whose exact neighbour is elsewhere — an isolated jump of the
+//! exact map — gets the best vertex of the neighbourhood instead.
+//!
+//! Why not a k-d tree: the embedding has 100 dimensions at the end of ZoomOut, where k-d trees
+//! (e.g. the `kiddo` crate) degrade to a scan of most of the data; and the blocked brute force
+//! the small meshes use ([`crate::nearest_neighbors`]) is exact but quadratic.
+
+use faer::{Mat, MatRef};
+use meshio::TriMesh;
+use meshio::vec3::dist;
+use rayon::prelude::*;
+use spectral::Basis;
+
+use crate::error::{FmapError, Result};
+use crate::map::{FunctionalMap, mat_mul, nearest_neighbors};
+use crate::refine::{ZoomOutOptions, zoomout};
+use crate::search::farthest_points_with_owner;
+use crate::search::sampled::{MapWeights, Pinv, Sampled, sampled_zoomout};
+
+/// Farthest-point samples of a mesh with their Voronoi cells and sample neighbourhoods: the
+/// structure of [`local_nearest`].
+#[derive(Clone, Debug)]
+pub struct Sampling {
+    /// Sample vertices ([`crate::search::farthest_points`] order).
+    pub ids: Vec<u32>,
+    /// Cell of every sample: `cell_vertices[cell_ptr[s]..cell_ptr[s + 1]]` are the vertices
+    /// whose Euclidean-nearest sample is `s`, ascending.
+    pub cell_ptr: Vec<usize>,
+    /// Concatenated cells.
+    pub cell_vertices: Vec<u32>,
+    /// For every sample, the `neighbours` samples nearest to it in space (itself first).
+    pub near: Vec<Vec<u32>>,
+}
+
+impl Sampling {
+    /// Samples `mesh` at `n_samples` farthest points, assigns every vertex to its nearest sample
+    /// and lists each sample's `neighbours` nearest samples. O(n s + s² log s).
+    pub fn new(mesh: &TriMesh, n_samples: usize, neighbours: usize) -> Sampling {
+        let (ids, owner) = farthest_points_with_owner(mesh, n_samples);
+        let s = ids.len();
+        let mut cell_ptr = vec![0usize; s + 1];
+        for &o in &owner {
+            cell_ptr[o as usize + 1] += 1;
+        }
+        for i in 0..s {
+            cell_ptr[i + 1] += cell_ptr[i];
+        }
+        let mut fill = cell_ptr.clone();
+        let mut cell_vertices = vec![0u32; owner.len()];
+        for (v, &o) in owner.iter().enumerate() {
+            cell_vertices[fill[o as usize]] = v as u32;
+            fill[o as usize] += 1;
+        }
+        let p = mesh.positions();
+        let m = neighbours.clamp(1, s.max(1));
+        let near = (0..s)
+            .into_par_iter()
+            .map(|a| {
+                let pa = p[ids[a] as usize];
+                let mut d: Vec<(f64, u32)> = (0..s)
+                    .map(|b| (dist(pa, p[ids[b] as usize]), b as u32))
+                    .collect();
+                let cmp = |x: &(f64, u32), y: &(f64, u32)| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1));
+                if m < d.len() {
+                    d.select_nth_unstable_by(m - 1, cmp);
+                    d.truncate(m);
+                }
+                d.sort_by(cmp);
+                d.into_iter().map(|x| x.1).collect()
+            })
+            .collect();
+        Sampling {
+            ids,
+            cell_ptr,
+            cell_vertices,
+            near,
+        }
+    }
+
+    /// Number of samples.
+    pub fn len(&self) -> usize {
+        self.ids.len()
+    }
+
+    /// Whether there are no samples (an empty mesh).
+    pub fn is_empty(&self) -> bool {
+        self.ids.is_empty()
+    }
+
+    /// The vertices of the cell of sample `s`.
+    pub fn cell(&self, s: usize) -> &[u32] {
+        &self.cell_vertices[self.cell_ptr[s]..self.cell_ptr[s + 1]]
+    }
+}
+
+/// For every row `i` of `query` (the vertices of the mesh sampled by `qs`), the nearest row of
+/// `data` (vertices of the mesh sampled by `ds`) among the vertices of the cells of
+/// `ds.near[guess[s]]`, `s` the sample whose cell holds `i` (`guess`: query sample → data
+/// sample, e.g. a sampled point map). Exact double-precision nearest neighbour within that
+/// candidate set (ties: smallest index). O(Σ_s |cell_s| · |candidates_s| · d), parallel over
+/// the query cells, deterministic.
+///
+/// # Errors
+/// [`FmapError::InvalidArgument`] for inconsistent sizes.
+pub fn local_nearest(
+    query: MatRef<'_, f64>,
+    data: MatRef<'_, f64>,
+    qs: &Sampling,
+    ds: &Sampling,
+    guess: &[u32],
+) -> Result<Vec<u32>> {
+    if query.ncols() != data.ncols()
+        || query.nrows() != qs.cell_vertices.len()
+        || data.nrows() != ds.cell_vertices.len()
+        || guess.len() != qs.len()
+        || guess.iter().any(|&g| g as usize >= ds.len())
+    {
+        return Err(FmapError::InvalidArgument(format!(
+            "local_nearest: query {}×{} over {} sampled vertices, data {}×{} over {}, {} guesses \
+             for {} samples (of {} data samples)",
+            query.nrows(),
+            query.ncols(),
+            qs.cell_vertices.len(),
+            data.nrows(),
+            data.ncols(),
+            ds.cell_vertices.len(),
+            guess.len(),
+            qs.len(),
+            ds.len()
+        )));
+    }
+    let d = query.ncols();
+    let per_cell: Vec<Result<(Vec<u32>, Vec<u32>)>> = (0..qs.len())
+        .into_par_iter()
+        .map(|s| {
+            let rows = qs.cell(s);
+            if rows.is_empty() {
+                return Ok((Vec::new(), Vec::new()));
+            }
+            let mut cand: Vec<u32> = ds.near[guess[s] as usize]
+                .iter()
+                .flat_map(|&t| ds.cell(t as usize).iter().copied())
+                .collect();
+            cand.sort_unstable();
+            let q = Mat::from_fn(rows.len(), d, |i, c| query[(rows[i] as usize, c)]);
+            let x = Mat::from_fn(cand.len(), d, |i, c| data[(cand[i] as usize, c)]);
+            let nn = nearest_neighbors(q.as_ref(), x.as_ref())?;
+            Ok((
+                rows.to_vec(),
+                nn.into_iter().map(|j| cand[j as usize]).collect(),
+            ))
+        })
+        .collect();
+    let mut out = vec![0u32; query.nrows()];
+    for r in per_cell {
+        let (rows, img) = r?;
+        for (v, j) in rows.into_iter().zip(img) {
+            out[v as usize] = j;
+        }
+    }
+    Ok(out)
+}
+
+/// Basis rows of `b` at the samples (s × k, all eigenpairs).
+fn rows_at(b: &Basis, ids: &[u32]) -> Mat<f64> {
+    Mat::from_fn(ids.len(), b.k(), |i, c| b.vectors[(ids[i] as usize, c)])
+}
+
+/// Whether [`zoomout_auto`] takes the sub-sampled path for these vertex counts.
+pub fn uses_sampled_zoomout(n_src: usize, n_tgt: usize, opts: &ZoomOutOptions) -> bool {
+    n_src.max(n_tgt) > opts.sampled_above && opts.n_samples >= 8
+}
+
+/// ZoomOut that scales: [`zoomout`] (exact, all-against-all point maps) up to
+/// [`ZoomOutOptions::sampled_above`] vertices, the sub-sampled ZoomOut ([`zoomout_sampled`])
+/// above. Same inputs and outputs as [`zoomout`].
+///
+/// # Errors
+/// As [`zoomout`] / [`zoomout_sampled`].
+pub fn zoomout_auto(
+    fm: &FunctionalMap,
+    src: (&TriMesh, &Basis),
+    tgt: (&TriMesh, &Basis),
+    opts: &ZoomOutOptions,
+) -> Result<(FunctionalMap, Vec<u32>)> {
+    if uses_sampled_zoomout(src.1.n(), tgt.1.n(), opts) && fm.k_source() == fm.k_target() {
+        zoomout_sampled(fm, src, tgt, opts)
+    } else {
+        zoomout(fm, src.1, tgt.1, opts)
+    }
+}
+
+/// The sub-sampled ZoomOut (Melzi et al. 2019, §5): from the square map `fm`, sizes grow by
+/// `opts.step` up to `opts.k_final` exactly as [`zoomout`] does, but each point map is searched
+/// among `opts.n_samples` farthest-point samples per shape (pyFM's rule) and each map is the
+/// least-squares fit `C = (Φ_s⁺ Ψ[map])ᵀ` on the source samples; the final map's point map is
+/// computed at full resolution by [`local_nearest`] around the final sample map. Cost:
+/// O(n s) sampling, O(s² k) per iteration, O(n c k) for the final map (c ≈ `local_cells` ×
+/// the mean cell size): linear in the vertex count.
+///
+/// # Errors
+/// [`FmapError::InvalidArgument`] for a non-square map, `step = 0`, a size beyond the bases
+/// or fewer than 8 samples; [`FmapError::LinearAlgebra`] when the sample basis is
+/// rank-deficient (too few samples for `k_final`).
+pub fn zoomout_sampled(
+    fm: &FunctionalMap,
+    src: (&TriMesh, &Basis),
+    tgt: (&TriMesh, &Basis),
+    opts: &ZoomOutOptions,
+) -> Result<(FunctionalMap, Vec<u32>)> {
+    let (ms, bs) = src;
+    let (mt, bt) = tgt;
+    if opts.step == 0 {
+        return Err(FmapError::InvalidArgument(
+            "zoomout: step must be ≥ 1".into(),
+        ));
+    }
+    let k0 = fm.k_source();
+    if fm.k_target() != k0 {
+        return Err(FmapError::InvalidArgument(format!(
+            "sampled zoomout needs a square map, got {}×{k0}",
+            fm.k_target()
+        )));
+    }
+    let grow = opts.k_final.saturating_sub(k0) / opts.step;
+    let k_end = k0 + grow * opts.step;
+    if k_end > bs.k() || k_end > bt.k() || ms.n_vertices() != bs.n() || mt.n_vertices() != bt.n() {
+        return Err(FmapError::InvalidArgument(format!(
+            "sampled zoomout to {k_end} on bases of {} and {} eigenpairs over {} and {} \
+             vertices (meshes of {} and {})",
+            bs.k(),
+            bt.k(),
+            bs.n(),
+            bt.n(),
+            ms.n_vertices(),
+            mt.n_vertices()
+        )));
+    }
+    if opts.n_samples < 8 {
+        return Err(FmapError::InvalidArgument(format!(
+            "sampled zoomout needs at least 8 samples, got {}",
+            opts.n_samples
+        )));
+    }
+    let ss = Sampling::new(ms, opts.n_samples, opts.local_cells);
+    let ts = Sampling::new(mt, opts.n_samples, opts.local_cells);
+    let s_src = Sampled::basis_only(ss.ids.clone(), rows_at(bs, &ss.ids));
+    let s_tgt = Sampled::basis_only(ts.ids.clone(), rows_at(bt, &ts.ids));
+    let mut pinv = Pinv::new();
+    let (c, sample_map) = sampled_zoomout(
+        fm.c.as_ref(),
+        &s_src,
+        &s_tgt,
+        &mut pinv,
+        k_end,
+        0,
+        opts.step,
+        MapWeights::default(),
+    )?;
+    let k = c.k_source();
+    // pyFM's rule at full resolution: source vertex i → the target vertex whose pulled-back
+    // delta (Ψ C)[j] is nearest to Φ[i]
+    let emb_t = mat_mul(bt.vectors.as_ref().subcols(0, k), c.c.as_ref());
+    let map = local_nearest(
+        bs.vectors.as_ref().subcols(0, k),
+        emb_t.as_ref(),
+        &ss,
+        &ts,
+        &sample_map,
+    )?;
+    Ok((c, map))
+}
+
+/// The inverse point map of `c` (`k_t × k_s`) by the spatial map's rule
+/// ([`coupling`-style](crate::map::point_map)): target vertex `a` → the source vertex `b`
+/// minimizing `‖Ψ[a, :k_t] − (Φ[:, :k_s] Cᵀ)[b]‖`, searched exactly among the samples first
+/// (`n_samples` per shape) and then locally at full resolution ([`local_nearest`]). Linear in
+/// the vertex counts; for meshes below the sampling threshold use the exact search.
+///
+/// # Errors
+/// [`FmapError::InvalidArgument`] for a map larger than the bases, fewer than 8 samples or
+/// inconsistent mesh and basis sizes.
+pub fn inverse_point_map_sampled(
+    c: MatRef<'_, f64>,
+    src: (&TriMesh, &Basis),
+    tgt: (&TriMesh, &Basis),
+    n_samples: usize,
+    local_cells: usize,
+) -> Result<Vec<u32>> {
+    let (ms, bs) = src;
+    let (mt, bt) = tgt;
+    let (kt, ks) = (c.nrows(), c.ncols());
+    if ks > bs.k() || kt > bt.k() || ms.n_vertices() != bs.n() || mt.n_vertices() != bt.n() {
+        return Err(FmapError::InvalidArgument(format!(
+            "inverse map: a {kt}×{ks} map on bases of {} and {} eigenpairs",
+            bs.k(),
+            bt.k()
+        )));
+    }
+    if n_samples < 8 {
+        return Err(FmapError::InvalidArgument(format!(
+            "inverse map: at least 8 samples needed, got {n_samples}"
+        )));
+    }
+    let ss = Sampling::new(ms, n_samples, local_cells);
+    let ts = Sampling::new(mt, n_samples, local_cells);
+    // transported source embedding X = Φ Cᵀ (n × k_t)
+    let x = mat_mul(bs.vectors.as_ref().subcols(0, ks), c.transpose());
+    let psi = bt.vectors.as_ref().subcols(0, kt);
+    let xs = Mat::from_fn(ss.len(), kt, |i, j| x[(ss.ids[i] as usize, j)]);
+    let ps = Mat::from_fn(ts.len(), kt, |i, j| psi[(ts.ids[i] as usize, j)]);
+    let guess = nearest_neighbors(ps.as_ref(), xs.as_ref())?;
+    local_nearest(psi, x.as_ref(), &ts, &ss, &guess)
+}
