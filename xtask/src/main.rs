@@ -11,6 +11,7 @@ use clap::{Parser, Subcommand};
 mod alloc;
 mod bench;
 mod bench_eigs;
+mod bench_scale;
 mod fuzz;
 mod methods;
 mod render;
@@ -41,6 +42,9 @@ enum Task {
     BenchToscaR(bench::Args),
     /// Every method on the FAUST_r test pairs (symmetric ground truth available).
     BenchFaustR(bench::Args),
+    /// Time and peak memory of every stage of the default pipeline at 5k, 12k, 50k and 200k
+    /// vertices (see xtask/src/bench_scale.rs).
+    BenchScale(bench_scale::Args),
     /// Time the eigensolver against scipy's eigsh on the same matrices (see xtask/src/bench_eigs.rs).
     BenchEigs {
         /// `--data DIR`, `--k K`, `--runs R`, `--python PY`, `--mesh REL_PATH` (repeatable), `--json OUT`.
@@ -90,6 +94,7 @@ fn main() -> Result<()> {
         Task::BenchToscaR(a) => bench::run(bench::Bench::ToscaR, a),
         Task::BenchFaustR(a) => bench::run(bench::Bench::FaustR, a),
         Task::BenchEigs { args } => bench_eigs::run(&args),
+        Task::BenchScale(a) => bench_scale::run(a),
         Task::Render(a) => render::run(a),
         Task::TruthCoverage(a) => truth::run(a),
         Task::Fuzz(a) => fuzz::run(a),

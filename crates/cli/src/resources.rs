@@ -14,6 +14,12 @@
 //! | TOSCA cat 27.9k / 27.9k | zoomout | 260 MiB | 392 MiB |
 //! | FAUST_r 5k / 5k | spatial | 141 MiB | 213 MiB |
 //! | SCAPE 12.5k / 12.5k | spatial | 244 MiB | 486 MiB |
+//! | TOSCA david 52.6k / 52.6k | zoomout | 460 MiB | 712 MiB |
+//! | TOSCA david 52.6k / 52.6k | spatial | 907 MiB | 1944 MiB |
+//! | david subdivided 210k / 210k | spatial (`cargo xtask bench-scale`) | 3898 MiB | 7688 MiB |
+//!
+//! The last three were measured after issue 18 (sub-sampled ZoomOut, capped local distances:
+//! the spatial map's memory is linear in n also on non-uniform meshes; two threads).
 
 use anyhow::{Result, bail};
 
@@ -119,6 +125,11 @@ mod tests {
         assert!(mib(27894, 27894, false) >= 260);
         assert!(mib(5000, 5000, true) >= 141);
         assert!(mib(12500, 12500, true) >= 244);
+        assert!(mib(52565, 52565, false) >= 460);
+        assert!(mib(52565, 52565, true) >= 907);
+        assert!(mib(210_163, 210_163, true) >= 3898);
+        assert!(mib(52565, 52565, true) <= 2300);
+        assert!(mib(210_163, 210_163, true) <= 2 * 3898 + 400);
         // and not by more than a factor 2.5 (not to refuse what fits)
         assert!(mib(27894, 27894, false) <= 650);
         assert!(mib(12500, 12500, true) <= 610);

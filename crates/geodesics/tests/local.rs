@@ -194,3 +194,45 @@ fn all_pairs_is_infinite_between_components() {
         }
     }
 }
+
+#[test]
+fn capped_marches_keep_the_nearest_vertices_and_record_their_reach() {
+    let s = primitives::icosphere(3);
+    let fm = FastMarching::new(&s);
+    let r = 0.6;
+    let full = LocalDistances::from_solver(&fm, r).unwrap();
+    // a cap above every ball changes nothing
+    let big = LocalDistances::from_solver_capped(&fm, r, s.n_vertices()).unwrap();
+    assert_eq!(big.capped_rows(), 0);
+    assert_eq!(big.row_ptr(), full.row_ptr());
+    assert_eq!(big.col_idx(), full.col_idx());
+    assert_eq!(big.values(), full.values());
+    let cap = 12;
+    let c = LocalDistances::from_solver_capped(&fm, r, cap).unwrap();
+    check_structure(&c);
+    assert!(c.capped_rows() > 0);
+    assert!(c.nnz() <= 2 * cap * s.n_vertices());
+    for i in 0..s.n_vertices() {
+        let reach = c.reach(i);
+        assert!(reach > 0.0 && reach <= r);
+        // every vertex within the reach (with a margin below the cap's ties) is in the row, with
+        // the uncapped distance
+        let (cols, vals) = full.row(i);
+        for (&j, &d) in cols.iter().zip(vals) {
+            if d < 0.999 * reach {
+                let got = c
+                    .get(i, j)
+                    .unwrap_or_else(|| panic!("({i}, {j}) at {d} < {reach}"));
+                // (a march stopped early cannot re-open vertices: equal up to those corrections)
+                assert!((got - d).abs() <= 1e-3 * r, "({i}, {j}): {got} vs {d}");
+            }
+        }
+        // symmetric
+        let (cc, cv) = c.row(i);
+        for (&j, &d) in cc.iter().zip(cv) {
+            assert_eq!(c.get(j, i), Some(d));
+        }
+    }
+    // the uncapped matrix reports its radius as the reach everywhere
+    assert!((0..s.n_vertices()).all(|i| full.reach(i) == r));
+}
