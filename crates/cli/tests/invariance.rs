@@ -156,6 +156,11 @@ fn outputs(dir: &Path) -> Vec<(String, Vec<u8>)> {
                 let mut r: serde_json::Value = serde_json::from_slice(&bytes).unwrap();
                 r["timings_s"] = serde_json::Value::Null;
                 r["parameters"]["threads"] = serde_json::Value::Null;
+                r["peak_resident_bytes"] = serde_json::Value::Null;
+                if r["init_search"].is_object() {
+                    r["init_search"]["seconds"] = serde_json::Value::Null;
+                    r["init_search"]["part_seconds"] = serde_json::Value::Null;
+                }
                 if r["spatial_map"].is_object() {
                     r["spatial_map"]["timings"] = serde_json::Value::Null;
                     if let Some(log) = r["spatial_map"]["log"].as_array_mut() {
