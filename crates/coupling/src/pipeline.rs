@@ -120,13 +120,13 @@ pub struct SpatialMapOptions {
     /// resolution), a ball of `ρ` covers very many vertices, and the support, the kernel and
     /// the variance blocks grow with its square. Capped marches shrink every ball centred there
     /// (support, kernel, variance cap) to the reach of the march, so each column stays bounded
-    /// and every stage linear in n. A ball of ρ = 3 mean edges holds ≈ 35 vertices on a uniform
-    /// mesh. Default `40`, applied only to shapes of more than `cap_above` vertices.
-    /// `usize::MAX`: no cap.
+    /// and every stage linear in n (measured: 5187 of the 12.5k SCAPE balls and 36.8k of the
+    /// 52.6k TOSCA david balls are capped at 40). Default `40`, applied only to shapes of more
+    /// than `cap_above` vertices. `usize::MAX`: no cap.
     pub max_ball_vertices: usize,
     /// [`SpatialMapOptions::max_ball_vertices`] applies to shapes with more vertices than this
     /// (default 10 000, the threshold of the sub-sampled ZoomOut): the 5k benchmark meshes keep
-    /// their uncapped balls, bit for bit (a cap of 96 would already shrink 627 of the 5k balls
+    /// their uncapped balls (a cap of 96 would already shrink 627 of the 5k balls
     /// of TOSCA_r cat0, whose vertex density varies too).
     pub cap_above: usize,
     /// Cut-off R of the Gaussian kernel of eq. 24 in mean edge lengths (mean of the two
