@@ -192,6 +192,7 @@ fn outputs(dir: &Path) -> Vec<(String, Vec<u8>)> {
                 let mut r: serde_json::Value = serde_json::from_slice(&bytes).unwrap();
                 r["timings_s"] = serde_json::Value::Null;
                 r["parameters"]["threads"] = serde_json::Value::Null;
+                r["peak_resident_bytes"] = serde_json::Value::Null;
                 if r["init_search"].is_object() {
                     r["init_search"]["seconds"] = serde_json::Value::Null;
                     r["init_search"]["part_seconds"] = serde_json::Value::Null;

@@ -275,25 +275,46 @@ pub type Progress<'a> = &'a mut dyn FnMut(&optim::IterLog);
 ///
 /// Returns the [`Method::Spatial`] run: `vertex_map` and `points` are the spatial map's vertex
 /// and sub-vertex maps, `fmap`, `matches`, `solve` and `timings` those of `init`. Cost: that
-/// of [`coupling::spatial_map`].
+/// of [`coupling::spatial_map`]; above [`fmap::ZoomOutOptions::sampled_above`] vertices (from
+/// `fmap_opts`) the inverse map of the support is searched locally
+/// ([`fmap::inverse_point_map_sampled`], linear in the vertex count), below exactly.
 ///
 /// # Errors
+/// [`PipelineError::Initialization`] when the sampled inverse map fails;
 /// [`PipelineError::Coupling`] when the spatial map fails (inconsistent sizes, infeasible
 /// support, optimizer failure).
 pub fn spatial_from(
     src: &PreparedShape,
     tgt: &PreparedShape,
     init: &MethodRun,
+    fmap_opts: &PipelineOptions,
     opts: &SpatialMapOptions,
     progress: Option<Progress<'_>>,
 ) -> Result<MethodRun> {
     let t0 = Instant::now();
+    // above the sampling threshold the inverse map is searched locally around a sampled one
+    // (linear in the vertex count) instead of all-against-all
+    let zo = &fmap_opts.zoomout;
+    let inverse = if fmap::uses_sampled_zoomout(src.basis.n(), tgt.basis.n(), zo) {
+        Some(
+            fmap::inverse_point_map_sampled(
+                init.fmap.c.as_ref(),
+                (&src.mesh, &src.basis),
+                (&tgt.mesh, &tgt.basis),
+                zo.n_samples,
+                zo.local_cells,
+            )
+            .map_err(|e| PipelineError::Initialization(Arc::new(e)))?,
+        )
+    } else {
+        None
+    };
     let initialization = coupling::Initialization {
         source_basis: src.basis.vectors.as_ref(),
         target_basis: tgt.basis.vectors.as_ref(),
         fmap: init.fmap.c.as_ref(),
         point_map: &init.vertex_map,
-        inverse_map: None,
+        inverse_map: inverse.as_deref(),
         source_descriptors: src.descriptors.as_ref(),
         target_descriptors: tgt.descriptors.as_ref(),
     };
@@ -322,10 +343,11 @@ pub fn spatial_from_zoomout(
     src: &PreparedShape,
     tgt: &PreparedShape,
     zoomout: &MethodRun,
+    fmap_opts: &PipelineOptions,
     opts: &SpatialMapOptions,
     progress: Option<Progress<'_>>,
 ) -> Result<MethodRun> {
-    spatial_from(src, tgt, zoomout, opts, progress)
+    spatial_from(src, tgt, zoomout, fmap_opts, opts, progress)
 }
 
 /// A vertex map from elsewhere (a learned method, another tool) as a run the spatial map can
@@ -500,7 +522,14 @@ impl<'a> Shared<'a> {
                         PipelineError::Fmap(e) => PipelineError::Initialization(e),
                         e => e,
                     })?;
-                spatial_from(self.src, self.tgt, &init, &self.opts.spatial, progress)
+                spatial_from(
+                    self.src,
+                    self.tgt,
+                    &init,
+                    &self.opts.fmap,
+                    &self.opts.spatial,
+                    progress,
+                )
             }
             m => self.spectral(m.spectral()),
         }

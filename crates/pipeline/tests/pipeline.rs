@@ -126,7 +126,8 @@ fn spatial_from_the_pipeline_equals_coupling_directly() {
     assert!(sp.spatial_seconds.unwrap() > 0.0);
     assert!(sp.seconds() > zo.seconds());
     // and spatial_from_zoomout on that ZoomOut run is the same map again
-    let again = spatial_from_zoomout(&p.source, &p.target, zo, &opts.spatial, None).unwrap();
+    let again =
+        spatial_from_zoomout(&p.source, &p.target, zo, &opts.fmap, &opts.spatial, None).unwrap();
     assert_eq!(again.points, sp.points);
 }
 
@@ -263,7 +264,8 @@ fn the_spatial_map_starts_from_the_chosen_method_or_a_given_map() {
     let sp = ok(&runs, Method::Spatial);
     // it carries IDPC's functional map and equals the spatial map of that run
     assert_eq!(max_abs_diff(&sp.fmap.c, &idpc.fmap.c), 0.0);
-    let again = pipeline::spatial_from(&p.source, &p.target, idpc, &opts.spatial, None).unwrap();
+    let again = pipeline::spatial_from(&p.source, &p.target, idpc, &opts.fmap, &opts.spatial, None)
+        .unwrap();
     assert_eq!(again.points, sp.points);
     // a given map: its functional map is the k_final projection of the map
     let given =
@@ -274,7 +276,17 @@ fn the_spatial_map_starts_from_the_chosen_method_or_a_given_map() {
         fmap::fmap_from_point_map(&idpc.vertex_map, &p.source.basis, &p.target.basis, 30, 30)
             .unwrap();
     assert_eq!(max_abs_diff(&given.fmap.c, &direct.c), 0.0);
-    assert!(pipeline::spatial_from(&p.source, &p.target, &given, &opts.spatial, None).is_ok());
+    assert!(
+        pipeline::spatial_from(
+            &p.source,
+            &p.target,
+            &given,
+            &opts.fmap,
+            &opts.spatial,
+            None
+        )
+        .is_ok()
+    );
     // a map of the wrong length is an error, not a panic
     let short = pipeline::run_from_point_map(&p.source, &p.target, vec![0; 3], &opts);
     assert!(matches!(short, Err(PipelineError::Fmap(_))));
