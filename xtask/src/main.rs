@@ -11,8 +11,10 @@ use clap::{Parser, Subcommand};
 mod alloc;
 mod bench;
 mod bench_eigs;
+mod bench_partial;
 mod fuzz;
 mod methods;
+mod partial;
 mod render;
 mod resample;
 mod truth;
@@ -55,6 +57,12 @@ enum Task {
     /// Fuzz every reader, MeshReport and repair with mutated OFF/PLY/OBJ/.vts/.bary files and
     /// random bytes: no panic, no hang, bounded allocation (see xtask/src/fuzz.rs).
     Fuzz(fuzz::Args),
+    /// SHREC'16-style partial shapes (cuts, holes) from the full-resolution TOSCA classes, with
+    /// sub-vertex ground truth and the true covered region (see xtask/src/partial.rs).
+    MakePartial(partial::Args),
+    /// PFM, partial ZoomOut and the partial spatial map on every cuts and holes part of a
+    /// SHREC'16-layout folder (see xtask/src/bench_partial.rs).
+    BenchPartial(bench_partial::Args),
     /// Merge the shards of a sharded benchmark run (`DIR/shard-*/pairs.json`).
     Merge {
         /// The benchmark's output folder.
@@ -93,6 +101,8 @@ fn main() -> Result<()> {
         Task::Render(a) => render::run(a),
         Task::TruthCoverage(a) => truth::run(a),
         Task::Fuzz(a) => fuzz::run(a),
+        Task::MakePartial(a) => partial::run(a),
+        Task::BenchPartial(a) => bench_partial::run(a),
         Task::Merge { dir } => bench::merge(&dir),
     }
 }

@@ -140,7 +140,7 @@ pub fn simplify(mesh: &TriMesh, target: usize) -> Result<(TriMesh, Vec<u32>)> {
         let out = meshopt::simplify(
             &indices,
             &adapter,
-            3 * target_faces,
+            (3 * target_faces).min(indices.len()),
             1.0,
             meshopt::SimplifyOptions::Regularize,
             None,

@@ -13,6 +13,7 @@ mod eval_cmd;
 mod geodesics_cmd;
 mod info;
 mod match_cmd;
+mod partial_cmd;
 mod resources;
 mod view;
 

@@ -21,8 +21,13 @@ pub enum MethodArg {
     /// ZoomOut (Melzi et al. 2019).
     Zoomout,
     /// The spatial map (this project's paper): a sparse bijective soft map optimized from ZoomOut,
-    /// with sub-vertex correspondences (map.bary).
+    /// with sub-vertex correspondences (map.bary). With --partial: the partial spatial map
+    /// (eq. 21–23) from partial ZoomOut.
     Spatial,
+    /// Partial Functional Maps (Rodolà et al. 2017; --partial only).
+    Pfm,
+    /// Partial ZoomOut from PFM (--partial only).
+    ZoomoutPartial,
 }
 
 impl MethodArg {
@@ -33,7 +38,9 @@ impl MethodArg {
             MethodArg::Idpc => pipeline::Method::Idpc,
             MethodArg::Cpd => pipeline::Method::Cpd,
             MethodArg::Zoomout => pipeline::Method::ZoomOut,
-            MethodArg::Spatial => pipeline::Method::Spatial,
+            MethodArg::Spatial | MethodArg::Pfm | MethodArg::ZoomoutPartial => {
+                pipeline::Method::Spatial
+            }
         }
     }
 }
@@ -52,53 +59,54 @@ pub enum OnBadMesh {
 #[derive(clap::Args)]
 pub struct Args {
     /// Source mesh (each of its vertices gets a point on the target).
-    src: PathBuf,
+    pub(crate) src: PathBuf,
     /// Target mesh.
-    tgt: PathBuf,
+    pub(crate) tgt: PathBuf,
     /// Output folder: map.txt, report.json (and, for the spatial map, map.bary and
     /// map_one_to_one.txt; PLYs when asked).
     #[arg(long)]
-    out: PathBuf,
+    pub(crate) out: PathBuf,
     /// Matching method (default: the spatial map, initialized from ZoomOut).
     #[arg(long, value_enum, default_value_t = MethodArg::Spatial)]
-    method: MethodArg,
+    pub(crate) method: MethodArg,
     /// Functional-map size for fm / fm-icp / idpc / cpd (default 75).
     #[arg(long)]
-    k: Option<usize>,
+    pub(crate) k: Option<usize>,
     /// Refuse or repair meshes with degenerate/duplicate faces or unreferenced vertices.
     #[arg(long, value_enum, default_value_t = OnBadMesh::Refuse)]
-    on_bad_mesh: OnBadMesh,
+    pub(crate) on_bad_mesh: OnBadMesh,
     /// Threads (default 1).
     #[arg(long, default_value_t = 1)]
-    threads: usize,
+    pub(crate) threads: usize,
     /// JSON file of pipeline settings: n_eigen, k, k_zoomout_start, zoomout_k_final, zoomout_step.
     #[arg(long)]
-    config: Option<PathBuf>,
+    pub(crate) config: Option<PathBuf>,
     /// Landmarks: a file of lines `source_vertex target_vertex` (0-based, input ids) used as
     /// landmark-conditioned descriptors in every functional-map solve.
     #[arg(long, conflicts_with = "auto_landmarks")]
-    landmarks: Option<PathBuf>,
+    pub(crate) landmarks: Option<PathBuf>,
     /// Find ≈200 sparse landmarks automatically (game-theoretic matcher) and use them.
     #[arg(long)]
-    auto_landmarks: bool,
-    /// The source is a part of the target (spatial map only): relax the target-side marginal
-    /// (paper §4.1, eq. 21–23).
+    pub(crate) auto_landmarks: bool,
+    /// The source is a part of the target, in the same units (paper §4.1): with --method
+    /// spatial (default) the partial spatial map (eq. 21–23) from partial ZoomOut, or pfm /
+    /// zoomout-partial. Also writes region.txt (the covered region of the target).
     #[arg(long)]
-    partial: bool,
+    pub(crate) partial: bool,
     /// Also write source.ply and target.ply coloured to show the map (the source by position, the
     /// target by the source colours pulled through the map).
     #[arg(long)]
-    export: bool,
+    pub(crate) export: bool,
     /// Robust initialization of ZoomOut (and so of the spatial map): `K` enumerates the signs
     /// of the first K − 1 non-constant eigenfunctions (2^(K−1) starts, each refined in two ways,
     /// beside the descriptor-based starts), more = slower and more robust; `off` starts from
     /// the single descriptor-based map, as published. Default 6. Landmarks bypass the search.
     #[arg(long, value_name = "K|off", value_parser = parse_init_search)]
-    init_search: Option<InitSearch>,
+    pub(crate) init_search: Option<InitSearch>,
     /// JSON file of spatial-map options (`coupling::SpatialMapOptions`; fields left out keep
     /// their defaults, e.g. `{"matched_coverage": 0.95, "support": {"radius_edges": 2.0}}`).
     #[arg(long)]
-    spatial_options: Option<PathBuf>,
+    pub(crate) spatial_options: Option<PathBuf>,
 }
 
 /// The value of `--init-search`.
@@ -121,22 +129,22 @@ fn parse_init_search(s: &str) -> std::result::Result<InitSearch, String> {
 }
 
 /// A validated (possibly repaired) input mesh and the way back to the user's ids.
-struct Input {
-    mesh: TriMesh,
+pub(crate) struct Input {
+    pub(crate) mesh: TriMesh,
     /// `vertex_map[new] = original`, identity when nothing was repaired.
-    vertex_map: Vec<u32>,
-    n_original: usize,
+    pub(crate) vertex_map: Vec<u32>,
+    pub(crate) n_original: usize,
     /// The mesh as read (before any repair).
-    original: TriMesh,
+    pub(crate) original: TriMesh,
     /// `face_map[new] = original` face, identity when nothing was repaired.
-    face_map: Vec<u32>,
-    report: MeshReport,
-    repaired: bool,
+    pub(crate) face_map: Vec<u32>,
+    pub(crate) report: MeshReport,
+    pub(crate) repaired: bool,
 }
 
 impl Input {
     /// What report.json says about this input.
-    fn json(&self, shape: &fmap::PreparedShape) -> serde_json::Value {
+    pub(crate) fn json(&self, shape: &fmap::PreparedShape) -> serde_json::Value {
         serde_json::json!({
             "vertices": self.n_original,
             "repaired": self.repaired,
@@ -458,7 +466,7 @@ pub fn export(
 
 /// For every original source vertex, the kept (repaired-mesh) vertex that stands for it: itself,
 /// or for a removed vertex the nearest kept vertex in space.
-fn kept_index_of_original(src: &Input) -> Result<Vec<u32>> {
+pub(crate) fn kept_index_of_original(src: &Input) -> Result<Vec<u32>> {
     if !src.repaired {
         return Ok((0..src.n_original as u32).collect());
     }
@@ -483,7 +491,7 @@ fn kept_index_of_original(src: &Input) -> Result<Vec<u32>> {
 
 /// The map on the user's original ids: every original source vertex gets the (original) target
 /// vertex of the kept source vertex that stands for it.
-fn to_original_ids(src: &Input, tgt: &Input, map: &[u32]) -> Result<Vec<u32>> {
+pub(crate) fn to_original_ids(src: &Input, tgt: &Input, map: &[u32]) -> Result<Vec<u32>> {
     Ok(kept_index_of_original(src)?
         .iter()
         .map(|&k| tgt.vertex_map[map[k as usize] as usize])
@@ -505,8 +513,17 @@ pub fn run(a: Args, quiet: bool) -> Result<()> {
     } else if a.auto_landmarks {
         opts.landmarks = fmap::Landmarks::Auto(fmap::MatcherOptions::default());
     }
-    if a.partial && a.method != MethodArg::Spatial {
-        bail!("--partial needs --method spatial");
+    let partial_method = matches!(a.method, MethodArg::Pfm | MethodArg::ZoomoutPartial);
+    if a.partial && !matches!(a.method, MethodArg::Spatial) && !partial_method {
+        bail!("--partial needs --method spatial, pfm or zoomout-partial");
+    }
+    if partial_method && !a.partial {
+        bail!(
+            "--method pfm and zoomout-partial need --partial (the source is a part of the target)"
+        );
+    }
+    if a.partial {
+        return crate::partial_cmd::run(&a, &src, &tgt, opts, quiet, t_all);
     }
     let method = a.method.method();
     let need = crate::resources::estimate(

@@ -88,6 +88,11 @@ pub enum Constraints {
     /// Default (see [`SpatialMapOptions::constraints`] for the measurements).
     SoftRows,
     /// Partial matching (§4.1, eq. 23): the multi-simplex plus the squared hinge (weight γ).
+    /// The source is the part: it is scaled by the **target's** normalization factor (not to
+    /// unit area), so `Σ_b s_N[b] = A_N / A_M` and the rows of the covered region carry a mass
+    /// `(U s_N)_a ≈ 1` (the inputs must be in the same units); the descriptors of both shapes
+    /// are divided by the target's column norms. [`SpatialMap::row_masses`] `≥ ½` is the
+    /// covered region.
     Partial,
     /// [`Constraints::Full`] if the transport polytope on the support is non-empty (checked by
     /// projecting the initial point), else [`Constraints::SoftRows`].
@@ -304,6 +309,20 @@ pub struct SpatialMap {
 }
 
 impl SpatialMap {
+    /// The row masses `(U s_N)_a` (length m): the area of the source sent to each target
+    /// vertex per unit target area. For [`Constraints::Partial`] ≈ 1 on the region the part
+    /// covers and ≈ 0 elsewhere (the covered region is `≥ ½`). O(nnz).
+    pub fn row_masses(&self) -> Vec<f64> {
+        let mut r = vec![0.0; self.target_areas.len()];
+        let rows = self.pattern.row_idx();
+        for b in 0..self.pattern.ncols() {
+            for q in self.pattern.col_range(b) {
+                r[rows[q] as usize] += self.coupling[q] * self.source_areas[b];
+            }
+        }
+        r
+    }
+
     /// The soft map `Ω = S_M U` as a faer sparse matrix (m × n; column b is the distribution
     /// of the image of source vertex b, summing to 1). O(nnz).
     ///
@@ -345,6 +364,31 @@ fn normalized_descriptors(d: MatRef<'_, f64>, s: &[f64]) -> Vec<f64> {
             .map(|x| s[x] * d[(x, j)] * d[(x, j)])
             .sum::<f64>()
             .sqrt();
+        let inv = if nrm > 0.0 { 1.0 / nrm } else { 0.0 };
+        for x in 0..n {
+            out[x * q + j] = d[(x, j)] * inv;
+        }
+    }
+    out
+}
+
+/// Mass norms `(Σ_x s_x d(x, j)²)^{1/2}` of the columns of `d`.
+fn column_norms(d: MatRef<'_, f64>, s: &[f64]) -> Vec<f64> {
+    (0..d.ncols())
+        .map(|j| {
+            (0..d.nrows())
+                .map(|x| s[x] * d[(x, j)] * d[(x, j)])
+                .sum::<f64>()
+                .sqrt()
+        })
+        .collect()
+}
+
+/// Row-major descriptor values with column j divided by `norms[j]` (zero norms give zeros).
+fn scaled_descriptors(d: MatRef<'_, f64>, norms: &[f64]) -> Vec<f64> {
+    let (n, q) = (d.nrows(), d.ncols());
+    let mut out = vec![0.0; n * q];
+    for (j, &nrm) in norms.iter().enumerate() {
         let inv = if nrm > 0.0 { 1.0 / nrm } else { 0.0 };
         for x in 0..n {
             out[x * q + j] = d[(x, j)] * inv;
@@ -529,14 +573,41 @@ impl Problem {
         }
         let mut timings = StageTimings::default();
         let t = Instant::now();
-        let (src_u, _) = src.normalized().map_err(|source| CouplingError::Mesh {
-            which: "source",
-            source,
-        })?;
-        let (tgt_u, _) = tgt.normalized().map_err(|source| CouplingError::Mesh {
+        let (tgt_u, tgt_norm) = tgt.normalized().map_err(|source| CouplingError::Mesh {
             which: "target",
             source,
         })?;
+        // partial matching (§4.1): the part keeps its area share of the whole (it is scaled by
+        // the whole's factor, not to unit area), so the covered rows of U s_N are ≈ 1
+        let partial = opts.constraints == Constraints::Partial;
+        let src_u = if partial {
+            if !(src.total_area() > 0.0) {
+                return Err(CouplingError::InvalidInput {
+                    what: "source",
+                    reason: "zero area".into(),
+                });
+            }
+            let c = src.centroid();
+            let inv = 1.0 / tgt_norm.scale;
+            src.map_positions(|p| {
+                [
+                    (p[0] - c[0]) * inv,
+                    (p[1] - c[1]) * inv,
+                    (p[2] - c[2]) * inv,
+                ]
+            })
+            .map_err(|source| CouplingError::Mesh {
+                which: "source",
+                source,
+            })?
+        } else {
+            src.normalized()
+                .map_err(|source| CouplingError::Mesh {
+                    which: "source",
+                    source,
+                })?
+                .0
+        };
         let h_n = src_u.mean_edge_length();
         let h_m = tgt_u.mean_edge_length();
         let kernel_radius = opts.kernel_radius_edges * 0.5 * (h_n + h_m);
@@ -584,8 +655,20 @@ impl Problem {
         let s_n = source.areas.clone();
         let s_m = target.areas.clone();
         let q = init.source_descriptors.ncols();
-        let f = normalized_descriptors(init.source_descriptors, &s_n);
-        let g = normalized_descriptors(init.target_descriptors, &s_m);
+        // partial: both divided by the whole's column norms (equal values at corresponding
+        // points stay equal); otherwise each shape's own
+        let (f, g) = if partial {
+            let norms = column_norms(init.target_descriptors, &s_m);
+            (
+                scaled_descriptors(init.source_descriptors, &norms),
+                scaled_descriptors(init.target_descriptors, &norms),
+            )
+        } else {
+            (
+                normalized_descriptors(init.source_descriptors, &s_n),
+                normalized_descriptors(init.target_descriptors, &s_m),
+            )
+        };
         let mut energy = Energy::new();
         energy.push(
             opts.w_data,

@@ -43,6 +43,7 @@ mod map;
 mod matching;
 mod nn;
 pub mod operators;
+pub mod partial;
 mod pipeline;
 mod refine;
 pub mod search;

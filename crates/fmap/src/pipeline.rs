@@ -50,7 +50,7 @@ pub enum LaplacianChoice {
 }
 
 /// The eigenbasis of `mesh` under `opts.laplacian`, the kind used and why it was robust.
-fn eigenbasis(
+pub(crate) fn eigenbasis(
     mesh: &TriMesh,
     opts: &PipelineOptions,
 ) -> Result<(Basis, LaplacianKind, Option<String>)> {

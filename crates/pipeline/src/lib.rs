@@ -48,6 +48,8 @@
 //! [`fmap::PreparedShape`]s. Deterministic: the methods run one after the other, each stage as
 //! deterministic as the crate that owns it.
 
+pub mod partial;
+
 use std::sync::Arc;
 use std::time::Instant;
 

@@ -1,0 +1,171 @@
+//! `spatialmaps match PART WHOLE --partial [--method spatial|pfm|zoomout-partial]`: a part
+//! matched into a whole (paper §4.1) through [`pipeline::partial`].
+//!
+//! Documented behaviour on unusual input: a "part" whose area is not smaller than the whole's
+//! is refused (swapped arguments or different units); a part of several components is matched
+//! by its largest component (the others take the map of their nearest kept vertex, as for
+//! `match`); a whole with boundaries is matched as it is (TOSCA's wholes have small holes), with
+//! a note, since the method assumes the whole is complete.
+
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+
+use crate::match_cmd::{Args, Input, MethodArg, kept_index_of_original, to_original_ids};
+use pipeline::partial::{PartialMethod, PartialOptions, run_partial};
+
+/// Runs the partial match (the inputs already loaded and checked by `match_cmd::run`).
+pub fn run(
+    a: &Args,
+    src: &Input,
+    tgt: &Input,
+    opts: fmap::PipelineOptions,
+    quiet: bool,
+    t_all: Instant,
+) -> Result<()> {
+    if a.landmarks.is_some() || a.auto_landmarks {
+        bail!("--partial does not take landmarks");
+    }
+    let method = match a.method {
+        MethodArg::Pfm => PartialMethod::Pfm,
+        MethodArg::ZoomoutPartial => PartialMethod::ZoomOutPartial,
+        _ => PartialMethod::Spatial,
+    };
+    let mut popts = PartialOptions {
+        fmap: opts,
+        ..PartialOptions::default()
+    };
+    if let Some(path) = &a.spatial_options {
+        if method != PartialMethod::Spatial {
+            bail!("--spatial-options needs --method spatial");
+        }
+        let text = std::fs::read_to_string(path).with_context(|| path.display().to_string())?;
+        popts.spatial = serde_json::from_str(&text)
+            .with_context(|| format!("{}: not a SpatialMapOptions JSON object", path.display()))?;
+    }
+    popts.spatial.constraints = coupling::Constraints::Partial;
+    let need = popts.pfm.k.max(popts.zoomout.k_final);
+    if popts.fmap.n_eigen < need {
+        popts.fmap.n_eigen = need;
+    }
+    if !quiet && tgt.report.boundary_edges.count > 0 {
+        eprintln!(
+            "note: {}: the whole has {} boundary edges; partial matching assumes the whole is \
+             complete (holes in it are matched as they are)",
+            a.tgt.display(),
+            tgt.report.boundary_edges.count
+        );
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(a.threads.max(1))
+        .build()?;
+    let (pair, run) = pool.install(|| -> Result<_> {
+        let pair = fmap::partial::PartialPair::new(&src.mesh, &tgt.mesh, &popts.fmap)
+            .map_err(|e| anyhow::anyhow!("{} → {}: {e}", a.src.display(), a.tgt.display()))?;
+        let mut runs = run_partial(&pair, &[method], &popts);
+        let (_, run) = runs.pop().context("no run")?;
+        Ok((pair, run?))
+    })?;
+    let mut outputs: Vec<(std::path::PathBuf, Vec<u8>)> = Vec::new();
+    if let Some(sm) = &run.spatial {
+        let pts: Vec<meshio::SurfacePoint> = kept_index_of_original(src)?
+            .iter()
+            .map(|&v| match sm.sub_vertex_map[v as usize] {
+                meshio::SurfacePoint::Face { face, bary } => meshio::SurfacePoint::Face {
+                    face: tgt.face_map[face as usize],
+                    bary,
+                },
+                meshio::SurfacePoint::Vertex(t) => {
+                    meshio::SurfacePoint::Vertex(tgt.vertex_map[t as usize])
+                }
+            })
+            .collect();
+        let topo = tgt.original.topology();
+        let path = a.out.join("map.bary");
+        let text = meshio::gt::format_bary_map(&path, &pts, tgt.original.faces(), |v| {
+            topo.vertex_faces(v as usize).first().copied()
+        })?;
+        outputs.push((path, text.into_bytes()));
+    }
+    let map = to_original_ids(src, tgt, &run.vertex_map)?;
+    outputs.push((
+        a.out.join("map.txt"),
+        meshio::gt::format_vertex_map(&map).into_bytes(),
+    ));
+    // the covered region on the whole's input ids (vertices removed by repair: 0)
+    let mut region = vec![0u8; tgt.n_original];
+    for (new, &old) in tgt.vertex_map.iter().enumerate() {
+        region[old as usize] = u8::from(run.region[new]);
+    }
+    let mut text = String::with_capacity(2 * region.len());
+    for r in &region {
+        text.push_str(if *r == 1 { "1\n" } else { "0\n" });
+    }
+    outputs.push((a.out.join("region.txt"), text.into_bytes()));
+    if a.export {
+        outputs.extend(crate::match_cmd::export(
+            &a.out,
+            &src.original,
+            &tgt.original,
+            &map,
+        )?);
+    }
+    let covered = region.iter().filter(|&&r| r == 1).count();
+    let report = serde_json::json!({
+        "source": a.src.display().to_string(),
+        "target": a.tgt.display().to_string(),
+        "partial": true,
+        "method": method.name(),
+        "map": "map.txt: line i = 0-based target vertex matched to source vertex i (input ids)",
+        "area_ratio": pair.area_ratio,
+        "rank": run.rank,
+        "covered_region": {
+            "file": "region.txt: line v = 1 when target vertex v (input ids) is covered by the part",
+            "vertices": covered,
+            "share_of_vertices": covered as f64 / region.len().max(1) as f64,
+            "indicator": region,
+        },
+        "spatial_map": match &run.spatial {
+            Some(sm) => serde_json::to_value(&sm.report)?,
+            None => serde_json::Value::Null,
+        },
+        "options": {
+            "n_eigen": popts.fmap.n_eigen,
+            "pfm": serde_json::to_value(&popts.pfm)?,
+            "zoomout": serde_json::to_value(&popts.zoomout)?,
+            "spatial": if method == PartialMethod::Spatial {
+                serde_json::to_value(&popts.spatial)?
+            } else {
+                serde_json::Value::Null
+            },
+        },
+        "timings_s": {
+            "eigen": pair.eigen_seconds,
+            "descriptors": pair.descriptor_seconds,
+            "stages": run.seconds,
+            "wall": t_all.elapsed().as_secs_f64(),
+        },
+        "source_mesh": src.json(&pair.part),
+        "target_mesh": tgt.json(&pair.whole),
+    });
+    let text = serde_json::to_string_pretty(&report)? + "\n";
+    outputs.push((a.out.join("report.json"), text.into_bytes()));
+    std::fs::create_dir_all(&a.out).with_context(|| a.out.display().to_string())?;
+    for (path, bytes) in &outputs {
+        meshio::write_atomic(path, bytes)?;
+    }
+    if !quiet {
+        eprintln!(
+            "{}: {} → {} in {:.1} s; the part covers {covered} of the {} target vertices \
+             ({}); wrote {}",
+            method.name(),
+            a.src.display(),
+            a.tgt.display(),
+            t_all.elapsed().as_secs_f64(),
+            region.len(),
+            a.out.join("region.txt").display(),
+            a.out.join("map.txt").display()
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,235 @@
+//! Partial matching: a part matched into a whole (paper §4.1), by Partial Functional Maps
+//! ([`fmap::partial::partial_fmap`]), partial ZoomOut ([`fmap::partial::partial_zoomout`]) and
+//! the partial spatial map ([`coupling::spatial_map`] with [`coupling::Constraints::Partial`]),
+//! each with the region of the whole it covers.
+//!
+//! The three share their stages: PFM runs once; partial ZoomOut starts from PFM's point map;
+//! the spatial map starts from partial ZoomOut's (or PFM's, [`PartialOptions::spatial_init`])
+//! functional and point maps. Everything runs on the [`fmap::partial::PartialPair`] (the whole
+//! at unit area, the part at the whole's scale).
+
+use std::collections::BTreeMap;
+use std::sync::Arc;
+use std::time::Instant;
+
+use coupling::{Constraints, SpatialMap, SpatialMapOptions};
+use fmap::partial::{
+    PartialMap, PartialPair, PartialZoomOutOptions, PfmOptions, partial_fmap, partial_zoomout,
+};
+use fmap::{FunctionalMap, PipelineOptions};
+use meshio::SurfacePoint;
+use serde::{Deserialize, Serialize};
+
+use crate::{PipelineError, Result};
+
+/// A partial matching method.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+pub enum PartialMethod {
+    /// Partial Functional Maps (Rodolà et al. 2017).
+    Pfm,
+    /// Partial ZoomOut from the PFM point map.
+    ZoomOutPartial,
+    /// The partial spatial map (eq. 21–23) from partial ZoomOut (or PFM).
+    Spatial,
+}
+
+impl PartialMethod {
+    /// Every method, in table order.
+    pub const ALL: [PartialMethod; 3] = [
+        PartialMethod::Pfm,
+        PartialMethod::ZoomOutPartial,
+        PartialMethod::Spatial,
+    ];
+
+    /// `pfm`, `zoomout_partial`, `spatial_partial` (report and benchmark names).
+    pub fn name(&self) -> &'static str {
+        match self {
+            PartialMethod::Pfm => "pfm",
+            PartialMethod::ZoomOutPartial => "zoomout_partial",
+            PartialMethod::Spatial => "spatial_partial",
+        }
+    }
+}
+
+/// Options of the partial methods.
+#[derive(Clone, Debug)]
+pub struct PartialOptions {
+    /// Eigenpairs, Laplacian and WKS grid (default [`PipelineOptions::default`]: 128 pairs).
+    pub fmap: PipelineOptions,
+    /// PFM (default [`PfmOptions::default`]).
+    pub pfm: PfmOptions,
+    /// Partial ZoomOut (default [`PartialZoomOutOptions::default`]: 50 → 100).
+    pub zoomout: PartialZoomOutOptions,
+    /// The spatial map; `constraints` is forced to [`Constraints::Partial`] (default
+    /// [`SpatialMapOptions::default`]).
+    pub spatial: SpatialMapOptions,
+    /// What the spatial map starts from: [`PartialMethod::ZoomOutPartial`] (default) or
+    /// [`PartialMethod::Pfm`].
+    pub spatial_init: PartialMethod,
+}
+
+impl Default for PartialOptions {
+    fn default() -> Self {
+        PartialOptions {
+            fmap: PipelineOptions::default(),
+            pfm: PfmOptions::default(),
+            zoomout: PartialZoomOutOptions::default(),
+            spatial: SpatialMapOptions::default(),
+            spatial_init: PartialMethod::ZoomOutPartial,
+        }
+    }
+}
+
+/// One partial method's output.
+#[derive(Clone, Debug)]
+pub struct PartialRun {
+    /// The method.
+    pub method: PartialMethod,
+    /// Vertex map part → whole.
+    pub vertex_map: Vec<u32>,
+    /// Predicted whole point of every part vertex (the sub-vertex map for the spatial map).
+    pub points: Vec<SurfacePoint>,
+    /// The functional map (`k_W × r`); for the spatial map, the one it started from.
+    pub fmap: FunctionalMap,
+    /// Rank `r` of the functional map.
+    pub rank: usize,
+    /// Soft indicator of the covered region on the whole, in [0, 1] (PFM's `u`, the closed
+    /// image of ZoomOut's map, the spatial map's row masses clamped to [0, 1]).
+    pub indicator: Vec<f64>,
+    /// The covered region (`indicator ≥ ½`).
+    pub region: Vec<bool>,
+    /// The spatial map ([`PartialMethod::Spatial`]).
+    pub spatial: Option<SpatialMap>,
+    /// Seconds per stage of this method, shared stages included (`pfm`, `zoomout`, `spatial`).
+    pub seconds: BTreeMap<String, f64>,
+}
+
+fn from_map(method: PartialMethod, m: &PartialMap, seconds: BTreeMap<String, f64>) -> PartialRun {
+    PartialRun {
+        method,
+        vertex_map: m.map.clone(),
+        points: m.map.iter().map(|&v| SurfacePoint::Vertex(v)).collect(),
+        fmap: m.fmap.clone(),
+        rank: m.rank,
+        indicator: m.indicator.clone(),
+        region: m.region.clone(),
+        spatial: None,
+        seconds,
+    }
+}
+
+fn fmap_err(e: fmap::FmapError) -> PipelineError {
+    PipelineError::Fmap(Arc::new(e))
+}
+
+/// Runs `methods` on a prepared part–whole pair, computing every shared stage once (see the
+/// module doc). Failures are per method (a failed shared stage fails all that need it).
+pub fn run_partial(
+    pair: &PartialPair,
+    methods: &[PartialMethod],
+    opts: &PartialOptions,
+) -> Vec<(PartialMethod, Result<PartialRun>)> {
+    let mut secs = BTreeMap::new();
+    let needs_zo = methods.iter().any(|m| {
+        *m == PartialMethod::ZoomOutPartial
+            || (*m == PartialMethod::Spatial && opts.spatial_init == PartialMethod::ZoomOutPartial)
+    });
+    let t = Instant::now();
+    let pfm = partial_fmap(pair, &opts.pfm, &opts.fmap).map_err(fmap_err);
+    secs.insert("pfm".to_string(), t.elapsed().as_secs_f64());
+    let zo = if needs_zo {
+        let t = Instant::now();
+        let r = pfm.as_ref().map_err(Clone::clone).and_then(|p| {
+            partial_zoomout(pair, &p.map, opts.pfm.k, &opts.zoomout).map_err(fmap_err)
+        });
+        secs.insert("zoomout".to_string(), t.elapsed().as_secs_f64());
+        Some(r)
+    } else {
+        None
+    };
+    let pick = |keys: &[&str]| -> BTreeMap<String, f64> {
+        secs.iter()
+            .filter(|(k, _)| keys.contains(&k.as_str()))
+            .map(|(k, v)| (k.clone(), *v))
+            .collect()
+    };
+    let mut spatial: Option<Result<PartialRun>> = None;
+    methods
+        .iter()
+        .map(|&m| {
+            let r = match m {
+                PartialMethod::Pfm => pfm
+                    .as_ref()
+                    .map(|p| from_map(m, p, pick(&["pfm"])))
+                    .map_err(Clone::clone),
+                PartialMethod::ZoomOutPartial => match zo.as_ref().expect("computed") {
+                    Ok(z) => Ok(from_map(m, z, pick(&["pfm", "zoomout"]))),
+                    Err(e) => Err(e.clone()),
+                },
+                PartialMethod::Spatial => spatial
+                    .get_or_insert_with(|| {
+                        let (init, keys): (Result<&PartialMap>, &[&str]) = match opts.spatial_init {
+                            PartialMethod::Pfm => {
+                                (pfm.as_ref().map_err(Clone::clone), &["pfm"][..])
+                            }
+                            _ => (
+                                zo.as_ref()
+                                    .expect("computed")
+                                    .as_ref()
+                                    .map_err(Clone::clone),
+                                &["pfm", "zoomout"][..],
+                            ),
+                        };
+                        let init = init?;
+                        let mut s = pick(keys);
+                        let t = Instant::now();
+                        let run = spatial_partial(pair, init, &opts.spatial)?;
+                        s.insert("spatial".to_string(), t.elapsed().as_secs_f64());
+                        Ok(PartialRun { seconds: s, ..run })
+                    })
+                    .clone(),
+            };
+            (m, r)
+        })
+        .collect()
+}
+
+/// The partial spatial map from an initial partial map (PFM or partial ZoomOut): the coupling
+/// with [`Constraints::Partial`] (every part vertex sends mass 1, every whole vertex receives
+/// at most 1 through the squared hinge) on the pair's bases and common descriptors; region =
+/// row masses ≥ ½.
+///
+/// # Errors
+/// [`PipelineError::Coupling`] when the spatial map fails.
+pub fn spatial_partial(
+    pair: &PartialPair,
+    init: &PartialMap,
+    opts: &SpatialMapOptions,
+) -> Result<PartialRun> {
+    let opts = SpatialMapOptions {
+        constraints: Constraints::Partial,
+        ..opts.clone()
+    };
+    let i = coupling::Initialization {
+        source_basis: pair.part.basis.vectors.as_ref(),
+        target_basis: pair.whole.basis.vectors.as_ref(),
+        fmap: init.fmap.c.as_ref(),
+        point_map: &init.map,
+        inverse_map: None,
+        source_descriptors: pair.part.descriptors.as_ref(),
+        target_descriptors: pair.whole.descriptors.as_ref(),
+    };
+    let sm = coupling::spatial_map(&pair.part.mesh, &pair.whole.mesh, &i, &opts, None)?;
+    let indicator: Vec<f64> = sm.row_masses().iter().map(|r| r.clamp(0.0, 1.0)).collect();
+    Ok(PartialRun {
+        method: PartialMethod::Spatial,
+        vertex_map: sm.vertex_map.clone(),
+        points: sm.sub_vertex_map.clone(),
+        fmap: init.fmap.clone(),
+        rank: init.rank,
+        region: indicator.iter().map(|&x| x >= 0.5).collect(),
+        indicator,
+        spatial: Some(sm),
+        seconds: BTreeMap::new(),
+    })
+}
