@@ -403,11 +403,14 @@ pub fn run(a: Args) -> Result<()> {
     if parts.is_empty() {
         bail!("no parts found in {}", a.data.display());
     }
-    let mut opts = PartialOptions::default();
-    opts.spatial_init = match a.spatial_init.as_str() {
+    let spatial_init = match a.spatial_init.as_str() {
         "zoomout" => PartialMethod::ZoomOutPartial,
         "pfm" => PartialMethod::Pfm,
         o => bail!("--spatial-init {o}: expected zoomout or pfm"),
+    };
+    let mut opts = PartialOptions {
+        spatial_init,
+        ..PartialOptions::default()
     };
     if let Some(p) = &a.spatial_options {
         let text = std::fs::read_to_string(p).with_context(|| p.display().to_string())?;

@@ -317,7 +317,10 @@ pub fn make_holes(mesh: &TriMesh, rng: &mut Rng) -> Result<Piece> {
 }
 
 /// A TOSCA class: its meshes `(pose number, path)` sorted by pose.
-fn tosca_classes(data: &Path, only: &[String]) -> Result<Vec<(String, Vec<(u32, PathBuf)>)>> {
+/// A class name and its meshes `(pose number, path)`, sorted by pose.
+type Class = (String, Vec<(u32, PathBuf)>);
+
+fn tosca_classes(data: &Path, only: &[String]) -> Result<Vec<Class>> {
     let root = data.join("TOSCA");
     let mut classes: Vec<String> = std::fs::read_dir(&root)
         .with_context(|| root.display().to_string())?

@@ -78,7 +78,7 @@ fn pieces_and_holes_have_the_documented_behaviour() {
     let whole = meshio::primitives::icosphere(3);
     // two caps: the largest is matched, the note says so; the whole has a hole: a note
     let part = piece(&whole, |p| p[2] > 0.3 || p[2] < -0.6);
-    let holed = piece(&whole, |p| !(p[0] > 0.9));
+    let holed = piece(&whole, |p| p[0] <= 0.9);
     let (w, p) = (write(&d, "holed.off", &holed), write(&d, "part.off", &part));
     let cfg = small_config(&d);
     let out_dir = d.join("out");

@@ -581,7 +581,8 @@ impl Problem {
         // the whole's factor, not to unit area), so the covered rows of U s_N are ≈ 1
         let partial = opts.constraints == Constraints::Partial;
         let src_u = if partial {
-            if !(src.total_area() > 0.0) {
+            let area = src.total_area();
+            if area.is_nan() || area <= 0.0 {
                 return Err(CouplingError::InvalidInput {
                     what: "source",
                     reason: "zero area".into(),
