@@ -294,6 +294,7 @@ fn summary(results: &[PairResult], command: &str, wall: f64) -> String {
         results.len()
     );
     let mut kinds: Vec<&str> = results.iter().map(|r| r.kind.as_str()).collect();
+    kinds.sort_unstable();
     kinds.dedup();
     kinds.push("total");
     s.push_str("| set | method | pairs | mean error | median of means | mean IoU | time / PFM |\n|---|---|---|---|---|---|---|\n");
