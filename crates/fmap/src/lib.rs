@@ -44,6 +44,7 @@ mod map;
 mod matching;
 mod nn;
 pub mod operators;
+pub mod partial;
 mod pipeline;
 mod refine;
 mod scale;
