@@ -376,9 +376,9 @@ fn encode_obj(p: &Poly, rng: &mut Rng) -> Vec<u8> {
         s.push('f');
         for &v in f {
             let idx = if style == 3 && (0..n).contains(&v) {
-                v - n // relative
+                v.wrapping_sub(n) // relative
             } else {
-                v + 1
+                v.wrapping_add(1) // mutated indices may be i64::MAX
             };
             match style {
                 1 => s.push_str(&format!(" {idx}/{idx}")),
