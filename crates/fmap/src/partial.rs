@@ -5,7 +5,7 @@
 //!   map and the spatial map's row masses depend on it), their eigenbases and WKS descriptors on
 //!   a **common** energy grid (the whole's), so corresponding points have equal descriptors.
 //! * [`partial_fmap`]: Partial Functional Maps (Rodolà, Cosmo, Bronstein, Torsello, Cremers
-//!   2017, "Partial functional correspondence", the paper's ref. [23]): a `k × k` map `C` (whole ×
+//!   2017, "Partial functional correspondence", the paper's ref. \[23\]): a `k × k` map `C` (whole ×
 //!   part coefficients) whose non-zeros lie along a **slanted diagonal** of slope `k / r`, the
 //!   rank `r = #{i : λ_i^P ≤ λ_k^W}` estimated from the eigenvalue growth (Weyl: `r ≈ k A_P /
 //!   A_W`), alternated with a soft indicator `u ∈ [0, 1]` on the whole marking the region the

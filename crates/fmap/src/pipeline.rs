@@ -516,7 +516,7 @@ pub fn initial_fmap_searched(
 /// `match_prepared(s, t, method, opts)` is exactly `sparse_matches`, `initial_fmap` and this.
 ///
 /// # Errors
-/// As [`point_map`], [`icp`], [`cpd`], [`zoomout`] (e.g. a map larger than the bases).
+/// As [`point_map`], [`icp`], [`cpd`], [`zoomout`](crate::zoomout) (e.g. a map larger than the bases).
 pub fn refine_fmap(
     src: &PreparedShape,
     tgt: &PreparedShape,
