@@ -547,6 +547,34 @@ fn read_init_map(path: &Path, src: &Input, tgt: &Input) -> Result<Vec<u32>> {
         .collect())
 }
 
+/// `DIR/map.bary` of a sub-vertex map on the input ids: faces of the (repaired) target →
+/// original faces; removed source vertices take the point of the nearest kept vertex.
+pub(crate) fn bary_output(
+    src: &Input,
+    tgt: &Input,
+    sub_vertex_map: &[meshio::SurfacePoint],
+    out: &Path,
+) -> Result<(PathBuf, Vec<u8>)> {
+    let pts: Vec<meshio::SurfacePoint> = kept_index_of_original(src)?
+        .iter()
+        .map(|&v| match sub_vertex_map[v as usize] {
+            meshio::SurfacePoint::Face { face, bary } => meshio::SurfacePoint::Face {
+                face: tgt.face_map[face as usize],
+                bary,
+            },
+            meshio::SurfacePoint::Vertex(t) => {
+                meshio::SurfacePoint::Vertex(tgt.vertex_map[t as usize])
+            }
+        })
+        .collect();
+    let topo = tgt.original.topology();
+    let path = out.join("map.bary");
+    let text = meshio::gt::format_bary_map(&path, &pts, tgt.original.faces(), |v| {
+        topo.vertex_faces(v as usize).first().copied()
+    })?;
+    Ok((path, text.into_bytes()))
+}
+
 /// The map on the user's original ids: every original source vertex gets the (original) target
 /// vertex of the kept source vertex that stands for it.
 pub(crate) fn to_original_ids(src: &Input, tgt: &Input, map: &[u32]) -> Result<Vec<u32>> {
@@ -696,26 +724,7 @@ pub fn run(a: Args, quiet: bool) -> Result<()> {
     // every output, computed before anything is written
     let mut outputs: Vec<(PathBuf, Vec<u8>)> = Vec::new();
     if let Some(sm) = &run.spatial {
-        // sub-vertex map on the input ids: faces of the (repaired) target → original faces;
-        // removed source vertices take the point of the nearest kept vertex
-        let pts: Vec<meshio::SurfacePoint> = kept_index_of_original(&src)?
-            .iter()
-            .map(|&v| match sm.sub_vertex_map[v as usize] {
-                meshio::SurfacePoint::Face { face, bary } => meshio::SurfacePoint::Face {
-                    face: tgt.face_map[face as usize],
-                    bary,
-                },
-                meshio::SurfacePoint::Vertex(t) => {
-                    meshio::SurfacePoint::Vertex(tgt.vertex_map[t as usize])
-                }
-            })
-            .collect();
-        let topo = tgt.original.topology();
-        let path = a.out.join("map.bary");
-        let text = meshio::gt::format_bary_map(&path, &pts, tgt.original.faces(), |v| {
-            topo.vertex_faces(v as usize).first().copied()
-        })?;
-        outputs.push((path, text.into_bytes()));
+        outputs.push(bary_output(&src, &tgt, &sm.sub_vertex_map, &a.out)?);
         spatial_report = serde_json::to_value(&sm.report)?;
         let one_to_one = to_original_ids(&src, &tgt, &sm.matched_vertex_map)?;
         outputs.push((

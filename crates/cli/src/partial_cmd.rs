@@ -11,7 +11,7 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 
-use crate::match_cmd::{Args, Input, MethodArg, kept_index_of_original, to_original_ids};
+use crate::match_cmd::{Args, Input, MethodArg, bary_output, to_original_ids};
 use pipeline::partial::{PartialMethod, PartialOptions, run_partial};
 
 /// Runs the partial match (the inputs already loaded and checked by `match_cmd::run`).
@@ -68,24 +68,7 @@ pub fn run(
     })?;
     let mut outputs: Vec<(std::path::PathBuf, Vec<u8>)> = Vec::new();
     if let Some(sm) = &run.spatial {
-        let pts: Vec<meshio::SurfacePoint> = kept_index_of_original(src)?
-            .iter()
-            .map(|&v| match sm.sub_vertex_map[v as usize] {
-                meshio::SurfacePoint::Face { face, bary } => meshio::SurfacePoint::Face {
-                    face: tgt.face_map[face as usize],
-                    bary,
-                },
-                meshio::SurfacePoint::Vertex(t) => {
-                    meshio::SurfacePoint::Vertex(tgt.vertex_map[t as usize])
-                }
-            })
-            .collect();
-        let topo = tgt.original.topology();
-        let path = a.out.join("map.bary");
-        let text = meshio::gt::format_bary_map(&path, &pts, tgt.original.faces(), |v| {
-            topo.vertex_faces(v as usize).first().copied()
-        })?;
-        outputs.push((path, text.into_bytes()));
+        outputs.push(bary_output(src, tgt, &sm.sub_vertex_map, &a.out)?);
     }
     let map = to_original_ids(src, tgt, &run.vertex_map)?;
     outputs.push((
