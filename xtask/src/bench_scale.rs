@@ -179,7 +179,7 @@ fn run_size(size: &str, data: &std::path::Path, baseline: bool) -> Result<Row> {
         )?)
     })?;
     let (sm, sp_stage) = measured("spatial map", || {
-        Ok(pipeline::spatial_from_zoomout(
+        Ok(pipeline::spatial_from(
             &pair.source,
             &pair.target,
             &zo,

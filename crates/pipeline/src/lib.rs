@@ -337,21 +337,6 @@ pub fn spatial_from(
     Ok(run)
 }
 
-/// [`spatial_from`] a ZoomOut run (the default initialization of [`Method::Spatial`]).
-///
-/// # Errors
-/// As [`spatial_from`].
-pub fn spatial_from_zoomout(
-    src: &PreparedShape,
-    tgt: &PreparedShape,
-    zoomout: &MethodRun,
-    fmap_opts: &PipelineOptions,
-    opts: &SpatialMapOptions,
-    progress: Option<Progress<'_>>,
-) -> Result<MethodRun> {
-    spatial_from(src, tgt, zoomout, fmap_opts, opts, progress)
-}
-
 /// A vertex map from elsewhere (a learned method, another tool) as a run the spatial map can
 /// start from ([`spatial_from`]): its functional map is the `k × k` projection of the map
 /// ([`fmap::fmap_from_point_map`], `k` = `opts.fmap.zoomout.k_final` clamped to the bases),

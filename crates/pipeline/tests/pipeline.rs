@@ -4,8 +4,7 @@
 use std::sync::OnceLock;
 
 use pipeline::{
-    Method, MethodRun, Options, PipelineError, PreparedPair, run_method, run_methods,
-    spatial_from_zoomout,
+    Method, MethodRun, Options, PipelineError, PreparedPair, run_method, run_methods, spatial_from,
 };
 
 fn small_opts() -> Options {
@@ -125,9 +124,8 @@ fn spatial_from_the_pipeline_equals_coupling_directly() {
     assert_eq!(sp.timings.refine, zo.timings.refine);
     assert!(sp.spatial_seconds.unwrap() > 0.0);
     assert!(sp.seconds() > zo.seconds());
-    // and spatial_from_zoomout on that ZoomOut run is the same map again
-    let again =
-        spatial_from_zoomout(&p.source, &p.target, zo, &opts.fmap, &opts.spatial, None).unwrap();
+    // and spatial_from on that ZoomOut run is the same map again
+    let again = spatial_from(&p.source, &p.target, zo, &opts.fmap, &opts.spatial, None).unwrap();
     assert_eq!(again.points, sp.points);
 }
 
