@@ -764,22 +764,7 @@ pub fn run(a: Args, quiet: bool) -> Result<()> {
             serde_json::Value::Null
         },
         "map": "map.txt: line i = 0-based target vertex matched to source vertex i (input ids)",
-        "parameters": {
-            "n_eigen": opts.n_eigen,
-            "k": opts.k,
-            "k_zoomout_start": opts.k_zoomout_start,
-            "zoomout_k_final": opts.zoomout.k_final,
-            "zoomout_step": opts.zoomout.step,
-            "zoomout_sampled_above": opts.zoomout.sampled_above,
-            "zoomout_samples": opts.zoomout.n_samples,
-            "zoomout_local_cells": opts.zoomout.local_cells,
-            "zoomout_sampled": fmap::uses_sampled_zoomout(
-                pair.source.basis.n(),
-                pair.target.basis.n(),
-                &opts.zoomout,
-            ),
-            "threads": a.threads,
-        },
+        "parameters": pipeline::ReportParameters::new(opts, &pair, a.threads),
         "sparse_matches": run.matches.len(),
         "init_search": serde_json::to_value(&run.init_search)?,
         "memory_estimate_bytes": need,

@@ -155,6 +155,54 @@ impl Default for SpatialInit {
     }
 }
 
+/// The settings of a run as `report.json` lists them under `"parameters"` (the CLI's `match`
+/// and the Python package's `match` write the same object from this one struct).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ReportParameters {
+    /// Eigenpairs per shape.
+    pub n_eigen: usize,
+    /// Functional-map size of FM / FM+ICP / IDPC / CPD.
+    pub k: usize,
+    /// Size ZoomOut starts from.
+    pub k_zoomout_start: usize,
+    /// Size ZoomOut ends at.
+    pub zoomout_k_final: usize,
+    /// ZoomOut's size step.
+    pub zoomout_step: usize,
+    /// Vertex count above which ZoomOut is sub-sampled.
+    pub zoomout_sampled_above: usize,
+    /// Farthest-point samples of the sub-sampled ZoomOut.
+    pub zoomout_samples: usize,
+    /// Cells searched by the sub-sampled ZoomOut's local point map.
+    pub zoomout_local_cells: usize,
+    /// Whether this pair ran the sub-sampled ZoomOut ([`fmap::uses_sampled_zoomout`]).
+    pub zoomout_sampled: bool,
+    /// Worker threads.
+    pub threads: usize,
+}
+
+impl ReportParameters {
+    /// The parameters of `opts` on `pair`, run with `threads` threads. O(1).
+    pub fn new(opts: &PipelineOptions, pair: &PreparedPair, threads: usize) -> Self {
+        ReportParameters {
+            n_eigen: opts.n_eigen,
+            k: opts.k,
+            k_zoomout_start: opts.k_zoomout_start,
+            zoomout_k_final: opts.zoomout.k_final,
+            zoomout_step: opts.zoomout.step,
+            zoomout_sampled_above: opts.zoomout.sampled_above,
+            zoomout_samples: opts.zoomout.n_samples,
+            zoomout_local_cells: opts.zoomout.local_cells,
+            zoomout_sampled: fmap::uses_sampled_zoomout(
+                pair.source.basis.n(),
+                pair.target.basis.n(),
+                &opts.zoomout,
+            ),
+            threads,
+        }
+    }
+}
+
 /// Failure of one method (or of preparing the pair). Cheap to clone: methods that share a
 /// failed stage share its error.
 #[derive(Clone, Debug, thiserror::Error)]

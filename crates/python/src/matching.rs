@@ -342,22 +342,7 @@ pub fn run(src: TriMesh, tgt: TriMesh, r: &Request) -> Result<Output> {
         } else {
             serde_json::Value::Null
         },
-        "parameters": {
-            "n_eigen": opts.n_eigen,
-            "k": opts.k,
-            "k_zoomout_start": opts.k_zoomout_start,
-            "zoomout_k_final": opts.zoomout.k_final,
-            "zoomout_step": opts.zoomout.step,
-            "zoomout_sampled_above": opts.zoomout.sampled_above,
-            "zoomout_samples": opts.zoomout.n_samples,
-            "zoomout_local_cells": opts.zoomout.local_cells,
-            "zoomout_sampled": fmap::uses_sampled_zoomout(
-                pair.source.basis.n(),
-                pair.target.basis.n(),
-                &opts.zoomout,
-            ),
-            "threads": r.threads,
-        },
+        "parameters": pipeline::ReportParameters::new(opts, &pair, r.threads),
         "sparse_matches": run.matches.len(),
         "timings_s": {
             "eigen": tm.eigen,
