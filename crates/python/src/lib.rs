@@ -272,6 +272,7 @@ fn wks<'py>(
         stride,
         scaled,
         normalize,
+        max_pairs: None,
     };
     let d = py.detach(|| -> errors::Result<_> {
         let basis = basis_of(&mesh, given, k, robust, threads)?;

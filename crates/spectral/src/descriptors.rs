@@ -43,6 +43,11 @@ pub struct WksOptions {
     pub scaled: bool,
     /// Normalize each column to unit mass norm (default true).
     pub normalize: bool,
+    /// Use at most the first `max_pairs` eigenpairs of the basis (default `None`: all). With
+    /// a cap, a basis computed larger for another purpose (a ZoomOut to a higher k) yields the
+    /// same descriptors as a basis of `max_pairs` pairs.
+    #[serde(default)]
+    pub max_pairs: Option<usize>,
 }
 
 impl Default for WksOptions {
@@ -53,16 +58,18 @@ impl Default for WksOptions {
             stride: 1,
             scaled: true,
             normalize: true,
+            max_pairs: None,
         }
     }
 }
 
 impl WksOptions {
     /// The reference pipeline's WKS: 100 energies, every second kept (50 columns), scaled,
-    /// mass-normalized (use it on a basis of 128 pairs).
+    /// mass-normalized, on the first 128 eigenpairs (its basis size) however many the basis has.
     pub fn reference_pipeline() -> Self {
         WksOptions {
             stride: 2,
+            max_pairs: Some(128),
             ..Default::default()
         }
     }
@@ -90,9 +97,13 @@ impl Default for HksOptions {
 }
 
 /// Indices of the non-constant eigenpairs.
-fn nonzero_modes(basis: &Basis) -> Result<Vec<usize>> {
-    let lmax = basis.eigenvalues.iter().copied().fold(0.0f64, f64::max);
-    let keep: Vec<usize> = (0..basis.k())
+fn nonzero_modes(basis: &Basis, max_pairs: Option<usize>) -> Result<Vec<usize>> {
+    let k = max_pairs.map_or(basis.k(), |m| m.min(basis.k()));
+    let lmax = basis.eigenvalues[..k]
+        .iter()
+        .copied()
+        .fold(0.0f64, f64::max);
+    let keep: Vec<usize> = (0..k)
         .filter(|&i| basis.eigenvalues[i] > ZERO_EIGENVALUE_RATIO * lmax)
         .collect();
     if keep.len() < 2 {
@@ -249,7 +260,7 @@ fn with_landmarks(
 /// # Errors
 /// [`SpectralError::Descriptor`] for fewer than two non-zero eigenvalues or invalid options.
 pub fn wks(basis: &Basis, opts: &WksOptions) -> Result<Mat<f64>> {
-    let modes = nonzero_modes(basis)?;
+    let modes = nonzero_modes(basis, opts.max_pairs)?;
     let c = wks_coefficients(basis, &modes, opts)?;
     let mut d = assemble(basis, &modes, &c, None);
     if opts.normalize {
@@ -265,7 +276,7 @@ pub fn wks(basis: &Basis, opts: &WksOptions) -> Result<Mat<f64>> {
 /// As [`wks`], and for a landmark index ≥ n.
 pub fn wks_landmarks(basis: &Basis, landmarks: &[usize], opts: &WksOptions) -> Result<Mat<f64>> {
     check_landmarks(basis, landmarks)?;
-    let modes = nonzero_modes(basis)?;
+    let modes = nonzero_modes(basis, opts.max_pairs)?;
     let c = wks_coefficients(basis, &modes, opts)?;
     Ok(with_landmarks(basis, &modes, &c, landmarks, opts.normalize))
 }
@@ -275,7 +286,7 @@ pub fn wks_landmarks(basis: &Basis, landmarks: &[usize], opts: &WksOptions) -> R
 /// # Errors
 /// [`SpectralError::Descriptor`] for fewer than two non-zero eigenvalues or `n_times = 0`.
 pub fn hks(basis: &Basis, opts: &HksOptions) -> Result<Mat<f64>> {
-    let modes = nonzero_modes(basis)?;
+    let modes = nonzero_modes(basis, None)?;
     let c = hks_coefficients(basis, &modes, opts)?;
     let mut d = assemble(basis, &modes, &c, None);
     if opts.normalize {
@@ -291,7 +302,7 @@ pub fn hks(basis: &Basis, opts: &HksOptions) -> Result<Mat<f64>> {
 /// As [`hks`], and for a landmark index ≥ n.
 pub fn hks_landmarks(basis: &Basis, landmarks: &[usize], opts: &HksOptions) -> Result<Mat<f64>> {
     check_landmarks(basis, landmarks)?;
-    let modes = nonzero_modes(basis)?;
+    let modes = nonzero_modes(basis, None)?;
     let c = hks_coefficients(basis, &modes, opts)?;
     Ok(with_landmarks(basis, &modes, &c, landmarks, opts.normalize))
 }

@@ -173,3 +173,48 @@ fn descriptors_need_nonzero_eigenvalues() {
     assert!(wks(&b, &WksOptions::default()).is_err());
     assert!(hks(&b, &HksOptions::default()).is_err());
 }
+
+#[test]
+fn wks_with_max_pairs_equals_wks_of_the_truncated_basis() {
+    let b = torus_basis(1.0);
+    let k = b.k() / 2;
+    let k = (2..=k)
+        .rev()
+        .find(|&k| b.eigenvalues[k] - b.eigenvalues[k - 1] > 1e-6 * b.eigenvalues[k])
+        .unwrap();
+    let capped = WksOptions {
+        n_energies: 12,
+        max_pairs: Some(k),
+        ..Default::default()
+    };
+    let d_cap = wks(&b, &capped).unwrap();
+    let d_trunc = wks(
+        &b.truncated(k),
+        &WksOptions {
+            max_pairs: None,
+            ..capped.clone()
+        },
+    )
+    .unwrap();
+    let d_all = wks(
+        &b,
+        &WksOptions {
+            max_pairs: None,
+            ..capped.clone()
+        },
+    )
+    .unwrap();
+    let (mut diff, mut moved) = (0.0f64, 0.0f64);
+    for j in 0..d_cap.ncols() {
+        for i in 0..d_cap.nrows() {
+            diff = diff.max((d_cap[(i, j)] - d_trunc[(i, j)]).abs());
+            moved = moved.max((d_all[(i, j)] - d_trunc[(i, j)]).abs());
+        }
+    }
+    assert_eq!(
+        diff, 0.0,
+        "the cap must reproduce the truncated basis exactly"
+    );
+    // and the cap matters: the full basis spans other energies
+    assert!(moved > 1e-6, "max |all − truncated| = {moved:e}");
+}
