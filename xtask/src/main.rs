@@ -10,6 +10,8 @@ use clap::{Parser, Subcommand};
 
 mod alloc;
 mod bench;
+mod bench_cli;
+mod bench_cli_summary;
 mod bench_eigs;
 mod bench_partial;
 mod bench_scale;
@@ -47,6 +49,12 @@ enum Task {
     /// Time and peak memory of every stage of the default pipeline at 5k, 12k, 50k and 200k
     /// vertices (see xtask/src/bench_scale.rs).
     BenchScale(bench_scale::Args),
+    /// `spatialmaps match` (zoomout, spatial) on the shared SHREC'19 pairs at full resolution,
+    /// one process per run, `gt/i_j.txt` truth (see xtask/src/bench_cli.rs).
+    BenchShrec19(bench_cli::Args),
+    /// The default `spatialmaps match` on one pair per TOSCA full-resolution class (lowest
+    /// pose → next pose, same-id truth), time and peak resident size (see xtask/src/bench_cli.rs).
+    BenchToscaFull(bench_cli::Args),
     /// Time the eigensolver against scipy's eigsh on the same matrices (see xtask/src/bench_eigs.rs).
     BenchEigs {
         /// `--data DIR`, `--k K`, `--runs R`, `--python PY`, `--mesh REL_PATH` (repeatable), `--json OUT`.
@@ -103,6 +111,8 @@ fn main() -> Result<()> {
         Task::BenchFaustR(a) => bench::run(bench::Bench::FaustR, a),
         Task::BenchEigs { args } => bench_eigs::run(&args),
         Task::BenchScale(a) => bench_scale::run(a),
+        Task::BenchShrec19(a) => bench_cli::run(bench_cli::Suite::Shrec19, a),
+        Task::BenchToscaFull(a) => bench_cli::run(bench_cli::Suite::ToscaFull, a),
         Task::Render(a) => render::run(a),
         Task::TruthCoverage(a) => truth::run(a),
         Task::Fuzz(a) => fuzz::run(a),
