@@ -73,6 +73,10 @@ pub struct Args {
     /// The `spatialmaps` binary (default: next to this xtask binary, e.g. target/release/).
     #[arg(long)]
     bin: Option<PathBuf>,
+    /// Score every ⌈n/N⌉-th source vertex of the truth (deterministic; 0 = all). The geodesic
+    /// evaluation of a bad map on a 50k target takes minutes with all points.
+    #[arg(long, default_value_t = 5000)]
+    sample: usize,
     /// Only rewrite summary.md and curves.svg from pairs.jsonl.
     #[arg(long)]
     summarize: bool,
@@ -113,6 +117,9 @@ pub struct Record {
     pub memory_estimate_bytes: Option<u64>,
     /// Cumulative curve of the errors (t = 0 … 0.25 step 0.005).
     pub curve: Vec<f64>,
+    /// Seconds of the evaluation (not part of the method's time).
+    #[serde(default)]
+    pub eval_seconds: f64,
 }
 
 fn pair_list(suite: Suite, data: &Path) -> Result<Vec<(String, String)>> {
@@ -314,6 +321,7 @@ fn run_one(
         peak_resident_bytes: None,
         memory_estimate_bytes: None,
         curve: Vec::new(),
+        eval_seconds: 0.0,
     };
     let dir = out.join("runs").join(format!("{s}-{t}-{method}"));
     let (mut ok, mut stderr, mut wall) = run_match(bin, &sp, &tp, &dir, method, a.threads, false)?;
@@ -336,9 +344,17 @@ fn run_one(
     if let Some(tm) = report.get("timings_s").and_then(|v| v.as_object()) {
         rec.timings = tm.iter().map(|(k, v)| (k.clone(), v.as_f64())).collect();
     }
+    let spatial_total = report
+        .pointer("/spatial_map/timings/total")
+        .and_then(|v| v.as_f64());
+    if spatial_total.is_some() {
+        rec.timings.insert("spatial".into(), spatial_total);
+    }
     rec.peak_resident_bytes = report.get("peak_resident_bytes").and_then(|v| v.as_u64());
     rec.memory_estimate_bytes = report.get("memory_estimate_bytes").and_then(|v| v.as_u64());
+    let t_eval = Instant::now();
     let (gt, dropped) = truth(suite, data, s, t, &src, &tgt)?;
+    let gt = every_kth(gt, a.sample);
     rec.scored = (gt.len(), dropped);
     let vertex_map = gt::read_vertex_list_map(
         dir.join("map.txt"),
@@ -364,7 +380,20 @@ fn run_one(
     if evals.len() > 1 {
         rec.vertex_mean = Some(evals[1].direct.mean);
     }
+    rec.eval_seconds = t_eval.elapsed().as_secs_f64();
     Ok(rec)
+}
+
+/// Every ⌈len/n⌉-th pair of `c` (all of them for `n` = 0 or ≥ len).
+fn every_kth(c: Correspondence, n: usize) -> Correspondence {
+    if n == 0 || n >= c.len() {
+        return c;
+    }
+    let stride = c.len().div_ceil(n);
+    Correspondence {
+        source: c.source.iter().step_by(stride).copied().collect(),
+        target: c.target.iter().step_by(stride).copied().collect(),
+    }
 }
 
 fn last_line(s: &str) -> String {
@@ -395,7 +424,11 @@ pub fn run(suite: Suite, a: Args) -> Result<()> {
         .unwrap_or_else(|| PathBuf::from("results").join(suite.name()));
     let jsonl = out.join("pairs.jsonl");
     if a.summarize {
-        return write_summary(suite, &out, &read_records(&jsonl)?);
+        let mut recs = read_records(&jsonl)?;
+        for r in &mut recs {
+            fill_spatial_seconds(&out, r);
+        }
+        return write_summary(suite, &out, &recs);
     }
     let data = a.data.clone().unwrap_or_else(crate::default_data);
     crate::require_data(
@@ -457,6 +490,27 @@ pub fn run(suite: Suite, a: Args) -> Result<()> {
     write_summary(suite, &out, &done)
 }
 
+/// Records written before the spatial map's seconds were kept: read them from the run's report.
+fn fill_spatial_seconds(out: &Path, r: &mut Record) {
+    if r.timings.contains_key("spatial") {
+        return;
+    }
+    let path = out
+        .join("runs")
+        .join(format!("{}-{}-{}", r.source, r.target, r.method))
+        .join("report.json");
+    let total = std::fs::read_to_string(path)
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+        .and_then(|v| {
+            v.pointer("/spatial_map/timings/total")
+                .and_then(|x| x.as_f64())
+        });
+    if total.is_some() {
+        r.timings.insert("spatial".into(), total);
+    }
+}
+
 fn empty(s: &str, t: &str, m: &str) -> Record {
     Record {
         source: s.into(),
@@ -475,6 +529,7 @@ fn empty(s: &str, t: &str, m: &str) -> Record {
         peak_resident_bytes: None,
         memory_estimate_bytes: None,
         curve: Vec::new(),
+        eval_seconds: 0.0,
     }
 }
 
@@ -564,6 +619,19 @@ mod tests {
             target: vec![SurfacePoint::Vertex(3)],
         };
         assert_eq!(restrict_to_largest(c, &big).1, 0);
+    }
+
+    #[test]
+    fn every_kth_keeps_a_stride() {
+        let c = Correspondence {
+            source: (0..10).map(SurfacePoint::Vertex).collect(),
+            target: (0..10).map(|i| SurfacePoint::Vertex(9 - i)).collect(),
+        };
+        let k = every_kth(c.clone(), 4); // stride ⌈10/4⌉ = 3: 0, 3, 6, 9
+        assert_eq!(k.source, [0, 3, 6, 9].map(SurfacePoint::Vertex).to_vec());
+        assert_eq!(k.target, [9, 6, 3, 0].map(SurfacePoint::Vertex).to_vec());
+        assert_eq!(every_kth(c.clone(), 0).len(), 10);
+        assert_eq!(every_kth(c, 10).len(), 10);
     }
 
     /// The shared data (skips when absent): 56 SHREC'19 pairs whose truth reads, and one TOSCA
