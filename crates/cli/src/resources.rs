@@ -17,6 +17,14 @@
 //! | TOSCA david 52.6k / 52.6k | zoomout | 460 MiB | 712 MiB |
 //! | TOSCA david 52.6k / 52.6k | spatial | 907 MiB | 1944 MiB |
 //! | david subdivided 210k / 210k | spatial (`cargo xtask bench-scale`) | 3898 MiB | 7688 MiB |
+//! | SHREC'19 44 → 31, 6.9k / 52.6k | spatial (`cargo xtask bench-shrec19`) | 5157 MiB | 9.6 GiB |
+//! | SHREC'19 31 → 44, 52.6k / 6.9k | spatial | 4181 MiB | 9.6 GiB |
+//! | SHREC'19 19 → 30, 5.1k / 45.7k | spatial | 1842 MiB | 9.8 GiB |
+//!
+//! Pairs of different resolutions need more than the finer mesh alone (the SHREC'19 rows: the
+//! spatial map's memory grows with the resolution ratio); the estimate multiplies the spatial
+//! term by that ratio, which over-estimates the mismatched pairs by up to 5× rather than let
+//! them exceed it.
 //!
 //! The last three were measured after issue 18 (sub-sampled ZoomOut, capped local distances:
 //! the spatial map's memory is linear in n also on non-uniform meshes; two threads).
@@ -35,7 +43,8 @@ const PER_VERTEX: f64 = 2048.0;
 const PER_VERTEX_EIGEN: f64 = 16.0;
 /// Bytes per vertex and log₂(n) (Cholesky factor).
 const PER_VERTEX_LOG: f64 = 16.0;
-/// Bytes per source vertex of the spatial map (support, local distances, energy terms).
+/// Bytes of the spatial map (support, local distances, energy terms) per vertex of the finer
+/// mesh and unit of the resolution ratio (finer / coarser vertex count).
 const PER_SOURCE_SPATIAL: f64 = 24.0 * 1024.0;
 
 /// Estimated peak memory of matching `n_src` to `n_tgt` vertices, bytes.
@@ -52,7 +61,11 @@ pub fn estimate(n_src: usize, n_tgt: usize, opts: &fmap::PipelineOptions, spatia
     };
     let mut total = BASE + shape(n_src) + shape(n_tgt);
     if spatial {
-        total += PER_SOURCE_SPATIAL * n_src as f64;
+        // the support and the local distances grow with the finer mesh and, when the two
+        // resolutions differ, with their ratio (balls measured in the coarser mesh's edges
+        // hold that many more vertices of the finer one)
+        let (lo, hi) = (n_src.min(n_tgt).max(1) as f64, n_src.max(n_tgt) as f64);
+        total += PER_SOURCE_SPATIAL * hi * (hi / lo);
     }
     total as u64
 }
@@ -133,6 +146,13 @@ mod tests {
         // and not by more than a factor 2.5 (not to refuse what fits)
         assert!(mib(27894, 27894, false) <= 650);
         assert!(mib(12500, 12500, true) <= 610);
+        // pairs of different resolutions (SHREC'19, measured by `cargo xtask bench-shrec19`)
+        assert!(mib(6890, 52565, true) >= 5157);
+        assert!(mib(52565, 6890, true) >= 4181);
+        assert!(mib(5056, 45659, true) >= 1842);
+        assert!(mib(6890, 45659, true) >= 1137);
+        assert!(mib(15910, 52565, true) >= 1077);
+        assert!(mib(6890, 52565, true) <= 2 * 5157 + 512);
     }
 
     #[test]
