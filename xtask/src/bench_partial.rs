@@ -67,6 +67,10 @@ pub struct Args {
     /// Only rewrite summary.md from the pairs finished so far (`OUT/pairs.jsonl`).
     #[arg(long)]
     summarize_only: bool,
+    /// Run only the partial-aware initialization search and append every pair's candidates
+    /// (scores and true sample errors) to this JSON-lines file (`bench_partial_start`).
+    #[arg(long)]
+    dump_start: Option<PathBuf>,
 }
 
 /// One method on one pair.
@@ -219,6 +223,7 @@ fn run_one(
     layout: Layout,
     opts: &PartialOptions,
     methods: &[PartialMethod],
+    dump_start: Option<&Path>,
 ) -> Result<PairResult> {
     let part = meshio::read_mesh(&p.path)?;
     let whole_path = data.join("null").join(format!("{}.off", p.class));
@@ -243,7 +248,19 @@ fn run_one(
     if std::env::var("PARTIAL_DEBUG").is_ok() {
         debug_pair(&pair, &truth, &whole, opts)?;
     }
-    let runs = run_partial(&pair, methods, opts);
+    let runs = if let Some(file) = dump_start {
+        let e = crate::bench_partial_start::dump(
+            file,
+            (&p.name, &p.kind, &p.class),
+            &pair,
+            &truth,
+            opts,
+        )?;
+        eprintln!("{}: start error {e:.4}", p.name);
+        Vec::new()
+    } else {
+        run_partial(&pair, methods, opts)
+    };
     let ev = eval::Evaluator::new(&whole);
     let mut out = BTreeMap::new();
     for (m, r) in runs {
@@ -440,7 +457,16 @@ pub fn run(a: Args) -> Result<()> {
             .map(|p| {
                 let single = rayon::ThreadPoolBuilder::new().num_threads(1).build();
                 let r = match single {
-                    Ok(pl) => pl.install(|| run_one(p, &a.data, a.layout, &opts, &methods)),
+                    Ok(pl) => pl.install(|| {
+                        run_one(
+                            p,
+                            &a.data,
+                            a.layout,
+                            &opts,
+                            &methods,
+                            a.dump_start.as_deref(),
+                        )
+                    }),
                     Err(e) => Err(e.into()),
                 };
                 let r = r.unwrap_or_else(|e| PairResult {

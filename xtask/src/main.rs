@@ -12,6 +12,7 @@ mod alloc;
 mod bench;
 mod bench_eigs;
 mod bench_partial;
+mod bench_partial_start;
 mod bench_scale;
 mod fuzz;
 mod methods;

@@ -108,6 +108,7 @@ pub fn run(
             "share_of_vertices": covered as f64 / region.len().max(1) as f64,
             "indicator": region,
         },
+        "init_search": serde_json::to_value(&run.search)?,
         "spatial_map": match &run.spatial {
             Some(sm) => serde_json::to_value(&sm.report)?,
             None => serde_json::Value::Null,

@@ -45,6 +45,7 @@ mod matching;
 mod nn;
 pub mod operators;
 pub mod partial;
+pub mod partial_search;
 mod pipeline;
 mod refine;
 mod scale;

@@ -236,6 +236,12 @@ pub struct PfmOptions {
     /// chirality scores) instead of the uniform indicator: its point map gives the first
     /// `C_map` and region. Default true; false is the published start (`u = A_P/A_W`).
     pub init_search: bool,
+    /// With [`PfmOptions::init_search`]: the partial-aware search
+    /// ([`crate::partial_search::partial_search`]: the full search's candidates and slanted
+    /// sign flips, refined by a sampled partial ZoomOut and scored by geodesic distortion,
+    /// orientation and descriptors valid for parts) instead of the full search's own choice.
+    /// Default `Some(default)`; `None` is the full-shape search alone.
+    pub partial_search: Option<crate::partial_search::PartialSearchOptions>,
 }
 
 impl Default for PfmOptions {
@@ -252,6 +258,7 @@ impl Default for PfmOptions {
             orthogonalize: true,
             mu_prox: 1.0,
             init_search: true,
+            partial_search: Some(crate::partial_search::PartialSearchOptions::default()),
         }
     }
 }
@@ -272,6 +279,9 @@ pub struct PartialMap {
     pub region: Vec<bool>,
     /// Energy after each alternation (PFM; empty for ZoomOut).
     pub energies: Vec<f64>,
+    /// The partial-aware initialization search's report (PFM with
+    /// [`PfmOptions::partial_search`]; `None` otherwise).
+    pub search: Option<crate::partial_search::PartialSearchReport>,
 }
 
 /// The `u`-dependent part of the energy and its gradient.
@@ -518,7 +528,16 @@ pub fn partial_fmap(
     let data_scale = 1.0 / a.squared_norm_l2().max(f64::MIN_POSITIVE);
     let mut u = vec![pair.area_ratio; s.len()];
     let mut map: Option<Vec<u32>> = None;
-    if opts.init_search {
+    let mut search = None;
+    if let (true, Some(so)) = (opts.init_search, &opts.partial_search) {
+        let r = crate::partial_search::partial_search(pair, pipeline, so)?;
+        u = region_from_map(&whole.mesh, &r.map, 2)
+            .iter()
+            .map(|&b| f64::from(u8::from(b)))
+            .collect();
+        map = Some(r.map);
+        search = Some(r.report);
+    } else if opts.init_search {
         let (fm0, _, _) = crate::pipeline::initial_fmap_searched(
             part,
             whole,
@@ -601,6 +620,7 @@ pub fn partial_fmap(
         indicator: u,
         region,
         energies,
+        search,
     })
 }
 
@@ -676,6 +696,7 @@ pub fn partial_zoomout(
         indicator: region.iter().map(|&b| f64::from(u8::from(b))).collect(),
         region,
         energies: Vec::new(),
+        search: None,
     })
 }
 

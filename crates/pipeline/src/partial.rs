@@ -102,6 +102,9 @@ pub struct PartialRun {
     pub spatial: Option<SpatialMap>,
     /// Seconds per stage of this method, shared stages included (`pfm`, `zoomout`, `spatial`).
     pub seconds: BTreeMap<String, f64>,
+    /// The report of the partial-aware initialization search PFM started from (candidates,
+    /// scores, winner, margin; [`fmap::partial_search`]), when it ran.
+    pub search: Option<fmap::partial_search::PartialSearchReport>,
 }
 
 fn from_map(method: PartialMethod, m: &PartialMap, seconds: BTreeMap<String, f64>) -> PartialRun {
@@ -115,6 +118,7 @@ fn from_map(method: PartialMethod, m: &PartialMap, seconds: BTreeMap<String, f64
         region: m.region.clone(),
         spatial: None,
         seconds,
+        search: m.search.clone(),
     }
 }
 
@@ -231,5 +235,6 @@ pub fn spatial_partial(
         indicator,
         spatial: Some(sm),
         seconds: BTreeMap::new(),
+        search: init.search.clone(),
     })
 }

@@ -22,6 +22,7 @@
 mod convert;
 mod errors;
 mod matching;
+mod partial;
 
 use std::path::PathBuf;
 
@@ -468,6 +469,10 @@ fn match_meshes<'py>(
     }
     let (c, rows, cols) = out.fmap;
     d.set_item("fmap", array2(py, c, rows, cols))?;
+    match out.region {
+        Some(r) => d.set_item("region", array1(py, r))?,
+        None => d.set_item("region", py.None())?,
+    }
     d.set_item("report", report)?;
     Ok(d)
 }

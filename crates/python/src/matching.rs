@@ -65,19 +65,19 @@ pub struct Request {
 }
 
 /// A validated (possibly repaired) input mesh and the way back to the user's ids.
-struct Input {
-    mesh: TriMesh,
+pub(crate) struct Input {
+    pub(crate) mesh: TriMesh,
     /// `vertex_map[new] = original`.
-    vertex_map: Vec<u32>,
+    pub(crate) vertex_map: Vec<u32>,
     /// `face_map[new] = original` face.
-    face_map: Vec<u32>,
-    n_original: usize,
-    original: TriMesh,
-    report: MeshReport,
-    repaired: bool,
+    pub(crate) face_map: Vec<u32>,
+    pub(crate) n_original: usize,
+    pub(crate) original: TriMesh,
+    pub(crate) report: MeshReport,
+    pub(crate) repaired: bool,
 }
 
-fn load(mesh: TriMesh, what: &str, on_bad: OnBadMesh) -> Result<Input> {
+pub(crate) fn load(mesh: TriMesh, what: &str, on_bad: OnBadMesh) -> Result<Input> {
     let report = MeshReport::of(&mesh);
     let blocking = report.degenerate_faces.count
         + report.duplicate_faces.count
@@ -144,7 +144,7 @@ fn landmarks(pairs: &[(i64, i64)], src: &Input, tgt: &Input) -> Result<Vec<(u32,
     Ok(out)
 }
 
-fn fmap_options(r: &Request) -> fmap::PipelineOptions {
+pub(crate) fn fmap_options(r: &Request) -> fmap::PipelineOptions {
     let mut o = pipeline::Options::default().fmap;
     if let Some(n) = r.n_eigen {
         o.n_eigen = n;
@@ -170,7 +170,7 @@ fn fmap_options(r: &Request) -> fmap::PipelineOptions {
 
 /// For every original source vertex, the kept vertex that stands for it: itself, or for a
 /// removed vertex the nearest kept vertex in space.
-fn kept_index_of_original(src: &Input) -> Result<Vec<u32>> {
+pub(crate) fn kept_index_of_original(src: &Input) -> Result<Vec<u32>> {
     if !src.repaired {
         return Ok((0..src.n_original as u32).collect());
     }
@@ -219,6 +219,9 @@ pub struct Output {
     pub report: serde_json::Value,
     /// The target mesh as given (to express points as faces).
     pub target: TriMesh,
+    /// Partial matching: the covered region of the target (input ids; vertices removed by
+    /// repair are not covered). `None` for full matching.
+    pub region: Option<Vec<bool>>,
 }
 
 /// Runs the match.
@@ -227,6 +230,9 @@ pub struct Output {
 /// [`Kind::Input`] for refused meshes, bad landmarks and options; the pipeline's failures as
 /// [`Kind::Computation`].
 pub fn run(src: TriMesh, tgt: TriMesh, r: &Request) -> Result<Output> {
+    if r.partial {
+        return crate::partial::run(src, tgt, r);
+    }
     let t_all = Instant::now();
     let method = pipeline::Method::from_name(&r.method).ok_or_else(|| {
         Error::input(format!(
@@ -247,9 +253,6 @@ pub fn run(src: TriMesh, tgt: TriMesh, r: &Request) -> Result<Output> {
         popts.fmap.landmarks = fmap::Landmarks::Auto(fmap::MatcherOptions::default());
     }
     let spatial = method == pipeline::Method::Spatial;
-    if r.partial && !spatial {
-        return Err(Error::input("partial=True needs method=\"spatial\""));
-    }
     if let Some(text) = &r.spatial_options {
         if !spatial {
             return Err(Error::input("spatial_options needs method=\"spatial\""));
@@ -259,9 +262,6 @@ pub fn run(src: TriMesh, tgt: TriMesh, r: &Request) -> Result<Output> {
                 "spatial_options: not a SpatialMapOptions JSON object: {e}"
             ))
         })?;
-    }
-    if r.partial {
-        popts.spatial.constraints = coupling::Constraints::Partial;
     }
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(r.threads.max(1))
@@ -365,5 +365,6 @@ pub fn run(src: TriMesh, tgt: TriMesh, r: &Request) -> Result<Output> {
         fmap: (fm, c.nrows(), c.ncols()),
         report,
         target: tgt.original,
+        region: None,
     })
 }

@@ -139,7 +139,7 @@ def test_bad_arguments_raise(demo, tmp_path):
     v1, f1, v2, f2, truth = demo
     with pytest.raises(sm.InputError, match="unknown method"):
         sm.match(v1, f1, v2, f2, method="nearest")
-    with pytest.raises(sm.InputError, match="partial=True needs"):
+    with pytest.raises(sm.InputError, match="partial=True needs method"):
         sm.match(v1, f1, v2, f2, method="fm", partial=True)
     with pytest.raises(sm.InputError, match="SpatialMapOptions"):
         sm.match(v1, f1, v2, f2, spatial_options={"no_such_option": 1, "support": 3})
@@ -182,3 +182,64 @@ def test_gil_is_released_during_work(demo):
     t.join()
     # the ticking thread ran while Rust was matching (it could not, holding the GIL)
     assert len(ticks) > 5
+
+
+def _largest_piece(v, f, keep_face):
+    """The faces of ``f`` where ``keep_face`` holds, their largest edge-connected piece, with
+    the vertices compacted: ``(v', f', kept original vertex ids)``."""
+    f = f[keep_face]
+    parent = np.arange(len(v))
+
+    def find(a):
+        while parent[a] != a:
+            parent[a] = parent[parent[a]]
+            a = parent[a]
+        return a
+
+    for a, b, c in f:
+        for x, y in ((a, b), (b, c)):
+            rx, ry = find(x), find(y)
+            if rx != ry:
+                parent[rx] = ry
+    roots = np.array([find(a) for a in f[:, 0]])
+    big = np.bincount(roots).argmax()
+    f = f[roots == big]
+    used = np.unique(f)
+    new = -np.ones(len(v), dtype=np.int64)
+    new[used] = np.arange(len(used))
+    return v[used], new[f], used
+
+
+def test_partial_match_runs_the_partial_pipeline():
+    # 642 vertices per shape: PFM's k = 50 and ZoomOut's 100 eigenpairs need more than 162
+    v1, f1, v2, f2, truth = sm.demo_pair(3)
+    # the part: the source on one side of a plane through its centroid (largest piece)
+    side = v1[:, 0] - v1[:, 0].mean() <= 0.3 * np.ptp(v1[:, 0])
+    vp, fp, kept = _largest_piece(v1, f1, side[f1].all(axis=1))
+    assert 0.3 * len(v1) < len(vp) < len(v1)
+    seen = {}
+    for method in ("pfm", "zoomout-partial", "spatial"):
+        r = sm.match(vp, fp, v2, f2, method=method, partial=True)
+        n = len(vp)
+        assert r.vertex_map.shape == (n,) and r.vertex_map.dtype == np.int64
+        assert np.all((r.vertex_map >= 0) & (r.vertex_map < len(v2)))
+        assert r.faces.shape == (n,) and np.allclose(r.bary.sum(axis=1), 1.0)
+        assert r.region.shape == (len(v2),) and r.region.dtype == np.bool_
+        assert 0.0 < r.region.mean() < 1.0
+        assert r.report["partial"] is True
+        assert r.report["method"] == method.replace("-", "_").replace("spatial", "spatial_partial")
+        search = r.report["init_search"]
+        assert len(search["candidates"]) > 1 and 0 <= search["winner"] < len(search["candidates"])
+        if method == "spatial":
+            assert r.one_to_one is not None and r.report["spatial_map"] is not None
+        else:
+            # the sub-vertex map of a spectral method is its vertex map
+            assert np.allclose(r.positions(v2, f2), v2[r.vertex_map])
+        seen[method] = r
+    # the three share their start: PFM's search report is the same for all
+    assert seen["pfm"].report["init_search"] == seen["spatial"].report["init_search"]
+    # a "part" larger than the whole is refused
+    with pytest.raises(sm.InputError, match="smaller than the whole"):
+        sm.match(v2, f2, vp, fp, partial=True)
+    with pytest.raises(sm.InputError, match="landmarks"):
+        sm.match(vp, fp, v2, f2, partial=True, landmarks=[[0, 0]])

@@ -214,7 +214,7 @@ const PROBE_ALIGNMENT: f64 = 0.5;
 /// Triangles `(a, b, c)` of samples, `b` and `c` among the `PROBE_NEIGHBOURS` nearest samples
 /// of `a`, whose plane is close to the tangent plane at `a`, oriented so that
 /// `n_a · ((b − a) × (c − a)) > 0`.
-fn orientation_probes(pos: &[[f64; 3]], normals: &[[f64; 3]]) -> Vec<[u32; 3]> {
+pub(crate) fn orientation_probes(pos: &[[f64; 3]], normals: &[[f64; 3]]) -> Vec<[u32; 3]> {
     let s = pos.len();
     let mut out = Vec::new();
     for a in 0..s {

@@ -156,6 +156,10 @@ class Result:
     #: ``report.json`` of ``spatialmaps match``: method, parameters, timings, the spatial map's
     #: optimization report, the meshes' problems (without the file names).
     report: dict = field(repr=False)
+    #: ``(n_target,)`` bool: with ``partial=True``, the region of the target (the whole) the
+    #: source (the part) covers (``region.txt`` of ``spatialmaps match --partial``); ``None``
+    #: otherwise.
+    region: Optional[np.ndarray] = None
 
     @property
     def soft_map(self):
@@ -197,7 +201,9 @@ def match(v1: ArrayLike, f1: ArrayLike, v2: ArrayLike, f2: ArrayLike,
     v1, f1, v2, f2 : array_like
         Source and target meshes: vertices ``(n, 3)``, 0-based triangles ``(m, 3)``.
     method : str
-        ``"spatial"``, ``"zoomout"``, ``"fm"``, ``"fm-icp"``, ``"idpc"`` or ``"cpd"``.
+        ``"spatial"``, ``"zoomout"``, ``"fm"``, ``"fm-icp"``, ``"idpc"`` or ``"cpd"``; with
+        ``partial=True``: ``"spatial"`` (the partial spatial map), ``"pfm"`` (Partial
+        Functional Maps) or ``"zoomout-partial"``.
     k : int, optional
         Functional-map size of fm / fm-icp / idpc / cpd (default 75), ``--k``.
     n_eigen, k_zoomout_start, zoomout_k_final, zoomout_step : int, optional
@@ -208,7 +214,11 @@ def match(v1: ArrayLike, f1: ArrayLike, v2: ArrayLike, f2: ArrayLike,
     auto_landmarks : bool
         Find about 200 sparse landmarks automatically (game-theoretic matcher) and use them.
     partial : bool
-        The source is a part of the target (spatial map only): relax the target marginal.
+        The source is a part of the target (paper §4.1): runs the partial pipeline of
+        ``spatialmaps match --partial`` (a partial-aware initialization search, Partial
+        Functional Maps, partial ZoomOut and, for ``"spatial"``, the spatial map with the
+        multi-simplex and hinge constraints) and returns the covered region of the target
+        (``Result.region``). The part must be smaller (in area) than the whole; no landmarks.
     spatial_options : dict, optional
         Fields of ``coupling::SpatialMapOptions`` (as ``--spatial-options``), e.g.
         ``{"matched_coverage": 0.95}``; fields left out keep their defaults.
@@ -255,7 +265,7 @@ def match(v1: ArrayLike, f1: ArrayLike, v2: ArrayLike, f2: ArrayLike,
     return Result(vertex_map=d["vertex_map"], faces=d["faces"], bary=d["bary"],
                   one_to_one=d["one_to_one"], soft_map_triplets=soft,
                   soft_map_shape=d["soft_shape"], fmap=d["fmap"],
-                  report=json.loads(d["report"]))
+                  report=json.loads(d["report"]), region=d["region"])
 
 
 def laplacian(v: ArrayLike, f: ArrayLike, robust: bool = False):
