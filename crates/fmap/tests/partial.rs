@@ -174,3 +174,72 @@ fn region_closing_fills_gaps_and_keeps_the_rest() {
     let all: Vec<u32> = (0..m.n_vertices() as u32).collect();
     assert!(region_from_map(&m, &all, 2).iter().all(|&x| x));
 }
+
+/// The partial-aware search on the cut creature: its winner is globally right (the true map
+/// scores at least as well as the winner, and a mirrored start, the left–right reflection of
+/// the truth, scores worse through its reversed orientation).
+#[test]
+fn partial_search_finds_the_right_start_and_scores_the_mirror_worse() {
+    use fmap::partial_search::{ExtraStart, PartialSearchOptions, partial_search_with};
+    let c = case();
+    let o = opts();
+    let pair = PartialPair::new(&c.part, &c.whole, &o).unwrap();
+    let near: Vec<u32> = c
+        .truth
+        .iter()
+        .map(|t| {
+            let p = c.whole.point_position(t);
+            (0..c.whole.n_vertices() as u32)
+                .min_by(|&a, &b| {
+                    vec3::dist(c.whole.positions()[a as usize], p)
+                        .total_cmp(&vec3::dist(c.whole.positions()[b as usize], p))
+                })
+                .unwrap()
+        })
+        .collect();
+    // the creature's rest pose is symmetric under y → −y: the mirror of the true map
+    let mirror: Vec<u32> = near
+        .iter()
+        .map(|&v| {
+            let mut p = c.whole.positions()[v as usize];
+            p[1] = -p[1];
+            (0..c.whole.n_vertices() as u32)
+                .min_by(|&a, &b| {
+                    vec3::dist(c.whole.positions()[a as usize], p)
+                        .total_cmp(&vec3::dist(c.whole.positions()[b as usize], p))
+                })
+                .unwrap()
+        })
+        .collect();
+    let extra = [("truth", near.clone()), ("mirror", mirror)].map(|(l, m)| ExtraStart {
+        label: l.into(),
+        map: m,
+        refine: false,
+        compete: false,
+    });
+    let so = PartialSearchOptions {
+        k_end: 30,
+        ..PartialSearchOptions::default()
+    };
+    let r = partial_search_with(&pair, &o, &so, &extra).unwrap();
+    let n = r.report.candidates.len();
+    assert!(r.report.winner < n - 2, "an extra start won");
+    let (truth, mirror) = (&r.report.candidates[n - 2], &r.report.candidates[n - 1]);
+    let win = &r.report.candidates[r.report.winner];
+    eprintln!(
+        "winner {} total {:.3}; truth {:.3} {:?}; mirror {:.3} {:?}; margin {:?}",
+        win.label,
+        win.total,
+        truth.total,
+        truth.scores,
+        mirror.total,
+        mirror.scores,
+        r.report.margin
+    );
+    let e = error(&c, &r.map);
+    assert!(e < 0.1, "the winner's map is globally wrong: error {e}");
+    assert!(truth.scores.orientation < 0.25 && mirror.scores.orientation > 0.75);
+    assert!(mirror.total > truth.total + 0.2);
+    assert!(r.report.margin.is_none_or(|m| m >= 0.0));
+    assert_eq!(r.map.len(), c.part.n_vertices());
+}
