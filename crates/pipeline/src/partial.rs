@@ -144,7 +144,13 @@ pub fn run_partial(
     let zo = if needs_zo {
         let t = Instant::now();
         let r = pfm.as_ref().map_err(Clone::clone).and_then(|p| {
-            partial_zoomout(pair, &p.map, opts.pfm.k, &opts.zoomout).map_err(fmap_err)
+            partial_zoomout(pair, &p.map, opts.pfm.k, &opts.zoomout)
+                .map(|mut z| {
+                    // the start search is PFM's, shared by every method
+                    z.search = p.search.clone();
+                    z
+                })
+                .map_err(fmap_err)
         });
         secs.insert("zoomout".to_string(), t.elapsed().as_secs_f64());
         Some(r)

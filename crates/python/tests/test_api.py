@@ -236,8 +236,9 @@ def test_partial_match_runs_the_partial_pipeline():
             # the sub-vertex map of a spectral method is its vertex map
             assert np.allclose(r.positions(v2, f2), v2[r.vertex_map])
         seen[method] = r
-    # the three share their start: PFM's search report is the same for all
-    assert seen["pfm"].report["init_search"] == seen["spatial"].report["init_search"]
+    # the three start from the same (deterministic) search: equal reports but for the seconds
+    a, b = (dict(seen[m].report["init_search"], seconds=0) for m in ("pfm", "spatial"))
+    assert a == b
     # a "part" larger than the whole is refused
     with pytest.raises(sm.InputError, match="smaller than the whole"):
         sm.match(v2, f2, vp, fp, partial=True)
