@@ -14,6 +14,7 @@ mod bench_cli;
 mod bench_cli_summary;
 mod bench_eigs;
 mod bench_partial;
+mod bench_partial_start;
 mod bench_scale;
 mod fuzz;
 mod methods;

@@ -102,6 +102,9 @@ pub struct PartialRun {
     pub spatial: Option<SpatialMap>,
     /// Seconds per stage of this method, shared stages included (`pfm`, `zoomout`, `spatial`).
     pub seconds: BTreeMap<String, f64>,
+    /// The report of the partial-aware initialization search PFM started from (candidates,
+    /// scores, winner, margin; [`fmap::partial_search`]), when it ran.
+    pub search: Option<fmap::partial_search::PartialSearchReport>,
 }
 
 fn from_map(method: PartialMethod, m: &PartialMap, seconds: BTreeMap<String, f64>) -> PartialRun {
@@ -115,6 +118,7 @@ fn from_map(method: PartialMethod, m: &PartialMap, seconds: BTreeMap<String, f64
         region: m.region.clone(),
         spatial: None,
         seconds,
+        search: m.search.clone(),
     }
 }
 
@@ -140,7 +144,13 @@ pub fn run_partial(
     let zo = if needs_zo {
         let t = Instant::now();
         let r = pfm.as_ref().map_err(Clone::clone).and_then(|p| {
-            partial_zoomout(pair, &p.map, opts.pfm.k, &opts.zoomout).map_err(fmap_err)
+            partial_zoomout(pair, &p.map, opts.pfm.k, &opts.zoomout)
+                .map(|mut z| {
+                    // the start search is PFM's, shared by every method
+                    z.search = p.search.clone();
+                    z
+                })
+                .map_err(fmap_err)
         });
         secs.insert("zoomout".to_string(), t.elapsed().as_secs_f64());
         Some(r)
@@ -231,5 +241,6 @@ pub fn spatial_partial(
         indicator,
         spatial: Some(sm),
         seconds: BTreeMap::new(),
+        search: init.search.clone(),
     })
 }
