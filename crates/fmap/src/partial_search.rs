@@ -59,7 +59,7 @@ pub struct PartialSearchOptions {
     /// true map's sample distortion was dominated by the snapping to samples).
     pub whole_samples: usize,
     /// Include the full-shape search's candidates (default true; its options are the
-    /// pipeline's [`PipelineOptions::search`], or [`SearchOptions::default`] when off).
+    /// pipeline's [`PipelineOptions::search`], or [`SearchOptions::default`](crate::search::SearchOptions::default) when off).
     pub full_candidates: bool,
     /// Whole size of the slanted sign-flip candidates (default 10: 2^(r−1) candidates, r the
     /// partial rank at that size, 16–128 on the generated parts; 0 or 1 disables them).

@@ -42,6 +42,11 @@ use crate::error::{FmapError, Result};
 use crate::map::{FunctionalMap, fmap_from_point_map, mat_mul, nearest_neighbors};
 use crate::pipeline::{PipelineOptions, PreparedShape};
 
+mod region;
+mod zoomout;
+use region::{RegionProblem, minimize_region};
+pub use zoomout::{PartialZoomOutOptions, partial_zoomout, region_from_map};
+
 /// A part and a whole prepared for partial matching (see the module doc).
 #[derive(Clone, Debug)]
 pub struct PartialPair {
@@ -284,125 +289,6 @@ pub struct PartialMap {
     pub search: Option<crate::partial_search::PartialSearchReport>,
 }
 
-/// The `u`-dependent part of the energy and its gradient.
-struct RegionProblem<'a> {
-    /// Ψ[:, :k] (m × k).
-    psi: MatRef<'a, f64>,
-    /// whole descriptors (m × q).
-    g: MatRef<'a, f64>,
-    /// areas of the whole.
-    s: &'a [f64],
-    /// stiffness (CSC).
-    l: &'a faer::sparse::SparseColMat<usize, f64>,
-    /// target of the data term, C A (k × q).
-    ca: Mat<f64>,
-    area: f64,
-    mu_area: f64,
-    mu_per: f64,
-    eps: f64,
-    data_scale: f64,
-}
-
-impl RegionProblem<'_> {
-    fn residual(&self, u: &[f64]) -> Mat<f64> {
-        let (m, q) = (self.g.nrows(), self.g.ncols());
-        let mut ug = Mat::<f64>::zeros(m, q);
-        for t in 0..q {
-            for a in 0..m {
-                ug[(a, t)] = self.s[a] * u[a] * self.g[(a, t)];
-            }
-        }
-        let b = mat_mul(self.psi.transpose(), ug.as_ref());
-        Mat::<f64>::from_fn(self.ca.nrows(), q, |j, t| self.ca[(j, t)] - b[(j, t)])
-    }
-
-    fn lu(&self, u: &[f64]) -> Vec<f64> {
-        let mut out = vec![0.0; u.len()];
-        let cp = self.l.symbolic().col_ptr();
-        let ri = self.l.symbolic().row_idx();
-        let v = self.l.val();
-        for j in 0..u.len() {
-            for p in cp[j]..cp[j + 1] {
-                out[ri[p]] += v[p] * u[j];
-            }
-        }
-        out
-    }
-
-    fn energy(&self, u: &[f64]) -> f64 {
-        let r = self.residual(u);
-        let data = r.squared_norm_l2() * self.data_scale;
-        let cov: f64 = u.iter().zip(self.s).map(|(u, s)| u * s).sum();
-        let area = self.mu_area * ((self.area - cov) / self.area).powi(2);
-        let lu = self.lu(u);
-        let dir: f64 = u.iter().zip(&lu).map(|(a, b)| a * b).sum();
-        let well: f64 = u
-            .iter()
-            .zip(self.s)
-            .map(|(u, s)| s * u * u * (1.0 - u) * (1.0 - u))
-            .sum();
-        data + area + self.mu_per * (self.eps * dir + well / self.eps)
-    }
-
-    fn gradient(&self, u: &[f64]) -> Vec<f64> {
-        let r = self.residual(u);
-        let pr = mat_mul(self.psi, r.as_ref()); // m × q
-        let cov: f64 = u.iter().zip(self.s).map(|(u, s)| u * s).sum();
-        let lu = self.lu(u);
-        (0..u.len())
-            .map(|a| {
-                let mut dot = 0.0;
-                for t in 0..self.g.ncols() {
-                    dot += pr[(a, t)] * self.g[(a, t)];
-                }
-                let s = self.s[a];
-                let x = u[a];
-                -2.0 * self.data_scale * s * dot
-                    - 2.0 * self.mu_area * (self.area - cov) / (self.area * self.area) * s
-                    + self.mu_per
-                        * (2.0 * self.eps * lu[a]
-                            + s * 2.0 * x * (1.0 - x) * (1.0 - 2.0 * x) / self.eps)
-            })
-            .collect()
-    }
-}
-
-/// Projected gradient descent with Armijo backtracking on `[0, 1]^m`.
-fn minimize_region(p: &RegionProblem<'_>, u: &mut Vec<f64>, steps: usize) -> f64 {
-    let mut e = p.energy(u);
-    let mut step = 1.0;
-    for _ in 0..steps {
-        let g = p.gradient(u);
-        let mut accepted = false;
-        for _ in 0..40 {
-            let cand: Vec<f64> = u
-                .iter()
-                .zip(&g)
-                .map(|(x, d)| (x - step * d).clamp(0.0, 1.0))
-                .collect();
-            let ec = p.energy(&cand);
-            let dec: f64 = u
-                .iter()
-                .zip(&cand)
-                .zip(&g)
-                .map(|((x, c), d)| d * (x - c))
-                .sum();
-            if ec <= e - 1e-4 * dec {
-                *u = cand;
-                e = ec;
-                step *= 2.0;
-                accepted = true;
-                break;
-            }
-            step *= 0.5;
-        }
-        if !accepted {
-            break;
-        }
-    }
-    e
-}
-
 /// The `C`-step: for every row j, `(A Aᵀ + diag(w_j)) c_j = A B_jᵀ`.
 fn solve_c(
     a: MatRef<'_, f64>,
@@ -622,113 +508,6 @@ pub fn partial_fmap(
         energies,
         search,
     })
-}
-
-/// Options of [`partial_zoomout`].
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
-pub struct PartialZoomOutOptions {
-    /// Final whole size `k_W`. Default 100.
-    pub k_final: usize,
-    /// Growth of `k_W` per step. Default 5.
-    pub step: usize,
-    /// Closing radius (rings) of [`region_from_map`] for the covered region. Default 2.
-    pub region_rings: usize,
-}
-
-impl Default for PartialZoomOutOptions {
-    fn default() -> Self {
-        PartialZoomOutOptions {
-            k_final: 100,
-            step: 5,
-            region_rings: 2,
-        }
-    }
-}
-
-/// Partial ZoomOut: from `start` (a point map part → whole, e.g. [`partial_fmap`]'s, whose
-/// size `k_W0` is `start_k`), repeat "functional map `k_W × r(k_W)` of the point map
-/// (`r` = [`partial_rank`]) → point map" with `k_W` growing by `step` up to `k_final`. The point
-/// map is unrestricted (every whole vertex is a candidate); the region is
-/// [`region_from_map`] of the final map. Cost Σ O(n m k).
-///
-/// # Errors
-/// [`FmapError::InvalidArgument`] for `step = 0`, `k_final` beyond the whole's basis, a
-/// point map of the wrong size.
-pub fn partial_zoomout(
-    pair: &PartialPair,
-    start: &[u32],
-    start_k: usize,
-    opts: &PartialZoomOutOptions,
-) -> Result<PartialMap> {
-    let (part, whole) = (&pair.part.basis, &pair.whole.basis);
-    if opts.step == 0 {
-        return Err(FmapError::InvalidArgument(
-            "partial zoomout: step must be ≥ 1".into(),
-        ));
-    }
-    if opts.k_final > whole.k() {
-        return Err(FmapError::InvalidArgument(format!(
-            "partial zoomout: k_final = {} exceeds the whole's {} eigenpairs",
-            opts.k_final,
-            whole.k()
-        )));
-    }
-    let mut map = start.to_vec();
-    let mut kw = start_k.max(1);
-    let mut fm = None;
-    let mut rank = 1;
-    while kw < opts.k_final || fm.is_none() {
-        kw = (kw + opts.step).min(opts.k_final);
-        rank = partial_rank(part, whole, kw);
-        let c = fmap_from_point_map(&map, part, whole, rank, kw)?;
-        map = partial_point_map(c.c.as_ref(), part, whole, None)?;
-        fm = Some(c);
-        if kw >= opts.k_final {
-            break;
-        }
-    }
-    let region = region_from_map(&pair.whole.mesh, &map, opts.region_rings);
-    Ok(PartialMap {
-        fmap: fm.expect("at least one step"),
-        rank,
-        map,
-        indicator: region.iter().map(|&b| f64::from(u8::from(b))).collect(),
-        region,
-        energies: Vec::new(),
-        search: None,
-    })
-}
-
-/// The region of `whole` covered by a vertex map into it: the vertices hit, closed
-/// morphologically by `rings` rings (dilated `rings` times, then eroded `rings` times, along
-/// edges), which fills the gaps a coarser part leaves between its images. O(rings · edges).
-pub fn region_from_map(whole: &TriMesh, map: &[u32], rings: usize) -> Vec<bool> {
-    let n = whole.n_vertices();
-    let topo = whole.topology();
-    let mut r = vec![false; n];
-    for &v in map {
-        if (v as usize) < n {
-            r[v as usize] = true;
-        }
-    }
-    for _ in 0..rings {
-        let prev = r.clone();
-        for (v, x) in r.iter_mut().enumerate() {
-            if !prev[v] && topo.neighbors(v).iter().any(|&w| prev[w as usize]) {
-                *x = true;
-            }
-        }
-    }
-    for _ in 0..rings {
-        let prev = r.clone();
-        for (v, x) in r.iter_mut().enumerate() {
-            if prev[v] && topo.neighbors(v).iter().any(|&w| !prev[w as usize]) {
-                *x = false;
-            }
-        }
-    }
-    r
 }
 
 fn scale_mat(m: &mut Mat<f64>, s: f64) {
