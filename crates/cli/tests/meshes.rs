@@ -446,8 +446,10 @@ fn a_match_that_needs_more_memory_than_available_is_refused_up_front() {
 
 #[test]
 fn an_interrupted_match_leaves_no_output() {
-    // SIGINT during the eigenbases of a 10k-vertex pair: nothing is written before every map is
-    // computed, so the output folder stays empty (here: is never created)
+    // killed during the eigenbases of a 10k-vertex pair: nothing is written before every map is
+    // computed, so the output folder stays empty (here: is never created). SIGTERM, not SIGINT:
+    // a job started in the background by a non-interactive shell (a CI runner) inherits SIGINT
+    // ignored, and the match would then run to its end.
     let d = tmp("interrupt");
     let (src, tgt, _) = creature_pair(5, 5);
     let (s, t, o) = (
@@ -464,7 +466,7 @@ fn an_interrupted_match_leaves_no_output() {
         .unwrap();
     std::thread::sleep(std::time::Duration::from_millis(1500));
     let killed = std::process::Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
+        .args(["-TERM", &child.id().to_string()])
         .status()
         .unwrap();
     assert!(killed.success());
