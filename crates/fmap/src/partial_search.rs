@@ -28,7 +28,7 @@
 //!
 //! Total = `distortion + w_mean · mean_distortion + w_violation · violation + w_orientation ·
 //! orientation + w_descriptor · descriptor` (weights tuned on the even-numbered generated
-//! parts, confirmed on the odd ones: docs/RESULTS.md, "Partial shapes", part 2); the
+//! parts, confirmed on the odd ones: docs/RESULTS.md, "The partial-aware start"); the
 //! winner's map starts PFM.
 //! Everything is deterministic.
 
