@@ -550,19 +550,8 @@ fn write_outputs(out: &Path, meta: &Meta, results: &[PairResult]) -> Result<()> 
         if ok.is_empty() {
             continue;
         }
-        let mut avg = vec![0.0; thresholds.len()];
-        for r in &ok {
-            for (a, f) in avg.iter_mut().zip(&r.curve) {
-                *a += f / ok.len() as f64;
-            }
-        }
-        curves.push((
-            m.clone(),
-            eval::Curve {
-                thresholds: thresholds.clone(),
-                fraction: avg,
-            },
-        ));
+        let per_pair: Vec<&[f64]> = ok.iter().map(|r| r.curve.as_slice()).collect();
+        curves.push((m.clone(), mean_curve(&thresholds, &per_pair)));
     }
     let refs: Vec<(String, &eval::Curve)> = curves.iter().map(|(n, c)| (n.clone(), c)).collect();
     let title = format!(
@@ -714,6 +703,21 @@ fn symmetric_section(meta: &Meta, results: &[PairResult]) -> String {
         }
     }
     s
+}
+
+/// The mean of per-pair cumulative curves sampled at `thresholds` (each `curves[i]` has one
+/// fraction per threshold), as the `curves.svg` of every bench draws them.
+pub(crate) fn mean_curve(thresholds: &[f64], curves: &[&[f64]]) -> eval::Curve {
+    let mut fraction = vec![0.0; thresholds.len()];
+    for c in curves {
+        for (a, f) in fraction.iter_mut().zip(c.iter()) {
+            *a += f / curves.len() as f64;
+        }
+    }
+    eval::Curve {
+        thresholds: thresholds.to_vec(),
+        fraction,
+    }
 }
 
 /// `cargo xtask merge DIR`: combines `DIR/shard-*/pairs.json` into `DIR/{pairs.json, summary.md,

@@ -305,23 +305,8 @@ fn run_one(
     let src = meshio::read_mesh(&sp)?;
     let tgt = meshio::read_mesh(&tp)?;
     let mut rec = Record {
-        source: s.into(),
-        target: t.into(),
-        method: method.into(),
         vertices: (src.n_vertices(), tgt.n_vertices()),
-        refused: None,
-        notes: Vec::new(),
-        error: None,
-        mean: None,
-        median: None,
-        vertex_mean: None,
-        scored: (0, 0),
-        wall_seconds: 0.0,
-        timings: BTreeMap::new(),
-        peak_resident_bytes: None,
-        memory_estimate_bytes: None,
-        curve: Vec::new(),
-        eval_seconds: 0.0,
+        ..empty(s, t, method)
     };
     let dir = out.join("runs").join(format!("{s}-{t}-{method}"));
     let (mut ok, mut stderr, mut wall) = run_match(bin, &sp, &tp, &dir, method, a.threads, false)?;

@@ -162,19 +162,8 @@ pub fn write_summary(suite: Suite, out: &Path, records: &[Record]) -> Result<()>
         if ok.is_empty() {
             continue;
         }
-        let mut avg = vec![0.0; thresholds.len()];
-        for r in &ok {
-            for (a, f) in avg.iter_mut().zip(&r.curve) {
-                *a += f / ok.len() as f64;
-            }
-        }
-        curves.push((
-            m.clone(),
-            eval::Curve {
-                thresholds: thresholds.clone(),
-                fraction: avg,
-            },
-        ));
+        let per_pair: Vec<&[f64]> = ok.iter().map(|r| r.curve.as_slice()).collect();
+        curves.push((m.clone(), crate::bench::mean_curve(&thresholds, &per_pair)));
     }
     let refs: Vec<(String, &eval::Curve)> = curves.iter().map(|(n, c)| (n.clone(), c)).collect();
     let title = format!(
