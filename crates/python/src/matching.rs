@@ -168,9 +168,49 @@ pub(crate) fn fmap_options(r: &Request) -> fmap::PipelineOptions {
     o
 }
 
+/// Maps computed on the kept (possibly repaired) meshes, read on the input ids: every original
+/// source vertex takes the image of the kept vertex standing for it
+/// ([`kept_index_of_original`]), target vertices and faces are renumbered to the input's.
+pub(crate) struct InputIds<'a> {
+    kept: Vec<u32>,
+    tgt: &'a Input,
+}
+
+impl<'a> InputIds<'a> {
+    /// The renumbering of the pair `src → tgt`. O(n log n) for a repaired source (k-d tree).
+    pub(crate) fn new(src: &Input, tgt: &'a Input) -> Result<Self> {
+        Ok(InputIds {
+            kept: kept_index_of_original(src)?,
+            tgt,
+        })
+    }
+
+    /// A vertex map on the kept meshes → one on the input ids.
+    pub(crate) fn vertex_map(&self, map: &[u32]) -> Vec<u32> {
+        self.kept
+            .iter()
+            .map(|&k| self.tgt.vertex_map[map[k as usize] as usize])
+            .collect()
+    }
+
+    /// Surface points on the kept target → points on the input's faces and vertices.
+    pub(crate) fn points(&self, points: &[SurfacePoint]) -> Vec<SurfacePoint> {
+        self.kept
+            .iter()
+            .map(|&v| match points[v as usize] {
+                SurfacePoint::Face { face, bary } => SurfacePoint::Face {
+                    face: self.tgt.face_map[face as usize],
+                    bary,
+                },
+                SurfacePoint::Vertex(t) => SurfacePoint::Vertex(self.tgt.vertex_map[t as usize]),
+            })
+            .collect()
+    }
+}
+
 /// For every original source vertex, the kept vertex that stands for it: itself, or for a
 /// removed vertex the nearest kept vertex in space.
-pub(crate) fn kept_index_of_original(src: &Input) -> Result<Vec<u32>> {
+fn kept_index_of_original(src: &Input) -> Result<Vec<u32>> {
     if !src.repaired {
         return Ok((0..src.n_original as u32).collect());
     }
@@ -273,24 +313,10 @@ pub fn run(src: TriMesh, tgt: TriMesh, r: &Request) -> Result<Output> {
         Ok((pair, run))
     })?;
 
-    let kept = kept_index_of_original(&src)?;
-    let to_original = |map: &[u32]| -> Vec<u32> {
-        kept.iter()
-            .map(|&k| tgt.vertex_map[map[k as usize] as usize])
-            .collect()
-    };
+    let ids = InputIds::new(&src, &tgt)?;
+    let to_original = |map: &[u32]| ids.vertex_map(map);
     let vertex_map = to_original(&run.vertex_map);
-    // points on the input ids: faces of the (repaired) target → original faces
-    let points: Vec<SurfacePoint> = kept
-        .iter()
-        .map(|&v| match run.points[v as usize] {
-            SurfacePoint::Face { face, bary } => SurfacePoint::Face {
-                face: tgt.face_map[face as usize],
-                bary,
-            },
-            SurfacePoint::Vertex(t) => SurfacePoint::Vertex(tgt.vertex_map[t as usize]),
-        })
-        .collect();
+    let points = ids.points(&run.points);
     let mut one_to_one = None;
     let mut soft_map = None;
     let mut spatial_report = serde_json::Value::Null;

@@ -5,11 +5,11 @@
 
 use std::time::Instant;
 
-use meshio::{SurfacePoint, TriMesh};
+use meshio::TriMesh;
 use pipeline::partial::{PartialMethod, PartialOptions, run_partial};
 
 use crate::errors::{Error, Kind, Result};
-use crate::matching::{Output, Request, fmap_options, kept_index_of_original, load};
+use crate::matching::{InputIds, Output, Request, fmap_options, load};
 
 /// The partial method of a `method` name: `spatial` (the default of `match`), `pfm`,
 /// `zoomout-partial` (or `zoomout_partial`).
@@ -74,23 +74,10 @@ pub fn run(src: TriMesh, tgt: TriMesh, r: &Request) -> Result<Output> {
         let run = run.map_err(|e| Error::new(Kind::Computation, e.to_string()))?;
         Ok((pair, run))
     })?;
-    let kept = kept_index_of_original(&src)?;
-    let to_original = |map: &[u32]| -> Vec<u32> {
-        kept.iter()
-            .map(|&k| tgt.vertex_map[map[k as usize] as usize])
-            .collect()
-    };
+    let ids = InputIds::new(&src, &tgt)?;
+    let to_original = |map: &[u32]| ids.vertex_map(map);
     let vertex_map = to_original(&run.vertex_map);
-    let points: Vec<SurfacePoint> = kept
-        .iter()
-        .map(|&v| match run.points[v as usize] {
-            SurfacePoint::Face { face, bary } => SurfacePoint::Face {
-                face: tgt.face_map[face as usize],
-                bary,
-            },
-            SurfacePoint::Vertex(t) => SurfacePoint::Vertex(tgt.vertex_map[t as usize]),
-        })
-        .collect();
+    let points = ids.points(&run.points);
     let mut region = vec![false; tgt.n_original];
     for (new, &old) in tgt.vertex_map.iter().enumerate() {
         region[old as usize] = run.region[new];
