@@ -12,7 +12,7 @@ use std::time::Instant;
 use anyhow::{Context, Result, bail};
 
 use crate::match_cmd::{Args, Input, MethodArg, bary_output, to_original_ids};
-use pipeline::partial::{PartialMethod, PartialOptions, run_partial};
+use pipeline::partial::{PartialMethod, PartialOptions, PartialReport, run_partial};
 
 /// Runs the partial match (the inputs already loaded and checked by `match_cmd::run`).
 pub fn run(
@@ -93,45 +93,29 @@ pub fn run(
             &map,
         )?);
     }
-    let covered = region.iter().filter(|&&r| r == 1).count();
-    let report = serde_json::json!({
-        "source": a.src.display().to_string(),
-        "target": a.tgt.display().to_string(),
-        "partial": true,
-        "method": method.name(),
-        "map": "map.txt: line i = 0-based target vertex matched to source vertex i (input ids)",
-        "area_ratio": pair.area_ratio,
-        "rank": run.rank,
-        "covered_region": {
-            "file": "region.txt: line v = 1 when target vertex v (input ids) is covered by the part",
-            "vertices": covered,
-            "share_of_vertices": covered as f64 / region.len().max(1) as f64,
-            "indicator": region,
-        },
-        "init_search": serde_json::to_value(&run.search)?,
-        "spatial_map": match &run.spatial {
-            Some(sm) => serde_json::to_value(&sm.report)?,
-            None => serde_json::Value::Null,
-        },
-        "options": {
-            "n_eigen": popts.fmap.n_eigen,
-            "pfm": serde_json::to_value(&popts.pfm)?,
-            "zoomout": serde_json::to_value(&popts.zoomout)?,
-            "spatial": if method == PartialMethod::Spatial {
-                serde_json::to_value(&popts.spatial)?
-            } else {
-                serde_json::Value::Null
-            },
-        },
-        "timings_s": {
-            "eigen": pair.eigen_seconds,
-            "descriptors": pair.descriptor_seconds,
-            "stages": run.seconds,
-            "wall": t_all.elapsed().as_secs_f64(),
-        },
-        "source_mesh": src.json(&pair.part),
-        "target_mesh": tgt.json(&pair.whole),
-    });
+    let flags: Vec<bool> = region.iter().map(|&r| r == 1).collect();
+    let common = PartialReport::new(&pair, &run, &popts, &flags, t_all.elapsed().as_secs_f64());
+    let covered = common.covered_region.vertices;
+    let mut report = serde_json::to_value(&common)?;
+    let obj = report.as_object_mut().context("report object")?;
+    obj.insert("source".into(), a.src.display().to_string().into());
+    obj.insert("target".into(), a.tgt.display().to_string().into());
+    obj.insert(
+        "map".into(),
+        "map.txt: line i = 0-based target vertex matched to source vertex i (input ids)".into(),
+    );
+    if let Some(cr) = obj
+        .get_mut("covered_region")
+        .and_then(|v| v.as_object_mut())
+    {
+        cr.insert(
+            "file".into(),
+            "region.txt: line v = 1 when target vertex v (input ids) is covered by the part".into(),
+        );
+        cr.insert("indicator".into(), serde_json::to_value(&region)?);
+    }
+    obj.insert("source_mesh".into(), src.json(&pair.part));
+    obj.insert("target_mesh".into(), tgt.json(&pair.whole));
     let text = serde_json::to_string_pretty(&report)? + "\n";
     outputs.push((a.out.join("report.json"), text.into_bytes()));
     std::fs::create_dir_all(&a.out).with_context(|| a.out.display().to_string())?;

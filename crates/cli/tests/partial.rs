@@ -119,4 +119,10 @@ fn pieces_and_holes_have_the_documented_behaviour() {
     );
     let covered = v["covered_region"]["vertices"].as_u64().unwrap() as usize;
     assert!(covered > 0 && covered < holed.n_vertices(), "{covered}");
+    // the report's count and share are those of region.txt
+    assert_eq!(region.lines().filter(|l| *l == "1").count(), covered);
+    let share = v["covered_region"]["share_of_vertices"].as_f64().unwrap();
+    assert!((share - covered as f64 / holed.n_vertices() as f64).abs() < 1e-12);
+    assert!(v["timings_s"]["wall"].as_f64().unwrap() > 0.0);
+    assert!(v["options"]["pfm"].is_object() && v["options"]["spatial"].is_null());
 }

@@ -244,3 +244,105 @@ pub fn spatial_partial(
         search: init.search.clone(),
     })
 }
+
+/// What `report.json` of a partial run holds about the run itself, shared by the command
+/// line's `match --partial` and the Python `match(partial=True)` (each adds its file names,
+/// paths and mesh repairs). Serializes to the report's keys: `partial`, `method`,
+/// `area_ratio`, `rank`, `covered_region`, `init_search`, `spatial_map`, `options`,
+/// `timings_s`.
+#[derive(Clone, Debug, Serialize)]
+pub struct PartialReport {
+    /// Always `true`.
+    pub partial: bool,
+    /// [`PartialMethod::name`].
+    pub method: &'static str,
+    /// Area of the part over area of the whole (input units).
+    pub area_ratio: f64,
+    /// Rank `r` of the functional map.
+    pub rank: usize,
+    /// The covered region: vertex count and share of the whole's vertices.
+    pub covered_region: CoveredRegion,
+    /// The partial-aware start search ([`PartialRun::search`]).
+    pub init_search: Option<fmap::partial_search::PartialSearchReport>,
+    /// The spatial map's report ([`PartialMethod::Spatial`] only).
+    pub spatial_map: Option<coupling::SpatialMapReport>,
+    /// The options that shaped the run.
+    pub options: PartialReportOptions,
+    /// Seconds: `eigen` and `descriptors` of both shapes, `stages` per stage, `wall` of the
+    /// whole command as the caller measured it.
+    pub timings_s: PartialTimings,
+}
+
+/// [`PartialReport::covered_region`].
+#[derive(Clone, Debug, Serialize)]
+pub struct CoveredRegion {
+    /// Whole vertices in the region.
+    pub vertices: usize,
+    /// `vertices` over the whole's vertex count.
+    pub share_of_vertices: f64,
+}
+
+/// [`PartialReport::options`].
+#[derive(Clone, Debug, Serialize)]
+pub struct PartialReportOptions {
+    /// Eigenpairs per shape.
+    pub n_eigen: usize,
+    /// PFM's options.
+    pub pfm: PfmOptions,
+    /// Partial ZoomOut's options.
+    pub zoomout: PartialZoomOutOptions,
+    /// The spatial map's options ([`PartialMethod::Spatial`] only).
+    pub spatial: Option<SpatialMapOptions>,
+}
+
+/// [`PartialReport::timings_s`].
+#[derive(Clone, Debug, Serialize)]
+pub struct PartialTimings {
+    /// Normalization and eigenbases of both shapes.
+    pub eigen: f64,
+    /// Descriptors of both shapes.
+    pub descriptors: f64,
+    /// Seconds per stage ([`PartialRun::seconds`]).
+    pub stages: BTreeMap<String, f64>,
+    /// The caller's wall clock.
+    pub wall: f64,
+}
+
+impl PartialReport {
+    /// The report of `run` on `pair` under `opts`; `region` is the covered region on the
+    /// whole's vertices (in whichever numbering the caller writes), `wall` the caller's
+    /// seconds. O(|region|) plus copies of the reports.
+    pub fn new(
+        pair: &PartialPair,
+        run: &PartialRun,
+        opts: &PartialOptions,
+        region: &[bool],
+        wall: f64,
+    ) -> Self {
+        let covered = region.iter().filter(|&&r| r).count();
+        PartialReport {
+            partial: true,
+            method: run.method.name(),
+            area_ratio: pair.area_ratio,
+            rank: run.rank,
+            covered_region: CoveredRegion {
+                vertices: covered,
+                share_of_vertices: covered as f64 / region.len().max(1) as f64,
+            },
+            init_search: run.search.clone(),
+            spatial_map: run.spatial.as_ref().map(|sm| sm.report.clone()),
+            options: PartialReportOptions {
+                n_eigen: opts.fmap.n_eigen,
+                pfm: opts.pfm.clone(),
+                zoomout: opts.zoomout.clone(),
+                spatial: (run.method == PartialMethod::Spatial).then(|| opts.spatial.clone()),
+            },
+            timings_s: PartialTimings {
+                eigen: pair.eigen_seconds,
+                descriptors: pair.descriptor_seconds,
+                stages: run.seconds.clone(),
+                wall,
+            },
+        }
+    }
+}

@@ -6,7 +6,7 @@
 use std::time::Instant;
 
 use meshio::TriMesh;
-use pipeline::partial::{PartialMethod, PartialOptions, run_partial};
+use pipeline::partial::{PartialMethod, PartialOptions, PartialReport, run_partial};
 
 use crate::errors::{Error, Kind, Result};
 use crate::matching::{InputIds, Output, Request, fmap_options, load};
@@ -89,43 +89,14 @@ pub fn run(src: TriMesh, tgt: TriMesh, r: &Request) -> Result<Output> {
             fm.push(c[(i, j)]);
         }
     }
-    let covered = region.iter().filter(|&&x| x).count();
-    let json = |v: serde_json::Result<serde_json::Value>| {
-        v.map_err(|e| Error::new(Kind::Computation, e.to_string()))
-    };
-    let report = serde_json::json!({
-        "partial": true,
-        "method": method.name(),
-        "area_ratio": pair.area_ratio,
-        "rank": run.rank,
-        "covered_region": {
-            "vertices": covered,
-            "share_of_vertices": covered as f64 / region.len().max(1) as f64,
-        },
-        "init_search": json(serde_json::to_value(&run.search))?,
-        "spatial_map": match &run.spatial {
-            Some(sm) => json(serde_json::to_value(&sm.report))?,
-            None => serde_json::Value::Null,
-        },
-        "options": {
-            "n_eigen": popts.fmap.n_eigen,
-            "pfm": json(serde_json::to_value(&popts.pfm))?,
-            "zoomout": json(serde_json::to_value(&popts.zoomout))?,
-            "spatial": if method == PartialMethod::Spatial {
-                json(serde_json::to_value(&popts.spatial))?
-            } else {
-                serde_json::Value::Null
-            },
-        },
-        "timings_s": {
-            "eigen": pair.eigen_seconds,
-            "descriptors": pair.descriptor_seconds,
-            "stages": run.seconds,
-            "wall": t_all.elapsed().as_secs_f64(),
-        },
-        "source_mesh": {"vertices": src.n_original, "repaired": src.repaired, "problems": src.report.problems()},
-        "target_mesh": {"vertices": tgt.n_original, "repaired": tgt.repaired, "problems": tgt.report.problems()},
-    });
+    let common = PartialReport::new(&pair, &run, &popts, &region, t_all.elapsed().as_secs_f64());
+    let mut report =
+        serde_json::to_value(&common).map_err(|e| Error::new(Kind::Computation, e.to_string()))?;
+    if let Some(obj) = report.as_object_mut() {
+        let mesh = |m: &crate::matching::Input| serde_json::json!({"vertices": m.n_original, "repaired": m.repaired, "problems": m.report.problems()});
+        obj.insert("source_mesh".into(), mesh(&src));
+        obj.insert("target_mesh".into(), mesh(&tgt));
+    }
     Ok(Output {
         vertex_map,
         points,
