@@ -90,6 +90,9 @@ pub struct Args {
     /// Size ZoomOut ends at (default 100), as `zoomout_k_final` in `match --config`.
     #[arg(long)]
     zoomout_k_final: Option<usize>,
+    /// ZoomOut's size step, as `zoomout_step` in `match --config`.
+    #[arg(long)]
+    zoomout_step: Option<usize>,
 }
 
 fn default_methods() -> Vec<String> {
@@ -397,6 +400,9 @@ pub fn run(bench: Bench, a: Args) -> Result<()> {
     }
     if let Some(k) = a.zoomout_k_final {
         opts.fmap.zoomout.k_final = k;
+    }
+    if let Some(k) = a.zoomout_step {
+        opts.fmap.zoomout.step = k;
     }
     match a.init_search.as_deref() {
         None => {}

@@ -166,8 +166,18 @@ fn vertices(map: &[u32]) -> Vec<SurfacePoint> {
 fn run_size(size: &str, data: &std::path::Path, baseline: bool) -> Result<Row> {
     let (p, load_stage) = measured("load", || load(size, data))?;
     let opts = pipeline::Options::default();
+    // the default `match`: the spatial map, whose ZoomOut start is continued to
+    // `spatial_zoomout_k` (so the pair gets that many eigenpairs)
+    let prep_opts = opts.for_methods(
+        &[pipeline::Method::Spatial],
+        p.src.n_vertices().min(p.tgt.n_vertices()),
+    );
     let (pair, prep) = measured("eigenbases + descriptors", || {
-        Ok(pipeline::PreparedPair::new(&p.src, &p.tgt, &opts.fmap)?)
+        Ok(pipeline::PreparedPair::new(
+            &p.src,
+            &p.tgt,
+            &prep_opts.fmap,
+        )?)
     })?;
     let (zo, zo_stage) = measured("init search + zoomout", || {
         Ok(pipeline::run_method(
@@ -178,11 +188,20 @@ fn run_size(size: &str, data: &std::path::Path, baseline: bool) -> Result<Row> {
             None,
         )?)
     })?;
+    let (start, start_stage) = measured("zoomout continued (spatial start)", || {
+        Ok(pipeline::continue_zoomout(
+            &pair.source,
+            &pair.target,
+            &zo,
+            opts.spatial_zoomout_k,
+            &opts.fmap,
+        )?)
+    })?;
     let (sm, sp_stage) = measured("spatial map", || {
         Ok(pipeline::spatial_from(
             &pair.source,
             &pair.target,
-            &zo,
+            &start,
             &opts.fmap,
             &opts.spatial,
             None,
@@ -203,6 +222,7 @@ fn run_size(size: &str, data: &std::path::Path, baseline: bool) -> Result<Row> {
         peak_mib: f64::NAN,
     });
     stages.insert(2, zo_stage);
+    stages.push(start_stage);
     stages.push(sp_stage);
     for (name, s) in [
         ("geometry", t.geometry),

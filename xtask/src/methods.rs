@@ -39,15 +39,6 @@ pub fn run_all(
     methods: &[String],
     opts: &pipeline::Options,
 ) -> Vec<(String, Result<Run, String>)> {
-    let pair = match pipeline::PreparedPair::new(src, tgt, &opts.fmap) {
-        Ok(p) => p,
-        Err(e) => {
-            return methods
-                .iter()
-                .map(|m| (m.clone(), Err(e.to_string())))
-                .collect();
-        }
-    };
     let method_of = |name: &str| match name {
         "spatial_vtx" | "spatial_1to1" => Some(pipeline::Method::Spatial),
         n => pipeline::Method::ALL.into_iter().find(|m| m.name() == n),
@@ -58,6 +49,16 @@ pub fn run_all(
             wanted.push(m);
         }
     }
+    let prep = opts.for_methods(&wanted, src.n_vertices().min(tgt.n_vertices()));
+    let pair = match pipeline::PreparedPair::new(src, tgt, &prep.fmap) {
+        Ok(p) => p,
+        Err(e) => {
+            return methods
+                .iter()
+                .map(|m| (m.clone(), Err(e.to_string())))
+                .collect();
+        }
+    };
     let runs = pipeline::run_methods(&pair.source, &pair.target, &wanted, opts);
     methods
         .iter()

@@ -80,7 +80,9 @@ pub struct Args {
     pub(crate) threads: usize,
     /// JSON file of pipeline settings: n_eigen, k, k_zoomout_start, zoomout_k_final, zoomout_step,
     /// zoomout_sampled_above (vertex count above which ZoomOut is sub-sampled, default 10000),
-    /// zoomout_samples (default 3000), zoomout_local_cells (default 24).
+    /// zoomout_samples (default 3000), zoomout_local_cells (default 24), spatial_zoomout_k (the
+    /// size the spatial map's ZoomOut start is continued to, default 150, for which the spatial
+    /// map computes 150 eigenpairs unless n_eigen is given; 0: none).
     #[arg(long)]
     pub(crate) config: Option<PathBuf>,
     /// Landmarks: a file of lines `source_vertex target_vertex` (0-based, input ids) used as
@@ -388,8 +390,21 @@ fn read_landmarks(path: &Path, src: &Input, tgt: &Input) -> Result<Vec<(u32, u32
     Ok(out)
 }
 
-fn options(a: &Args) -> Result<fmap::PipelineOptions> {
+/// Whether `--config` sets `key`.
+fn config_sets(a: &Args, key: &str) -> Result<bool> {
+    let Some(path) = &a.config else {
+        return Ok(false);
+    };
+    let text = std::fs::read_to_string(path).with_context(|| path.display().to_string())?;
+    let v: serde_json::Value =
+        serde_json::from_str(&text).with_context(|| format!("{}: not JSON", path.display()))?;
+    Ok(v.get(key).is_some())
+}
+
+/// The `--config` settings: the spectral pipeline's, and `spatial_zoomout_k` when given.
+fn options(a: &Args) -> Result<(fmap::PipelineOptions, Option<usize>)> {
     let mut o = fmap::PipelineOptions::default();
+    let mut spatial_zoomout_k = None;
     if let Some(path) = &a.config {
         let text = std::fs::read_to_string(path).with_context(|| path.display().to_string())?;
         let v: serde_json::Value =
@@ -410,6 +425,7 @@ fn options(a: &Args) -> Result<fmap::PipelineOptions> {
                 "zoomout_sampled_above" => o.zoomout.sampled_above = n,
                 "zoomout_samples" => o.zoomout.n_samples = n,
                 "zoomout_local_cells" => o.zoomout.local_cells = n,
+                "spatial_zoomout_k" => spatial_zoomout_k = Some(n),
                 other => bail!("{}: unknown setting `{other}`", path.display()),
             }
         }
@@ -431,7 +447,7 @@ fn options(a: &Args) -> Result<fmap::PipelineOptions> {
     if need > o.n_eigen {
         o.n_eigen = need;
     }
-    Ok(o)
+    Ok((o, spatial_zoomout_k))
 }
 
 /// Colour of a point from its position in the unit cube of the bounding box (smooth, distinct
@@ -591,7 +607,7 @@ pub fn run(a: Args, quiet: bool) -> Result<()> {
     let t_all = Instant::now();
     let src = load(&a.src, a.on_bad_mesh, quiet)?;
     let tgt = load(&a.tgt, a.on_bad_mesh, quiet)?;
-    let mut opts = options(&a)?;
+    let (mut opts, spatial_zoomout_k) = options(&a)?;
     check_size(&a.src, &src, &opts)?;
     check_size(&a.tgt, &tgt, &opts)?;
     if let Some(path) = &a.landmarks {
@@ -665,11 +681,21 @@ pub fn run(a: Args, quiet: bool) -> Result<()> {
         fmap: opts,
         spatial,
         spatial_init,
+        ..Default::default()
     };
+    if let Some(k) = spatial_zoomout_k {
+        popts.spatial_zoomout_k = k;
+    }
+    // the spatial map from ZoomOut continues it to `spatial_zoomout_k` first (more eigenpairs);
+    // a map of --init-map starts the spatial map as it is
+    let continue_zoomout = method == pipeline::Method::Spatial
+        && init_map.is_none()
+        && popts.spatial_init.0 == fmap::Method::ZoomOut;
+    // an `n_eigen` of --config is kept (the continuation is then clamped to it)
+    let n_eigen_given = config_sets(&a, "n_eigen")?;
     if a.partial {
         popts.spatial.constraints = coupling::Constraints::Partial;
     }
-    let opts = &popts.fmap;
     let stages = Stages::new(quiet);
     stages.stage("eigenbases and descriptors");
     let pool = rayon::ThreadPoolBuilder::new()
@@ -681,13 +707,27 @@ pub fn run(a: Args, quiet: bool) -> Result<()> {
         m => m,
     };
     let (pair, mut run) = pool.install(|| -> Result<_, pipeline::PipelineError> {
-        let pair = pipeline::PreparedPair::new(&src.mesh, &tgt.mesh, &popts.fmap)?;
-        let run = match &init_map {
+        let prep = if continue_zoomout && !n_eigen_given {
+            popts.for_methods(&[method], src.mesh.n_vertices().min(tgt.mesh.n_vertices()))
+        } else {
+            popts.clone()
+        };
+        let pair = pipeline::PreparedPair::new(&src.mesh, &tgt.mesh, &prep.fmap)?;
+        let mut run = match &init_map {
             Some(map) => {
                 pipeline::run_from_point_map(&pair.source, &pair.target, map.clone(), &popts)?
             }
             None => pipeline::run_method(&pair.source, &pair.target, spectral, &popts, None)?,
         };
+        if continue_zoomout {
+            run = pipeline::continue_zoomout(
+                &pair.source,
+                &pair.target,
+                &run,
+                popts.spatial_zoomout_k,
+                &popts.fmap,
+            )?;
+        }
         Ok((pair, run))
     })?;
     for (path, shape) in [(&a.src, &pair.source), (&a.tgt, &pair.target)] {
@@ -764,7 +804,7 @@ pub fn run(a: Args, quiet: bool) -> Result<()> {
             serde_json::Value::Null
         },
         "map": "map.txt: line i = 0-based target vertex matched to source vertex i (input ids)",
-        "parameters": pipeline::ReportParameters::new(opts, &pair, a.threads),
+        "parameters": pipeline::ReportParameters::new(&popts, &pair, a.threads),
         "sparse_matches": run.matches.len(),
         "init_search": serde_json::to_value(&run.init_search)?,
         "memory_estimate_bytes": need,

@@ -131,7 +131,7 @@ impl Method {
 }
 
 /// Options of every stage.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug)]
 pub struct Options {
     /// Eigenbases, descriptors, sparse matches, functional maps and refinements (default
     /// [`PipelineOptions::default`]: 128 eigenpairs, k = 75, ZoomOut 20 → 100).
@@ -142,6 +142,90 @@ pub struct Options {
     /// [`fmap::Method::ZoomOut`]; the paper's own setting starts from a plain spectral map such
     /// as [`fmap::Method::Idpc`]).
     pub spatial_init: SpatialInit,
+    /// When the spatial map starts from ZoomOut, ZoomOut is first continued from its own
+    /// `k_final` to this size ([`continue_zoomout`], same step; clamped to the bases, so it
+    /// needs that many eigenpairs: [`Options::n_eigen_for`]). Default 150: on every TOSCA_r
+    /// test pair and resampled TOSCA pair the larger ZoomOut is the most accurate start
+    /// measured (docs/RESULTS.md), while the `zoomout` method itself keeps its 100 and its
+    /// time. `0`: no continuation.
+    pub spatial_zoomout_k: usize,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options {
+            fmap: PipelineOptions::default(),
+            spatial: SpatialMapOptions::default(),
+            spatial_init: SpatialInit::default(),
+            spatial_zoomout_k: 150,
+        }
+    }
+}
+
+impl Options {
+    /// Eigenpairs to compute for a pair on which `methods` run: `fmap.n_eigen`, raised to
+    /// [`Options::spatial_zoomout_k`] when the spatial map runs from ZoomOut and both meshes
+    /// have more than that many vertices (`min_vertices`: the smaller count; on smaller
+    /// meshes the continuation is clamped to the bases instead). The extra eigenpairs leave the
+    /// other methods' maps as they are (the WKS descriptors read only their first `max_pairs`
+    /// eigenpairs, every other stage its own `k`). O(1).
+    pub fn n_eigen_for(&self, methods: &[Method], min_vertices: usize) -> usize {
+        let raised = self.fmap.n_eigen.max(self.spatial_zoomout_k);
+        if methods.contains(&Method::Spatial)
+            && self.spatial_init.0 == fmap::Method::ZoomOut
+            && raised < min_vertices
+        {
+            raised
+        } else {
+            self.fmap.n_eigen
+        }
+    }
+
+    /// These options with `fmap.n_eigen` set to [`Options::n_eigen_for`]: what to prepare a
+    /// pair with ([`PreparedPair::new`]) when `methods` run on it.
+    pub fn for_methods(&self, methods: &[Method], min_vertices: usize) -> Options {
+        let mut o = self.clone();
+        o.fmap.n_eigen = self.n_eigen_for(methods, min_vertices);
+        o
+    }
+}
+
+/// ZoomOut continued from a finished ZoomOut run `run` to size `k_final` (clamped to the
+/// bases; the step and the sub-sampling rule of `fmap_opts.zoomout`): the same iteration, so
+/// the result is that of a ZoomOut to `k_final` from the start. `run` is returned unchanged
+/// when its map is already that large. Its `timings.refine` and the `fmap`, `vertex_map` and
+/// `points` are updated. Cost: the ZoomOut steps above the run's size, O(n m k) each.
+///
+/// # Errors
+/// [`PipelineError::Fmap`] when ZoomOut fails.
+pub fn continue_zoomout(
+    src: &PreparedShape,
+    tgt: &PreparedShape,
+    run: &MethodRun,
+    k_final: usize,
+    fmap_opts: &PipelineOptions,
+) -> Result<MethodRun> {
+    let k = k_final.min(src.basis.k()).min(tgt.basis.k());
+    if k <= run.fmap.k_source().max(run.fmap.k_target()) {
+        return Ok(run.clone());
+    }
+    let t = Instant::now();
+    let zo = fmap::ZoomOutOptions {
+        k_final: k,
+        ..fmap_opts.zoomout.clone()
+    };
+    let (fm, map) = fmap::zoomout_auto(
+        &run.fmap,
+        (&src.mesh, &src.basis),
+        (&tgt.mesh, &tgt.basis),
+        &zo,
+    )?;
+    let mut out = run.clone();
+    out.timings.refine += t.elapsed().as_secs_f64();
+    out.points = map.iter().map(|&v| SurfacePoint::Vertex(v)).collect();
+    out.vertex_map = map;
+    out.fmap = fm;
+    Ok(out)
 }
 
 /// The spectral method the spatial map starts from ([`Options::spatial_init`]).
@@ -179,13 +263,18 @@ pub struct ReportParameters {
     pub zoomout_sampled: bool,
     /// Worker threads.
     pub threads: usize,
+    /// Size the spatial map's ZoomOut start is continued to ([`Options::spatial_zoomout_k`]).
+    pub spatial_zoomout_k: usize,
 }
 
 impl ReportParameters {
-    /// The parameters of `opts` on `pair`, run with `threads` threads. O(1).
-    pub fn new(opts: &PipelineOptions, pair: &PreparedPair, threads: usize) -> Self {
+    /// The parameters of `options` on `pair`, run with `threads` threads; `n_eigen` is the
+    /// pair's (which [`Options::n_eigen_for`] may have raised). O(1).
+    pub fn new(options: &Options, pair: &PreparedPair, threads: usize) -> Self {
+        let opts = &options.fmap;
         ReportParameters {
-            n_eigen: opts.n_eigen,
+            n_eigen: pair.source.basis.k().min(pair.target.basis.k()),
+            spatial_zoomout_k: options.spatial_zoomout_k,
             k: opts.k,
             k_zoomout_start: opts.k_zoomout_start,
             zoomout_k_final: opts.zoomout.k_final,
@@ -557,6 +646,21 @@ impl<'a> Shared<'a> {
                         PipelineError::Fmap(e) => PipelineError::Initialization(e),
                         e => e,
                     })?;
+                let init = if self.opts.spatial_init.0 == fmap::Method::ZoomOut {
+                    continue_zoomout(
+                        self.src,
+                        self.tgt,
+                        &init,
+                        self.opts.spatial_zoomout_k,
+                        &self.opts.fmap,
+                    )
+                    .map_err(|e| match e {
+                        PipelineError::Fmap(e) => PipelineError::Initialization(e),
+                        e => e,
+                    })?
+                } else {
+                    init
+                };
                 spatial_from(
                     self.src,
                     self.tgt,

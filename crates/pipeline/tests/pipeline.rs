@@ -13,6 +13,10 @@ fn small_opts() -> Options {
     o.fmap.k = 20;
     o.fmap.k_zoomout_start = 10;
     o.fmap.zoomout.k_final = 30;
+    // the search's map below every ZoomOut size used here (it is clamped to `k_final`)
+    if let Some(so) = o.fmap.search.as_mut() {
+        so.k_coarse = 20;
+    }
     o
 }
 
@@ -96,9 +100,12 @@ fn spatial_from_the_pipeline_equals_coupling_directly() {
     );
     let sp = ok(&runs, Method::Spatial);
     let zo = ok(&runs, Method::ZoomOut);
-    // the direct computation, as the CLI did before this crate
+    // the direct computation: ZoomOut to the continuation's size (`spatial_zoomout_k`,
+    // clamped to the 40 eigenpairs of the pair), then the coupling
+    let mut to40 = opts.fmap.clone();
+    to40.zoomout.k_final = 40;
     let (fm, map, ..) =
-        fmap::match_prepared(&p.source, &p.target, fmap::Method::ZoomOut, &opts.fmap).unwrap();
+        fmap::match_prepared(&p.source, &p.target, fmap::Method::ZoomOut, &to40).unwrap();
     let init = coupling::Initialization {
         source_basis: p.source.basis.vectors.as_ref(),
         target_basis: p.target.basis.vectors.as_ref(),
@@ -118,15 +125,57 @@ fn spatial_from_the_pipeline_equals_coupling_directly() {
     assert_eq!(sm.report.iterations, direct.report.iterations);
     assert_eq!(sp.vertex_map, direct.vertex_map);
     assert_eq!(sp.points, direct.sub_vertex_map);
-    // the spatial run carries the ZoomOut map it started from, and ZoomOut's stage times
-    assert_eq!(zo.vertex_map, map);
+    // the spatial run carries the continued ZoomOut map it started from, and the ZoomOut
+    // stage times including the continuation; the `zoomout` method keeps its k = 30
+    assert_eq!((zo.fmap.k_source(), sp.fmap.k_source()), (30, 40));
     assert_eq!(max_abs_diff(&sp.fmap.c, &fm.c), 0.0);
-    assert_eq!(sp.timings.refine, zo.timings.refine);
+    assert!(sp.timings.refine > zo.timings.refine);
     assert!(sp.spatial_seconds.unwrap() > 0.0);
     assert!(sp.seconds() > zo.seconds());
-    // and spatial_from on that ZoomOut run is the same map again
-    let again = spatial_from(&p.source, &p.target, zo, &opts.fmap, &opts.spatial, None).unwrap();
+    // and spatial_from on the continued ZoomOut run is the same map again
+    let start = pipeline::continue_zoomout(&p.source, &p.target, zo, 150, &opts.fmap).unwrap();
+    assert_eq!(start.vertex_map, map);
+    let again = spatial_from(
+        &p.source,
+        &p.target,
+        &start,
+        &opts.fmap,
+        &opts.spatial,
+        None,
+    )
+    .unwrap();
     assert_eq!(again.points, sp.points);
+}
+
+#[test]
+fn continued_zoomout_is_zoomout_to_the_larger_size() {
+    let p = pair();
+    let opts = small_opts();
+    let zo = run_method(&p.source, &p.target, Method::ZoomOut, &opts, None).unwrap();
+    // 30 → 40 in steps of 5 is the tail of the ZoomOut 10 → 40
+    let mut to40 = opts.clone();
+    to40.fmap.zoomout.k_final = 40;
+    let direct = run_method(&p.source, &p.target, Method::ZoomOut, &to40, None).unwrap();
+    let cont = pipeline::continue_zoomout(&p.source, &p.target, &zo, 40, &opts.fmap).unwrap();
+    assert_eq!(cont.vertex_map, direct.vertex_map);
+    assert_eq!(max_abs_diff(&cont.fmap.c, &direct.fmap.c), 0.0);
+    assert_eq!(cont.init_search.is_some(), zo.init_search.is_some());
+    // at or below the run's size it is the run itself
+    let same = pipeline::continue_zoomout(&p.source, &p.target, &zo, 30, &opts.fmap).unwrap();
+    assert_eq!(same.vertex_map, zo.vertex_map);
+    assert_eq!(same.timings.refine, zo.timings.refine);
+    // the eigenpairs a pair needs: raised for the spatial map from ZoomOut on meshes that
+    // have them, not for other methods, another start or tiny meshes
+    let d = Options::default();
+    assert_eq!(d.n_eigen_for(&[Method::ZoomOut], 5000), d.fmap.n_eigen);
+    assert_eq!(
+        d.n_eigen_for(&[Method::ZoomOut, Method::Spatial], 5000),
+        150
+    );
+    assert_eq!(d.n_eigen_for(&[Method::Spatial], 150), d.fmap.n_eigen);
+    let mut idpc = Options::default();
+    idpc.spatial_init = pipeline::SpatialInit(fmap::Method::Idpc);
+    assert_eq!(idpc.n_eigen_for(&[Method::Spatial], 5000), d.fmap.n_eigen);
 }
 
 #[test]

@@ -308,7 +308,13 @@ pub fn run(src: TriMesh, tgt: TriMesh, r: &Request) -> Result<Output> {
         .build()
         .map_err(|e| Error::new(Kind::Computation, format!("thread pool: {e}")))?;
     let (pair, run) = pool.install(|| -> pipeline::Result<_> {
-        let pair = pipeline::PreparedPair::new(&src.mesh, &tgt.mesh, &popts.fmap)?;
+        // an explicit n_eigen is kept (the spatial map's ZoomOut continuation is clamped to it)
+        let prep = if r.n_eigen.is_some() {
+            popts.clone()
+        } else {
+            popts.for_methods(&[method], src.mesh.n_vertices().min(tgt.mesh.n_vertices()))
+        };
+        let pair = pipeline::PreparedPair::new(&src.mesh, &tgt.mesh, &prep.fmap)?;
         let run = pipeline::run_method(&pair.source, &pair.target, method, &popts, None)?;
         Ok((pair, run))
     })?;
@@ -354,7 +360,6 @@ pub fn run(src: TriMesh, tgt: TriMesh, r: &Request) -> Result<Output> {
             fm.push(c[(i, j)]);
         }
     }
-    let opts = &popts.fmap;
     let tm = fmap::Timings {
         eigen: pair.eigen_seconds,
         descriptors: pair.descriptor_seconds,
@@ -368,7 +373,7 @@ pub fn run(src: TriMesh, tgt: TriMesh, r: &Request) -> Result<Output> {
         } else {
             serde_json::Value::Null
         },
-        "parameters": pipeline::ReportParameters::new(opts, &pair, r.threads),
+        "parameters": pipeline::ReportParameters::new(&popts, &pair, r.threads),
         "sparse_matches": run.matches.len(),
         "timings_s": {
             "eigen": tm.eigen,
