@@ -57,13 +57,15 @@ pub fn run(a: Args, quiet: bool) -> Result<()> {
         );
     }
     let opts = pipeline::Options::default();
-    let pair = pipeline::PreparedPair::new(&src, &tgt, &opts.fmap)?;
+    let mut methods: Vec<pipeline::Method> = METHODS.iter().map(|m| m.0).collect();
+    methods.push(pipeline::Method::Spatial);
+    // as `match`: the spatial map's ZoomOut start is continued, which needs more eigenpairs
+    let prep = opts.for_methods(&methods, src.n_vertices().min(tgt.n_vertices()));
+    let pair = pipeline::PreparedPair::new(&src, &tgt, &prep.fmap)?;
     let shared = pair.eigen_seconds + pair.descriptor_seconds;
     let ev = eval::Evaluator::new(&tgt);
     let mut rows = Vec::new();
     let mut maps: Vec<(String, Vec<u32>)> = Vec::new();
-    let mut methods: Vec<pipeline::Method> = METHODS.iter().map(|m| m.0).collect();
-    methods.push(pipeline::Method::Spatial);
     // one solve for idpc, fm-icp and cpd; one ZoomOut for zoomout and the spatial map
     let runs = pipeline::run_methods(&pair.source, &pair.target, &methods, &opts);
     for ((_, name), (_, r)) in METHODS.iter().zip(&runs) {

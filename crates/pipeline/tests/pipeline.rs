@@ -173,8 +173,10 @@ fn continued_zoomout_is_zoomout_to_the_larger_size() {
         150
     );
     assert_eq!(d.n_eigen_for(&[Method::Spatial], 150), d.fmap.n_eigen);
-    let mut idpc = Options::default();
-    idpc.spatial_init = pipeline::SpatialInit(fmap::Method::Idpc);
+    let idpc = Options {
+        spatial_init: pipeline::SpatialInit(fmap::Method::Idpc),
+        ..Default::default()
+    };
     assert_eq!(idpc.n_eigen_for(&[Method::Spatial], 5000), d.fmap.n_eigen);
 }
 
