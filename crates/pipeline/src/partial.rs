@@ -66,6 +66,12 @@ pub struct PartialOptions {
     /// What the spatial map starts from: [`PartialMethod::ZoomOutPartial`] (default) or
     /// [`PartialMethod::Pfm`].
     pub spatial_init: PartialMethod,
+    /// As [`crate::Options::spatial_zoomout_k`] for the full pipeline: the partial ZoomOut the
+    /// spatial map starts from is continued from `zoomout.k_final` to this whole size (same
+    /// step, clamped to the whole's eigenpairs). Default 125, the largest size in steps of 5
+    /// within the 128 eigenpairs (the partial pipeline's eigenpairs also shape its WKS, so they
+    /// are not raised). `0`: no continuation.
+    pub spatial_zoomout_k: usize,
 }
 
 impl Default for PartialOptions {
@@ -76,6 +82,7 @@ impl Default for PartialOptions {
             zoomout: PartialZoomOutOptions::default(),
             spatial: SpatialMapOptions::default(),
             spatial_init: PartialMethod::ZoomOutPartial,
+            spatial_zoomout_k: 125,
         }
     }
 }
@@ -192,6 +199,18 @@ pub fn run_partial(
                         };
                         let init = init?;
                         let mut s = pick(keys);
+                        let continued = if opts.spatial_init == PartialMethod::ZoomOutPartial {
+                            let t = Instant::now();
+                            let c = continue_partial_zoomout(pair, init, opts)?;
+                            if c.is_some() {
+                                let dt = t.elapsed().as_secs_f64();
+                                s.insert("zoomout_continued".to_string(), dt);
+                            }
+                            c
+                        } else {
+                            None
+                        };
+                        let init = continued.as_ref().unwrap_or(init);
                         let t = Instant::now();
                         let run = spatial_partial(pair, init, &opts.spatial)?;
                         s.insert("spatial".to_string(), t.elapsed().as_secs_f64());
@@ -202,6 +221,34 @@ pub fn run_partial(
             (m, r)
         })
         .collect()
+}
+
+/// The partial ZoomOut `zo` continued from `opts.zoomout.k_final` to
+/// [`PartialOptions::spatial_zoomout_k`] (clamped to the whole's eigenpairs, in
+/// `opts.zoomout.step` steps); `None` when that is not larger. Keeps `zo`'s search report.
+fn continue_partial_zoomout(
+    pair: &PartialPair,
+    zo: &PartialMap,
+    opts: &PartialOptions,
+) -> Result<Option<PartialMap>> {
+    let step = opts.zoomout.step.max(1);
+    let room = pair
+        .whole
+        .basis
+        .k()
+        .min(opts.spatial_zoomout_k)
+        .saturating_sub(opts.zoomout.k_final);
+    let k = opts.zoomout.k_final + room / step * step;
+    if k <= opts.zoomout.k_final {
+        return Ok(None);
+    }
+    let zopts = PartialZoomOutOptions {
+        k_final: k,
+        ..opts.zoomout.clone()
+    };
+    let mut c = partial_zoomout(pair, &zo.map, opts.zoomout.k_final, &zopts).map_err(fmap_err)?;
+    c.search = zo.search.clone();
+    Ok(Some(c))
 }
 
 /// The partial spatial map from an initial partial map (PFM or partial ZoomOut): the coupling
@@ -293,6 +340,8 @@ pub struct PartialReportOptions {
     pub zoomout: PartialZoomOutOptions,
     /// The spatial map's options ([`PartialMethod::Spatial`] only).
     pub spatial: Option<SpatialMapOptions>,
+    /// [`PartialOptions::spatial_zoomout_k`] ([`PartialMethod::Spatial`] only).
+    pub spatial_zoomout_k: Option<usize>,
 }
 
 /// [`PartialReport::timings_s`].
@@ -336,6 +385,8 @@ impl PartialReport {
                 pfm: opts.pfm.clone(),
                 zoomout: opts.zoomout.clone(),
                 spatial: (run.method == PartialMethod::Spatial).then(|| opts.spatial.clone()),
+                spatial_zoomout_k: (run.method == PartialMethod::Spatial)
+                    .then_some(opts.spatial_zoomout_k),
             },
             timings_s: PartialTimings {
                 eigen: pair.eigen_seconds,
