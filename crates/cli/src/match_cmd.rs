@@ -628,10 +628,23 @@ pub fn run(a: Args, quiet: bool) -> Result<()> {
         return crate::partial_cmd::run(&a, &src, &tgt, opts, quiet, t_all);
     }
     let method = a.method.method();
+    // the eigenpairs the run will have: raised for the spatial map's continued ZoomOut start
+    // (as `Options::n_eigen_for` below), unless --config gives n_eigen or --init-map a start
+    let mut est_opts = opts.clone();
+    if method == pipeline::Method::Spatial
+        && matches!(a.init, None | Some(MethodArg::Zoomout))
+        && a.init_map.is_none()
+        && !config_sets(&a, "n_eigen")?
+    {
+        let k = spatial_zoomout_k.unwrap_or(pipeline::Options::default().spatial_zoomout_k);
+        if k < src.mesh.n_vertices().min(tgt.mesh.n_vertices()) {
+            est_opts.n_eigen = est_opts.n_eigen.max(k);
+        }
+    }
     let need = crate::resources::estimate(
         src.mesh.n_vertices(),
         tgt.mesh.n_vertices(),
-        &opts,
+        &est_opts,
         method == pipeline::Method::Spatial,
     );
     if let Some(avail) = crate::resources::available()?
