@@ -127,6 +127,9 @@ proptest! {
         let mut rng = Rng(seed);
         // dense support: a feasible point exists (U = 1 / Σ s_M has rows Σ s_N / Σ s_M ≤ share)
         let (p, s_m, s_n) = problem(&mut rng, m, n, 1.0, share);
+        // piled on whole vertex 0 the part's mass gives that row Σ s_N / s_M[0]: only a problem
+        // where that overfills the row tests the hinge (the areas are random: some do not)
+        prop_assume!(s_n.iter().sum::<f64>() > 1.5 * s_m[0]);
         let p = Arc::new(p);
         // every part vertex prefers whole vertex 0: the unpenalized optimum piles mass there
         let v: Vec<f64> = (0..p.ncols())
