@@ -390,21 +390,20 @@ fn read_landmarks(path: &Path, src: &Input, tgt: &Input) -> Result<Vec<(u32, u32
     Ok(out)
 }
 
-/// Whether `--config` sets `key`.
-fn config_sets(a: &Args, key: &str) -> Result<bool> {
-    let Some(path) = &a.config else {
-        return Ok(false);
-    };
-    let text = std::fs::read_to_string(path).with_context(|| path.display().to_string())?;
-    let v: serde_json::Value =
-        serde_json::from_str(&text).with_context(|| format!("{}: not JSON", path.display()))?;
-    Ok(v.get(key).is_some())
+/// The settings of `--config` (and of the flags that override it).
+struct Settings {
+    /// The spectral pipeline's.
+    fmap: fmap::PipelineOptions,
+    /// `spatial_zoomout_k`, when given.
+    spatial_zoomout_k: Option<usize>,
+    /// Whether `n_eigen` was given (it is then kept: [`pipeline::Options::keep_n_eigen`]).
+    n_eigen_given: bool,
 }
 
-/// The `--config` settings: the spectral pipeline's, and `spatial_zoomout_k` when given.
-fn options(a: &Args) -> Result<(fmap::PipelineOptions, Option<usize>)> {
+fn options(a: &Args) -> Result<Settings> {
     let mut o = fmap::PipelineOptions::default();
     let mut spatial_zoomout_k = None;
+    let mut n_eigen_given = false;
     if let Some(path) = &a.config {
         let text = std::fs::read_to_string(path).with_context(|| path.display().to_string())?;
         let v: serde_json::Value =
@@ -417,7 +416,10 @@ fn options(a: &Args) -> Result<(fmap::PipelineOptions, Option<usize>)> {
                 format!("{}: `{key}` must be a positive integer", path.display())
             })? as usize;
             match key.as_str() {
-                "n_eigen" => o.n_eigen = n,
+                "n_eigen" => {
+                    o.n_eigen = n;
+                    n_eigen_given = true;
+                }
                 "k" => o.k = n,
                 "k_zoomout_start" => o.k_zoomout_start = n,
                 "zoomout_k_final" => o.zoomout.k_final = n,
@@ -447,7 +449,11 @@ fn options(a: &Args) -> Result<(fmap::PipelineOptions, Option<usize>)> {
     if need > o.n_eigen {
         o.n_eigen = need;
     }
-    Ok((o, spatial_zoomout_k))
+    Ok(Settings {
+        fmap: o,
+        spatial_zoomout_k,
+        n_eigen_given,
+    })
 }
 
 /// Colour of a point from its position in the unit cube of the bounding box (smooth, distinct
@@ -607,7 +613,8 @@ pub fn run(a: Args, quiet: bool) -> Result<()> {
     let t_all = Instant::now();
     let src = load(&a.src, a.on_bad_mesh, quiet)?;
     let tgt = load(&a.tgt, a.on_bad_mesh, quiet)?;
-    let (mut opts, spatial_zoomout_k) = options(&a)?;
+    let settings = options(&a)?;
+    let mut opts = settings.fmap;
     check_size(&a.src, &src, &opts)?;
     check_size(&a.tgt, &tgt, &opts)?;
     if let Some(path) = &a.landmarks {
@@ -628,40 +635,6 @@ pub fn run(a: Args, quiet: bool) -> Result<()> {
         return crate::partial_cmd::run(&a, &src, &tgt, opts, quiet, t_all);
     }
     let method = a.method.method();
-    // the eigenpairs the run will have: raised for the spatial map's continued ZoomOut start
-    // (as `Options::n_eigen_for` below), unless --config gives n_eigen or --init-map a start
-    let mut est_opts = opts.clone();
-    if method == pipeline::Method::Spatial
-        && matches!(a.init, None | Some(MethodArg::Zoomout))
-        && a.init_map.is_none()
-        && !config_sets(&a, "n_eigen")?
-    {
-        let k = spatial_zoomout_k.unwrap_or(pipeline::Options::default().spatial_zoomout_k);
-        if k < src.mesh.n_vertices().min(tgt.mesh.n_vertices()) {
-            est_opts.n_eigen = est_opts.n_eigen.max(k);
-        }
-    }
-    let need = crate::resources::estimate(
-        src.mesh.n_vertices(),
-        tgt.mesh.n_vertices(),
-        &est_opts,
-        method == pipeline::Method::Spatial,
-    );
-    if let Some(avail) = crate::resources::available()?
-        && need > avail
-    {
-        bail!(
-            "matching {} ({} vertices) to {} ({} vertices) needs about {} of memory, but {} \
-             is available; use coarser meshes (e.g. `cargo xtask resample`), fewer \
-             eigenfunctions (--config with a smaller n_eigen), or a larger machine",
-            a.src.display(),
-            src.mesh.n_vertices(),
-            a.tgt.display(),
-            tgt.mesh.n_vertices(),
-            crate::resources::human(need),
-            crate::resources::human(avail)
-        );
-    }
     let spatial = match &a.spatial_options {
         Some(path) => {
             if a.method != MethodArg::Spatial {
@@ -696,51 +669,58 @@ pub fn run(a: Args, quiet: bool) -> Result<()> {
         spatial_init,
         ..Default::default()
     };
-    if let Some(k) = spatial_zoomout_k {
+    if let Some(k) = settings.spatial_zoomout_k {
         popts.spatial_zoomout_k = k;
     }
-    // the spatial map from ZoomOut continues it to `spatial_zoomout_k` first (more eigenpairs);
-    // a map of --init-map starts the spatial map as it is
-    let continue_zoomout = method == pipeline::Method::Spatial
-        && init_map.is_none()
-        && popts.spatial_init.0 == fmap::Method::ZoomOut;
-    // an `n_eigen` of --config is kept (the continuation is then clamped to it)
-    let n_eigen_given = config_sets(&a, "n_eigen")?;
-    if a.partial {
-        popts.spatial.constraints = coupling::Constraints::Partial;
+    if settings.n_eigen_given {
+        popts.keep_n_eigen();
+    }
+    // the eigenpairs of the pair: raised for the spatial map's continued ZoomOut start; a map
+    // of --init-map starts the spatial map as it is
+    let prep = if init_map.is_some() {
+        popts.clone()
+    } else {
+        popts.for_methods(&[method], src.mesh.n_vertices().min(tgt.mesh.n_vertices()))
+    };
+    let need = crate::resources::estimate(
+        src.mesh.n_vertices(),
+        tgt.mesh.n_vertices(),
+        &prep.fmap,
+        method == pipeline::Method::Spatial,
+    );
+    if let Some(avail) = crate::resources::available()?
+        && need > avail
+    {
+        bail!(
+            "matching {} ({} vertices) to {} ({} vertices) needs about {} of memory, but {} \
+             is available; use coarser meshes (e.g. `cargo xtask resample`), fewer \
+             eigenfunctions (--config with a smaller n_eigen), or a larger machine",
+            a.src.display(),
+            src.mesh.n_vertices(),
+            a.tgt.display(),
+            tgt.mesh.n_vertices(),
+            crate::resources::human(need),
+            crate::resources::human(avail)
+        );
     }
     let stages = Stages::new(quiet);
     stages.stage("eigenbases and descriptors");
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(a.threads.max(1))
         .build()?;
-    // the spatial map starts from ZoomOut, the method of --init, or the map of --init-map
-    let spectral = match method {
-        pipeline::Method::Spatial => pipeline::Method::from_spectral(popts.spatial_init.0),
-        m => m,
-    };
     let (pair, mut run) = pool.install(|| -> Result<_, pipeline::PipelineError> {
-        let prep = if continue_zoomout && !n_eigen_given {
-            popts.for_methods(&[method], src.mesh.n_vertices().min(tgt.mesh.n_vertices()))
-        } else {
-            popts.clone()
-        };
         let pair = pipeline::PreparedPair::new(&src.mesh, &tgt.mesh, &prep.fmap)?;
-        let mut run = match &init_map {
-            Some(map) => {
+        // the spatial map starts from the map of --init-map, or from ZoomOut (continued) or the
+        // method of --init; its own stage runs below, with the progress display
+        let run = match (&init_map, method) {
+            (Some(map), _) => {
                 pipeline::run_from_point_map(&pair.source, &pair.target, map.clone(), &popts)?
             }
-            None => pipeline::run_method(&pair.source, &pair.target, spectral, &popts, None)?,
+            (None, pipeline::Method::Spatial) => {
+                pipeline::spatial_start(&pair.source, &pair.target, &popts)?
+            }
+            (None, m) => pipeline::run_method(&pair.source, &pair.target, m, &popts, None)?,
         };
-        if continue_zoomout {
-            run = pipeline::continue_zoomout(
-                &pair.source,
-                &pair.target,
-                &run,
-                popts.spatial_zoomout_k,
-                &popts.fmap,
-            )?;
-        }
         Ok((pair, run))
     })?;
     for (path, shape) in [(&a.src, &pair.source), (&a.tgt, &pair.target)] {

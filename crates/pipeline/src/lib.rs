@@ -163,6 +163,13 @@ impl Default for Options {
 }
 
 impl Options {
+    /// Keeps `fmap.n_eigen` as given (a user's explicit choice): caps
+    /// [`Options::spatial_zoomout_k`] at it, so [`Options::n_eigen_for`] does not raise it and
+    /// the spatial map's ZoomOut start is continued at most that far. O(1).
+    pub fn keep_n_eigen(&mut self) {
+        self.spatial_zoomout_k = self.spatial_zoomout_k.min(self.fmap.n_eigen);
+    }
+
     /// Eigenpairs to compute for a pair on which `methods` run: `fmap.n_eigen`, raised to
     /// [`Options::spatial_zoomout_k`] when the spatial map runs from ZoomOut and both meshes
     /// have more than that many vertices (`min_vertices`: the smaller count; on smaller
@@ -637,16 +644,14 @@ impl<'a> Shared<'a> {
         r
     }
 
-    fn run(&mut self, method: Method, progress: Option<Progress<'_>>) -> Result<MethodRun> {
-        match method {
-            Method::Spatial => {
-                let init = self
-                    .spectral(self.opts.spatial_init.0)
-                    .map_err(|e| match e {
-                        PipelineError::Fmap(e) => PipelineError::Initialization(e),
-                        e => e,
-                    })?;
-                let init = if self.opts.spatial_init.0 == fmap::Method::ZoomOut {
+    /// The run the spatial map starts from: the method of [`Options::spatial_init`], and for
+    /// ZoomOut its continuation to [`Options::spatial_zoomout_k`]; a failure of either is an
+    /// [`PipelineError::Initialization`].
+    fn spatial_start(&mut self) -> Result<MethodRun> {
+        let m = self.opts.spatial_init.0;
+        self.spectral(m)
+            .and_then(|init| {
+                if m == fmap::Method::ZoomOut {
                     continue_zoomout(
                         self.src,
                         self.tgt,
@@ -654,13 +659,20 @@ impl<'a> Shared<'a> {
                         self.opts.spatial_zoomout_k,
                         &self.opts.fmap,
                     )
-                    .map_err(|e| match e {
-                        PipelineError::Fmap(e) => PipelineError::Initialization(e),
-                        e => e,
-                    })?
                 } else {
-                    init
-                };
+                    Ok(init)
+                }
+            })
+            .map_err(|e| match e {
+                PipelineError::Fmap(e) => PipelineError::Initialization(e),
+                e => e,
+            })
+    }
+
+    fn run(&mut self, method: Method, progress: Option<Progress<'_>>) -> Result<MethodRun> {
+        match method {
+            Method::Spatial => {
+                let init = self.spatial_start()?;
                 spatial_from(
                     self.src,
                     self.tgt,
@@ -673,6 +685,21 @@ impl<'a> Shared<'a> {
             m => self.spectral(m.spectral()),
         }
     }
+}
+
+/// The run [`Method::Spatial`] starts from on a prepared pair: the spectral method of
+/// [`Options::spatial_init`], continued to [`Options::spatial_zoomout_k`] when it is ZoomOut
+/// ([`continue_zoomout`]). [`run_method`] with [`Method::Spatial`] is [`spatial_from`] on it;
+/// a caller that wants the two stages apart (a progress display, another start) calls this.
+///
+/// # Errors
+/// [`PipelineError::Initialization`] when the start fails.
+pub fn spatial_start(
+    src: &PreparedShape,
+    tgt: &PreparedShape,
+    opts: &Options,
+) -> Result<MethodRun> {
+    Shared::new(src, tgt, opts).spatial_start()
 }
 
 /// Runs `methods` (in order, repeats allowed) on one prepared pair, computing every shared stage

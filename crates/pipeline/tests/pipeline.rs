@@ -135,6 +135,9 @@ fn spatial_from_the_pipeline_equals_coupling_directly() {
     // and spatial_from on the continued ZoomOut run is the same map again
     let start = pipeline::continue_zoomout(&p.source, &p.target, zo, 150, &opts.fmap).unwrap();
     assert_eq!(start.vertex_map, map);
+    let start2 = pipeline::spatial_start(&p.source, &p.target, &opts).unwrap();
+    assert_eq!(start2.vertex_map, map);
+    assert_eq!(max_abs_diff(&start2.fmap.c, &start.fmap.c), 0.0);
     let again = spatial_from(
         &p.source,
         &p.target,
@@ -178,6 +181,14 @@ fn continued_zoomout_is_zoomout_to_the_larger_size() {
         ..Default::default()
     };
     assert_eq!(idpc.n_eigen_for(&[Method::Spatial], 5000), d.fmap.n_eigen);
+    // an n_eigen the user gave is kept
+    let mut kept = Options::default();
+    kept.keep_n_eigen();
+    assert_eq!(kept.spatial_zoomout_k, kept.fmap.n_eigen);
+    assert_eq!(
+        kept.n_eigen_for(&[Method::Spatial], 5000),
+        kept.fmap.n_eigen
+    );
 }
 
 #[test]

@@ -287,6 +287,11 @@ pub fn run(src: TriMesh, tgt: TriMesh, r: &Request) -> Result<Output> {
         fmap: fmap_options(r),
         ..Default::default()
     };
+    if r.n_eigen.is_some() {
+        // an explicit n_eigen is kept (the spatial map's ZoomOut start is continued at most
+        // that far)
+        popts.keep_n_eigen();
+    }
     if let Some(pairs) = &r.landmarks {
         popts.fmap.landmarks = fmap::Landmarks::Given(landmarks(pairs, &src, &tgt)?);
     } else if r.auto_landmarks {
@@ -308,12 +313,7 @@ pub fn run(src: TriMesh, tgt: TriMesh, r: &Request) -> Result<Output> {
         .build()
         .map_err(|e| Error::new(Kind::Computation, format!("thread pool: {e}")))?;
     let (pair, run) = pool.install(|| -> pipeline::Result<_> {
-        // an explicit n_eigen is kept (the spatial map's ZoomOut continuation is clamped to it)
-        let prep = if r.n_eigen.is_some() {
-            popts.clone()
-        } else {
-            popts.for_methods(&[method], src.mesh.n_vertices().min(tgt.mesh.n_vertices()))
-        };
+        let prep = popts.for_methods(&[method], src.mesh.n_vertices().min(tgt.mesh.n_vertices()));
         let pair = pipeline::PreparedPair::new(&src.mesh, &tgt.mesh, &prep.fmap)?;
         let run = pipeline::run_method(&pair.source, &pair.target, method, &popts, None)?;
         Ok((pair, run))
