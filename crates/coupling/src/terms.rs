@@ -191,6 +191,19 @@ pub struct DistortionTerm {
     /// Per column b, for every (p ∈ column b, a' ∈ ball_M(row(p))) in loop order: the slot of a'.
     q_ptr: Vec<usize>,
     q_slots: Vec<u32>,
+    /// [`DISTORTION_CHUNKS`] column ranges of about equal work, with their buffers.
+    chunks: Vec<Chunk>,
+}
+
+/// The distortion term's columns are evaluated in this many fixed chunks (in parallel when
+/// threads allow; independent of the thread count, so results are too).
+pub const DISTORTION_CHUNKS: usize = 4;
+
+/// One chunk of columns of a [`DistortionTerm`] and its work buffers.
+#[derive(Debug, Clone)]
+struct Chunk {
+    cols: std::ops::Range<usize>,
+    grad: Vec<f64>,
     acc: Vec<f64>,
     wbuf: Vec<f64>,
 }
@@ -261,6 +274,7 @@ impl DistortionTerm {
             p_ptr.push(p_slots.len());
             q_ptr.push(q_slots.len());
         }
+        let chunks = Self::chunks(&p_ptr, &q_ptr, longest);
         Ok(Self {
             pattern,
             s_n,
@@ -272,11 +286,38 @@ impl DistortionTerm {
             r_rows,
             p_ptr,
             p_slots,
+            chunks,
             q_ptr,
             q_slots,
-            acc: vec![0.0; longest],
-            wbuf: vec![0.0; longest],
         })
+    }
+}
+
+impl DistortionTerm {
+    /// [`DISTORTION_CHUNKS`] consecutive column ranges with about equal index work.
+    fn chunks(p_ptr: &[usize], q_ptr: &[usize], longest: usize) -> Vec<Chunk> {
+        let n = p_ptr.len() - 1;
+        let work = |b: usize| p_ptr[b] + q_ptr[b];
+        let total = work(n).max(1);
+        let mut chunks = Vec::with_capacity(DISTORTION_CHUNKS);
+        let mut start = 0;
+        for c in 1..=DISTORTION_CHUNKS {
+            let end = if c == DISTORTION_CHUNKS {
+                n
+            } else {
+                let goal = total * c / DISTORTION_CHUNKS;
+                // work(b) is the cumulative work before column b: nondecreasing
+                (start..n).find(|&b| work(b) >= goal).unwrap_or(n)
+            };
+            chunks.push(Chunk {
+                cols: start..end,
+                grad: Vec::new(),
+                acc: vec![0.0; longest],
+                wbuf: vec![0.0; longest],
+            });
+            start = end;
+        }
+        chunks
     }
 }
 
@@ -290,6 +331,47 @@ impl Term for DistortionTerm {
     }
 
     fn eval_add(&mut self, u: &[f64], scale: f64, grad: &mut [f64]) -> f64 {
+        use rayon::prelude::*;
+        // Fixed column chunks, each with its own gradient buffer, summed in chunk order: the
+        // same result for any number of threads.
+        let mut bufs = std::mem::take(&mut self.chunks);
+        let this = &*self;
+        let energies: Vec<f64> = bufs
+            .par_iter_mut()
+            .map(|c| {
+                c.grad.clear();
+                c.grad.resize(u.len(), 0.0);
+                let mut e = 0.0;
+                for b in c.cols.clone() {
+                    e += this.column(b, u, scale, &mut c.grad, &mut c.acc, &mut c.wbuf);
+                }
+                e
+            })
+            .collect();
+        let mut e = 0.0;
+        for (c, ec) in bufs.iter().zip(energies) {
+            for (g, &x) in grad.iter_mut().zip(&c.grad) {
+                *g += x;
+            }
+            e += ec;
+        }
+        self.chunks = bufs;
+        e / self.c
+    }
+}
+
+impl DistortionTerm {
+    /// Column `b` of `R = Π K_N − K_M Ω`: adds its gradient contributions (times `scale`) to
+    /// `grad` and returns its energy times `c`.
+    fn column(
+        &self,
+        b: usize,
+        u: &[f64],
+        scale: f64,
+        grad: &mut [f64],
+        acc: &mut [f64],
+        wbuf: &mut [f64],
+    ) -> f64 {
         let Self {
             pattern,
             s_n,
@@ -303,74 +385,71 @@ impl Term for DistortionTerm {
             p_slots,
             q_ptr,
             q_slots,
-            acc,
-            wbuf,
+            ..
         } = self;
         let rows = pattern.row_idx();
         let inv_c = 1.0 / *c;
         let mut e = 0.0;
-        for b in 0..pattern.ncols() {
-            let t_rows = &r_rows[r_ptr[b]..r_ptr[b + 1]];
-            let len = t_rows.len();
-            let acc = &mut acc[..len];
-            let wbuf = &mut wbuf[..len];
-            acc.fill(0.0);
-            // R[:, b] = Σ_b' Π[:, b'] k_N(b', b) − Σ_a' k_M(·, a') Ω[a', b]
-            let (nb_cols, nb_vals) = k_n.k.row(b);
-            let mut k = p_ptr[b];
-            for (&bp, &kv) in nb_cols.iter().zip(nb_vals) {
-                let w = s_n[bp as usize] * kv;
-                let r = pattern.col_range(bp as usize);
-                let slots = &p_slots[k..k + r.len()];
-                for (&sl, &x) in slots.iter().zip(&u[r.clone()]) {
-                    acc[sl as usize] += x * w;
-                }
-                k += r.len();
+        let t_rows = &r_rows[r_ptr[b]..r_ptr[b + 1]];
+        let len = t_rows.len();
+        let acc = &mut acc[..len];
+        let wbuf = &mut wbuf[..len];
+        acc.fill(0.0);
+        // R[:, b] = Σ_b' Π[:, b'] k_N(b', b) − Σ_a' k_M(·, a') Ω[a', b]
+        let (nb_cols, nb_vals) = k_n.k.row(b);
+        let mut k = p_ptr[b];
+        for (&bp, &kv) in nb_cols.iter().zip(nb_vals) {
+            let w = s_n[bp as usize] * kv;
+            let r = pattern.col_range(bp as usize);
+            let slots = &p_slots[k..k + r.len()];
+            for (&sl, &x) in slots.iter().zip(&u[r.clone()]) {
+                acc[sl as usize] += x * w;
             }
-            let mut k = q_ptr[b];
-            for p in pattern.col_range(b) {
-                let om = s_m[rows[p] as usize] * u[p];
-                let (_, nm_vals) = k_m.k.row(rows[p] as usize);
-                let slots = &q_slots[k..k + nm_vals.len()];
-                for (&sl, &kv) in slots.iter().zip(nm_vals) {
-                    acc[sl as usize] -= kv * om;
-                }
-                k += nm_vals.len();
-            }
-            // energy and W = (2/c) s_M s_N R
-            let sb = s_n[b];
-            for ((wv, &r), &a) in wbuf.iter_mut().zip(acc.iter()).zip(t_rows) {
-                let wsr = s_m[a as usize] * sb * r;
-                e += wsr * r;
-                *wv = 2.0 * inv_c * wsr;
-            }
-            // gradient, P part: entries (a, b') with b' in ball_N(b)
-            let mut k = p_ptr[b];
-            for (&bp, &kv) in nb_cols.iter().zip(nb_vals) {
-                let w = scale * s_n[bp as usize] * kv;
-                let r = pattern.col_range(bp as usize);
-                let slots = &p_slots[k..k + r.len()];
-                for (&sl, g) in slots.iter().zip(&mut grad[r.clone()]) {
-                    *g += w * wbuf[sl as usize];
-                }
-                k += r.len();
-            }
-            // gradient, Q part: entries (a, b) of column b
-            let mut k = q_ptr[b];
-            for p in pattern.col_range(b) {
-                let a = rows[p] as usize;
-                let (_, nm_vals) = k_m.k.row(a);
-                let slots = &q_slots[k..k + nm_vals.len()];
-                let s: f64 = slots
-                    .iter()
-                    .zip(nm_vals)
-                    .map(|(&sl, &kv)| kv * wbuf[sl as usize])
-                    .sum();
-                k += nm_vals.len();
-                grad[p] -= scale * s_m[a] * s;
-            }
+            k += r.len();
         }
-        e * inv_c
+        let mut k = q_ptr[b];
+        for p in pattern.col_range(b) {
+            let om = s_m[rows[p] as usize] * u[p];
+            let (_, nm_vals) = k_m.k.row(rows[p] as usize);
+            let slots = &q_slots[k..k + nm_vals.len()];
+            for (&sl, &kv) in slots.iter().zip(nm_vals) {
+                acc[sl as usize] -= kv * om;
+            }
+            k += nm_vals.len();
+        }
+        // energy and W = (2/c) s_M s_N R
+        let sb = s_n[b];
+        for ((wv, &r), &a) in wbuf.iter_mut().zip(acc.iter()).zip(t_rows) {
+            let wsr = s_m[a as usize] * sb * r;
+            e += wsr * r;
+            *wv = 2.0 * inv_c * wsr;
+        }
+        // gradient, P part: entries (a, b') with b' in ball_N(b)
+        let mut k = p_ptr[b];
+        for (&bp, &kv) in nb_cols.iter().zip(nb_vals) {
+            let w = scale * s_n[bp as usize] * kv;
+            let r = pattern.col_range(bp as usize);
+            let slots = &p_slots[k..k + r.len()];
+            for (&sl, g) in slots.iter().zip(&mut grad[r.clone()]) {
+                *g += w * wbuf[sl as usize];
+            }
+            k += r.len();
+        }
+        // gradient, Q part: entries (a, b) of column b
+        let mut k = q_ptr[b];
+        for p in pattern.col_range(b) {
+            let a = rows[p] as usize;
+            let (_, nm_vals) = k_m.k.row(a);
+            let slots = &q_slots[k..k + nm_vals.len()];
+            let s: f64 = slots
+                .iter()
+                .zip(nm_vals)
+                .map(|(&sl, &kv)| kv * wbuf[sl as usize])
+                .sum();
+            k += nm_vals.len();
+            grad[p] -= scale * s_m[a] * s;
+        }
+        e
     }
 }
 

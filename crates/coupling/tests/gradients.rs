@@ -250,3 +250,37 @@ fn quadratic_terms_have_affine_gradients() {
         );
     }
 }
+
+/// The distortion term's column chunks are evaluated in parallel: value and gradient must be
+/// bit-identical for any thread count.
+#[test]
+fn distortion_is_the_same_for_any_thread_count() {
+    let s = setup(7, 0.3);
+    let kn = GeodesicKernel::new(&s.src.distances, 0.12, 0.3).unwrap();
+    let km = GeodesicKernel::new(&s.tgt.distances, 0.12, 0.3).unwrap();
+    let t = DistortionTerm::new(
+        s.pattern.clone(),
+        s.src.areas.clone(),
+        s.tgt.areas.clone(),
+        kn,
+        km,
+    )
+    .unwrap();
+    let run = |threads: usize| {
+        let mut t = t.clone();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        let mut g = vec![0.5; s.u.len()];
+        let e = pool.install(|| t.eval_add(&s.u, 1.5, &mut g));
+        (
+            e.to_bits(),
+            g.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+        )
+    };
+    let one = run(1);
+    assert!(f64::from_bits(one.0) > 0.0);
+    assert_eq!(run(2), one);
+    assert_eq!(run(3), one);
+}

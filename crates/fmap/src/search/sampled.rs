@@ -25,6 +25,7 @@ pub fn farthest_points(mesh: &TriMesh, k: usize) -> Vec<u32> {
 /// its Euclidean-nearest sample (ties: the earlier sample): the samples' Voronoi cells, a
 /// by-product of the farthest-point sweep. O(n k).
 pub fn farthest_points_with_owner(mesh: &TriMesh, k: usize) -> (Vec<u32>, Vec<u32>) {
+    use rayon::prelude::*;
     let p = mesh.positions();
     let n = p.len();
     let k = k.min(n);
@@ -33,6 +34,11 @@ pub fn farthest_points_with_owner(mesh: &TriMesh, k: usize) -> (Vec<u32>, Vec<u3
     }
     let c = mesh.centroid();
     let first = argmax((0..n).map(|i| dist(p[i], c)));
+    // Fixed chunks of vertices swept in parallel: each chunk updates its nearest-sample
+    // distances and reports its own farthest vertex; the chunks' answers are combined in chunk
+    // order (ties: the smallest index), so the samples are those of the plain sweep for any
+    // thread count.
+    const CHUNK: usize = 4096;
     let mut d = vec![f64::INFINITY; n];
     let mut owner = vec![0u32; n];
     let mut out = Vec::with_capacity(k);
@@ -40,14 +46,41 @@ pub fn farthest_points_with_owner(mesh: &TriMesh, k: usize) -> (Vec<u32>, Vec<u3
     for s in 0..k {
         out.push(cur as u32);
         let pc = p[cur];
-        for ((di, oi), pi) in d.iter_mut().zip(owner.iter_mut()).zip(p) {
-            let e = dist(*pi, pc);
-            if e < *di {
-                *di = e;
-                *oi = s as u32;
+        let sweep = |(ci, (dc, oc)): (usize, (&mut [f64], &mut [u32]))| {
+            let base = ci * CHUNK;
+            let mut best = (f64::NEG_INFINITY, base);
+            for (j, (di, oi)) in dc.iter_mut().zip(oc.iter_mut()).enumerate() {
+                let e = dist(p[base + j], pc);
+                if e < *di {
+                    *di = e;
+                    *oi = s as u32;
+                }
+                if *di > best.0 {
+                    best = (*di, base + j);
+                }
+            }
+            best
+        };
+        let bests: Vec<(f64, usize)> = if n > 2 * CHUNK {
+            d.par_chunks_mut(CHUNK)
+                .zip(owner.par_chunks_mut(CHUNK))
+                .enumerate()
+                .map(sweep)
+                .collect()
+        } else {
+            d.chunks_mut(CHUNK)
+                .zip(owner.chunks_mut(CHUNK))
+                .enumerate()
+                .map(sweep)
+                .collect()
+        };
+        let mut best = bests[0];
+        for &b in &bests[1..] {
+            if b.0 > best.0 {
+                best = b;
             }
         }
-        cur = argmax(d.iter().copied());
+        cur = best.1;
     }
     (out, owner)
 }
@@ -386,4 +419,53 @@ pub(crate) fn fit(
         Par::Seq,
     );
     Ok(pull.transpose().to_owned())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The plain O(n k) sweep with distances, as the function was first written.
+    fn reference(mesh: &TriMesh, k: usize) -> (Vec<u32>, Vec<u32>) {
+        let p = mesh.positions();
+        let c = mesh.centroid();
+        let mut cur = argmax(p.iter().map(|&q| dist(q, c)));
+        let mut d = vec![f64::INFINITY; p.len()];
+        let mut owner = vec![0u32; p.len()];
+        let mut out = Vec::new();
+        for s in 0..k {
+            out.push(cur as u32);
+            for ((di, oi), &q) in d.iter_mut().zip(owner.iter_mut()).zip(p) {
+                let e = dist(q, p[cur]);
+                if e < *di {
+                    *di = e;
+                    *oi = s as u32;
+                }
+            }
+            cur = argmax(d.iter().copied());
+        }
+        (out, owner)
+    }
+
+    #[test]
+    fn chunked_sweep_equals_the_plain_one_for_any_thread_count() {
+        // a torus of 12 800 vertices (above the parallel threshold), squashed so that the
+        // distances have no symmetric ties
+        let mut mesh = meshio::primitives::torus(1.0, 0.3, 160, 80);
+        let pos: Vec<[f64; 3]> = mesh
+            .positions()
+            .iter()
+            .map(|q| [q[0] * 1.3 + 0.01 * q[1] * q[1], q[1] * 0.8, q[2] * 1.1])
+            .collect();
+        mesh = TriMesh::new(pos, mesh.faces().to_vec()).unwrap();
+        let want = reference(&mesh, 300);
+        for threads in [1, 2, 3] {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            let got = pool.install(|| farthest_points_with_owner(&mesh, 300));
+            assert_eq!(got, want, "{threads} threads");
+        }
+    }
 }
