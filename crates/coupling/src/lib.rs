@@ -64,7 +64,6 @@
 
 mod error;
 mod geometry;
-mod lateration;
 mod maps;
 mod pipeline;
 mod support;
@@ -72,7 +71,6 @@ mod terms;
 
 pub use error::{CouplingError, Result};
 pub use geometry::{GeodesicKernel, ShapeGeometry, SymCsr};
-pub use lateration::{LaterationOptions, LaterationReport, laterate};
 pub use maps::{Assignment, SubVertexRule, assigned_vertex_map, sub_vertex_map, vertex_map};
 pub use pipeline::{
     Constraints, InitOptions, Initialization, Problem, SpatialMap, SpatialMapOptions,
