@@ -60,7 +60,9 @@
 //! resolution because every radius is in mean edge lengths): local distances O(n · ball_ρ ·
 //! log); one energy + gradient O(nnz · (kernel ball + support size)); variance blocks
 //! O(nnz · support size) memory (4 bytes per pair). No dense m × n or n × n matrix anywhere.
-//! Deterministic: no randomness, serial loops.
+//! Deterministic: no randomness; the parallel parts (the terms, the distortion term's column
+//! chunks) have fixed partitions and summation orders, so results do not depend on the thread
+//! count.
 
 mod error;
 mod geometry;

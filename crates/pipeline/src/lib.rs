@@ -343,29 +343,39 @@ pub struct PreparedPair {
     pub source: PreparedShape,
     /// The prepared target.
     pub target: PreparedShape,
-    /// Seconds of normalization + eigenbases, both shapes.
+    /// Wall-clock seconds of normalization + eigenbases, both shapes (see [`PreparedPair::new`]).
     pub eigen_seconds: f64,
-    /// Seconds of the descriptors, both shapes.
+    /// Wall-clock seconds of the descriptors, both shapes.
     pub descriptor_seconds: f64,
 }
 
 impl PreparedPair {
     /// Normalizes both meshes, computes `opts.n_eigen` eigenpairs and the WKS descriptors of
-    /// each. Cost: two sparse eigensolves (the bulk of a run's time for the spectral methods).
+    /// each. Cost: two sparse eigensolves (the bulk of a run's time for the spectral methods),
+    /// run side by side when the thread pool has two threads or more (each eigensolve is
+    /// sequential and independent of the other, so the result is the same for any thread
+    /// count). `eigen_seconds` and `descriptor_seconds` split the wall clock of the two
+    /// preparations in proportion to the two shapes' summed stage times.
     ///
     /// # Errors
     /// [`PipelineError::Source`] / [`PipelineError::Target`] with the shape's failure (zero
     /// area, eigensolver, descriptors).
     pub fn new(src: &TriMesh, tgt: &TriMesh, opts: &PipelineOptions) -> Result<PreparedPair> {
-        let (source, e1, d1) =
-            PreparedShape::new(src, opts).map_err(|e| PipelineError::Source(Arc::new(e)))?;
-        let (target, e2, d2) =
-            PreparedShape::new(tgt, opts).map_err(|e| PipelineError::Target(Arc::new(e)))?;
+        let t = std::time::Instant::now();
+        let (s, g) = rayon::join(
+            || PreparedShape::new(src, opts),
+            || PreparedShape::new(tgt, opts),
+        );
+        let wall = t.elapsed().as_secs_f64();
+        let (source, e1, d1) = s.map_err(|e| PipelineError::Source(Arc::new(e)))?;
+        let (target, e2, d2) = g.map_err(|e| PipelineError::Target(Arc::new(e)))?;
+        let (e, d) = (e1 + e2, d1 + d2);
+        let eigen_share = if e + d > 0.0 { e / (e + d) } else { 1.0 };
         Ok(PreparedPair {
             source,
             target,
-            eigen_seconds: e1 + e2,
-            descriptor_seconds: d1 + d2,
+            eigen_seconds: wall * eigen_share,
+            descriptor_seconds: wall * (1.0 - eigen_share),
         })
     }
 }

@@ -97,3 +97,29 @@ fn the_spatial_start_is_partial_zoomout_continued() {
     assert_eq!(sp0.fmap.k_target(), 30);
     assert!(!sp0.seconds.contains_key("zoomout_continued"));
 }
+
+/// The partial spatial map's covered region is the closed image of its vertex map (the rule of
+/// partial ZoomOut): it holds every image and is closed, and the soft indicator stays the row
+/// masses.
+#[test]
+fn the_spatial_region_is_the_closed_image_of_its_map() {
+    let mut opts = PartialOptions::default();
+    opts.fmap.n_eigen = 60;
+    opts.pfm.k = 20;
+    opts.pfm.partial_search = None;
+    opts.zoomout.k_final = 30;
+    opts.spatial_zoomout_k = 0;
+    opts.spatial.fista.max_iter = 10;
+    let p = pair(&opts);
+    let runs = run_partial(&p, &[PartialMethod::Spatial], &opts);
+    let sp = runs[0].1.as_ref().unwrap();
+    let closed =
+        fmap::partial::region_from_map(&p.whole.mesh, &sp.vertex_map, opts.zoomout.region_rings);
+    assert_eq!(sp.region, closed);
+    assert!(sp.vertex_map.iter().all(|&v| sp.region[v as usize]));
+    let masses = sp.spatial.as_ref().unwrap().row_masses();
+    assert_eq!(sp.indicator.len(), masses.len());
+    for (x, m) in sp.indicator.iter().zip(&masses) {
+        assert_eq!(*x, m.clamp(0.0, 1.0));
+    }
+}
