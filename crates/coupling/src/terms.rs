@@ -197,7 +197,7 @@ pub struct DistortionTerm {
 
 /// The distortion term's columns are evaluated in this many fixed chunks (in parallel when
 /// threads allow; independent of the thread count, so results are too).
-pub const DISTORTION_CHUNKS: usize = 4;
+const DISTORTION_CHUNKS: usize = 4;
 
 /// One chunk of columns of a [`DistortionTerm`] and its work buffers.
 #[derive(Debug, Clone)]
@@ -291,9 +291,7 @@ impl DistortionTerm {
             q_slots,
         })
     }
-}
 
-impl DistortionTerm {
     /// [`DISTORTION_CHUNKS`] consecutive column ranges with about equal index work.
     fn chunks(p_ptr: &[usize], q_ptr: &[usize], longest: usize) -> Vec<Chunk> {
         let n = p_ptr.len() - 1;
@@ -319,48 +317,7 @@ impl DistortionTerm {
         }
         chunks
     }
-}
 
-impl Term for DistortionTerm {
-    fn is_quadratic(&self) -> bool {
-        true
-    }
-
-    fn name(&self) -> &'static str {
-        "distortion"
-    }
-
-    fn eval_add(&mut self, u: &[f64], scale: f64, grad: &mut [f64]) -> f64 {
-        use rayon::prelude::*;
-        // Fixed column chunks, each with its own gradient buffer, summed in chunk order: the
-        // same result for any number of threads.
-        let mut bufs = std::mem::take(&mut self.chunks);
-        let this = &*self;
-        let energies: Vec<f64> = bufs
-            .par_iter_mut()
-            .map(|c| {
-                c.grad.clear();
-                c.grad.resize(u.len(), 0.0);
-                let mut e = 0.0;
-                for b in c.cols.clone() {
-                    e += this.column(b, u, scale, &mut c.grad, &mut c.acc, &mut c.wbuf);
-                }
-                e
-            })
-            .collect();
-        let mut e = 0.0;
-        for (c, ec) in bufs.iter().zip(energies) {
-            for (g, &x) in grad.iter_mut().zip(&c.grad) {
-                *g += x;
-            }
-            e += ec;
-        }
-        self.chunks = bufs;
-        e / self.c
-    }
-}
-
-impl DistortionTerm {
     /// Column `b` of `R = Π K_N − K_M Ω`: adds its gradient contributions (times `scale`) to
     /// `grad` and returns its energy times `c`.
     fn column(
@@ -450,6 +407,45 @@ impl DistortionTerm {
             grad[p] -= scale * s_m[a] * s;
         }
         e
+    }
+}
+
+impl Term for DistortionTerm {
+    fn is_quadratic(&self) -> bool {
+        true
+    }
+
+    fn name(&self) -> &'static str {
+        "distortion"
+    }
+
+    fn eval_add(&mut self, u: &[f64], scale: f64, grad: &mut [f64]) -> f64 {
+        use rayon::prelude::*;
+        // Fixed column chunks, each with its own gradient buffer, summed in chunk order: the
+        // same result for any number of threads.
+        let mut bufs = std::mem::take(&mut self.chunks);
+        let this = &*self;
+        let energies: Vec<f64> = bufs
+            .par_iter_mut()
+            .map(|c| {
+                c.grad.clear();
+                c.grad.resize(u.len(), 0.0);
+                let mut e = 0.0;
+                for b in c.cols.clone() {
+                    e += this.column(b, u, scale, &mut c.grad, &mut c.acc, &mut c.wbuf);
+                }
+                e
+            })
+            .collect();
+        let mut e = 0.0;
+        for (c, ec) in bufs.iter().zip(energies) {
+            for (g, &x) in grad.iter_mut().zip(&c.grad) {
+                *g += x;
+            }
+            e += ec;
+        }
+        self.chunks = bufs;
+        e / self.c
     }
 }
 

@@ -31,14 +31,20 @@ fn pair(opts: &PartialOptions) -> PartialPair {
     PartialPair::new(&part, &whole, &opts.fmap).unwrap()
 }
 
-#[test]
-fn the_spatial_start_is_partial_zoomout_continued() {
+/// Small settings for the 642-vertex pair: 60 eigenpairs, PFM at k = 20 from the full-shape
+/// search's start (the partial-aware one is not what these tests check), ZoomOut to 30.
+fn small_opts() -> PartialOptions {
     let mut opts = PartialOptions::default();
     opts.fmap.n_eigen = 60;
     opts.pfm.k = 20;
-    // PFM from the full-shape search's start (the partial-aware one is not what is tested)
     opts.pfm.partial_search = None;
     opts.zoomout.k_final = 30;
+    opts
+}
+
+#[test]
+fn the_spatial_start_is_partial_zoomout_continued() {
+    let mut opts = small_opts();
     // 30 → 50 in steps of 5 (53 would be clamped to the largest multiple of the step)
     opts.spatial_zoomout_k = 53;
     opts.spatial.fista.max_iter = 10;
@@ -103,11 +109,7 @@ fn the_spatial_start_is_partial_zoomout_continued() {
 /// masses.
 #[test]
 fn the_spatial_region_is_the_closed_image_of_its_map() {
-    let mut opts = PartialOptions::default();
-    opts.fmap.n_eigen = 60;
-    opts.pfm.k = 20;
-    opts.pfm.partial_search = None;
-    opts.zoomout.k_final = 30;
+    let mut opts = small_opts();
     opts.spatial_zoomout_k = 0;
     opts.spatial.fista.max_iter = 10;
     let p = pair(&opts);

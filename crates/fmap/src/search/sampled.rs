@@ -74,13 +74,8 @@ pub fn farthest_points_with_owner(mesh: &TriMesh, k: usize) -> (Vec<u32>, Vec<u3
                 .map(sweep)
                 .collect()
         };
-        let mut best = bests[0];
-        for &b in &bests[1..] {
-            if b.0 > best.0 {
-                best = b;
-            }
-        }
-        cur = best.1;
+        // the first chunk holding the largest distance: the plain sweep's tie rule
+        cur = bests[argmax(bests.iter().map(|b| b.0))].1;
     }
     (out, owner)
 }
