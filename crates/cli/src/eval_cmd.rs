@@ -2,7 +2,7 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{Result, bail};
+use anyhow::{Context, Result, bail};
 use meshio::gt::{self, Base};
 use meshio::{Correspondence, SurfacePoint, TriMesh};
 
@@ -46,6 +46,15 @@ pub struct Args {
     /// Also draw the cumulative error curves as SVG.
     #[arg(long)]
     svg: Option<PathBuf>,
+    /// Also write the source mesh as a PLY coloured by each vertex's error against the direct
+    /// truth (pale yellow 0 → dark red at --error-max and above; grey: no ground truth), to
+    /// see where the map is wrong (render it with `cargo xtask render`, or open it in MeshLab).
+    #[arg(long, value_name = "PLY")]
+    error_ply: Option<PathBuf>,
+    /// Top of the colour scale of --error-ply, in the normalized error units of the report
+    /// (default 0.05; 0.08 is the failure threshold of docs/RESULTS.md).
+    #[arg(long, value_name = "E", default_value_t = 0.05, requires = "error_ply")]
+    error_max: f64,
 }
 
 /// Reads a map to score or show: a vertex list, or with the extension `.bary` sub-vertex points.
@@ -125,6 +134,12 @@ impl TruthFiles<'_> {
 
 /// Runs `eval`.
 pub fn run(a: Args, quiet: bool) -> Result<()> {
+    if !(a.error_max.is_finite() && a.error_max > 0.0) {
+        bail!(
+            "--error-max must be a positive number (got {})",
+            a.error_max
+        );
+    }
     let src = meshio::read_mesh(&a.src)?;
     let tgt = meshio::read_mesh(&a.tgt)?;
     let map = read_map(&a.map, a.map_one_based, src.n_vertices(), &tgt)?;
@@ -141,6 +156,14 @@ pub fn run(a: Args, quiet: bool) -> Result<()> {
     let ev = eval::Evaluator::new(&tgt);
     let r = eval::evaluate_pair(&ev, &src, &map, &direct, sym.as_ref())?;
     let seconds = t0.elapsed().as_secs_f64();
+    if let Some(ply) = &a.error_ply {
+        let predicted = eval::predictions(&map, &direct, src.faces())?;
+        let errors = ev.errors(&predicted, &direct.target)?;
+        let colors = eval::colors::vertex_error_colors(&src, &direct.source, &errors, a.error_max)
+            .context("one error per ground-truth point")?;
+        let enc = meshio::PlyEncoding::BinaryLittleEndian;
+        meshio::write_atomic(ply, &meshio::encode_ply(&src, Some(&colors), enc, ply)?)?;
+    }
     let out = serde_json::json!({
         "source": a.src.display().to_string(),
         "target": a.tgt.display().to_string(),

@@ -539,3 +539,81 @@ fn the_spatial_map_starts_from_init_or_from_a_given_map() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("--method spatial"));
 }
+
+/// The colours of a binary PLY written by the project (vertex records: x, y, z as f64, then
+/// red, green, blue).
+fn ply_colors(path: &Path, n: usize) -> Vec<[u8; 3]> {
+    let bytes = std::fs::read(path).unwrap();
+    let end = b"end_header\n";
+    let start = bytes.windows(end.len()).position(|w| w == end).unwrap() + end.len();
+    (0..n)
+        .map(|v| {
+            let r = start + v * 27 + 24;
+            [bytes[r], bytes[r + 1], bytes[r + 2]]
+        })
+        .collect()
+}
+
+#[test]
+fn eval_colours_the_source_by_its_errors() {
+    let d = tmp("error_ply");
+    let (src, _, _) = meshio::primitives::demo_pair(2);
+    let s = d.join("a.off");
+    meshio::write_mesh(&src, &s).unwrap();
+    let n = src.n_vertices();
+    let eval = |map: &[u32], max: &str| {
+        let m = d.join("map.txt");
+        std::fs::write(&m, map.iter().map(|v| format!("{v}\n")).collect::<String>()).unwrap();
+        let ply = d.join("err.ply");
+        let out = bin()
+            .args(["--quiet", "eval", s.to_str().unwrap(), s.to_str().unwrap()])
+            .args(["--map", m.to_str().unwrap(), "--gt-identity"])
+            .args(["--json", d.join("e.json").to_str().unwrap()])
+            .args(["--error-ply", ply.to_str().unwrap(), "--error-max", max])
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        // the mesh itself is the source, unchanged
+        let back = meshio::read_mesh(&ply).unwrap();
+        assert_eq!(back.positions(), src.positions());
+        assert_eq!(back.faces(), src.faces());
+        ply_colors(&ply, n)
+    };
+    // the exact map: every vertex at the bottom of the scale
+    let identity: Vec<u32> = (0..n as u32).collect();
+    assert!(
+        eval(&identity, "0.05")
+            .iter()
+            .all(|&c| c == [255, 255, 204])
+    );
+    // every vertex sent to vertex 0: error 0 there, growing with the distance from it; with
+    // the top of the scale at 0.01 (a tenth of an edge or so) all but vertex 0's neighbourhood
+    // is at the top
+    let c = eval(&vec![0; n], "0.01");
+    assert_eq!(c[0], [255, 255, 204]);
+    let top = c.iter().filter(|&&x| x == [128, 0, 38]).count();
+    assert!(top > n * 9 / 10, "{top} of {n} at the top");
+    // a scale that is not positive is refused
+    let out = bin()
+        .args(["--quiet", "eval", s.to_str().unwrap(), s.to_str().unwrap()])
+        .args([
+            "--map",
+            d.join("map.txt").to_str().unwrap(),
+            "--gt-identity",
+        ])
+        .args([
+            "--json",
+            "-",
+            "--error-ply",
+            d.join("x.ply").to_str().unwrap(),
+        ])
+        .args(["--error-max", "0"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--error-max must be a positive"));
+}

@@ -105,10 +105,17 @@ fn main() -> anyhow::Result<()> {
         let cheap = |c: &fmap::search::Candidate| {
             c.scores.distortion + c.scores.orientation + 3.0 * c.scores.laplacian
         };
+        // the winner first, then the others by the search's total
         let mut order: Vec<usize> = (0..r.report.candidates.len()).collect();
         order.sort_by(|&a, &b| {
-            cheap(&r.report.candidates[a]).total_cmp(&cheap(&r.report.candidates[b]))
+            r.report.candidates[a]
+                .total
+                .total_cmp(&r.report.candidates[b].total)
         });
+        let n_final: usize = std::env::var("N_FINALISTS")
+            .ok()
+            .and_then(|s| s.parse().ok())
+            .unwrap_or(4);
         let oracle = (0..cands.len())
             .min_by(|&a, &b| {
                 cands[a]["err"]
@@ -120,7 +127,7 @@ fn main() -> anyhow::Result<()> {
         let mut picked: Vec<usize> = Vec::new();
         let mut picked_maps: Vec<Vec<u32>> = Vec::new();
         for &i in order.iter().chain(std::iter::once(&oracle)) {
-            if picked.len() >= 4 && i != oracle {
+            if picked.len() >= n_final && i != oracle {
                 continue;
             }
             let m = point_map(&r.candidate_maps[i], &ps.basis, &pt.basis, opts.rule)?;
