@@ -79,8 +79,9 @@ pub struct Args {
     /// default zoomout), as `match --init`.
     #[arg(long, default_value = "zoomout")]
     spatial_init: String,
-    /// `off`: ZoomOut starts from the single descriptor-based map (no initialization search),
-    /// as `match --init-search off`.
+    /// `off`: ZoomOut starts from the single descriptor-based map (no initialization search);
+    /// `K`: the search enumerates the signs of the first K − 1 non-constant eigenfunctions
+    /// (1–12, default 6); as `match --init-search`.
     #[arg(long)]
     init_search: Option<String>,
     /// Eigenpairs per shape (default that of `fmap::PipelineOptions`, 128), as `n_eigen` in
@@ -407,7 +408,10 @@ pub fn run(bench: Bench, a: Args) -> Result<()> {
     match a.init_search.as_deref() {
         None => {}
         Some("off") => opts.fmap.search = None,
-        Some(o) => bail!("--init-search {o}: only `off` is accepted here"),
+        Some(o) => match (o.parse::<usize>(), opts.fmap.search.as_mut()) {
+            (Ok(k), Some(so)) if (1..=12).contains(&k) => so.sign_k = k,
+            _ => bail!("--init-search {o}: expected `off` or a number 1–12, as `match`"),
+        },
     }
     let (root, pairs) = pair_list(bench, &a)?;
     let (shard_i, shard_n) = match &a.shard {
