@@ -2,7 +2,7 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Result, bail};
 use meshio::gt::{self, Base};
 use meshio::{Correspondence, SurfacePoint, TriMesh};
 
@@ -47,13 +47,15 @@ pub struct Args {
     #[arg(long)]
     svg: Option<PathBuf>,
     /// Also write the source mesh as a PLY coloured by each vertex's error against the direct
-    /// truth (pale yellow 0 → dark red at --error-max and above; grey: no ground truth), to
-    /// see where the map is wrong (render it with `cargo xtask render`, or open it in MeshLab).
+    /// truth, as `spatialmaps view` colours it (pale yellow 0 → dark red at --error-max and
+    /// above; a vertex without a ground-truth point takes its neighbours' mean, up to 8 rings,
+    /// grey beyond), to see where the map is wrong (render it with `cargo xtask render`, or
+    /// open it in MeshLab).
     #[arg(long, value_name = "PLY")]
     error_ply: Option<PathBuf>,
     /// Top of the colour scale of --error-ply, in the normalized error units of the report
-    /// (default 0.05; 0.08 is the failure threshold of docs/RESULTS.md).
-    #[arg(long, value_name = "E", default_value_t = 0.05, requires = "error_ply")]
+    /// (default 0.1, as `view`; 0.08 is the failure threshold of docs/RESULTS.md).
+    #[arg(long, value_name = "E", default_value_t = 0.1, requires = "error_ply")]
     error_max: f64,
 }
 
@@ -157,10 +159,16 @@ pub fn run(a: Args, quiet: bool) -> Result<()> {
     let r = eval::evaluate_pair(&ev, &src, &map, &direct, sym.as_ref())?;
     let seconds = t0.elapsed().as_secs_f64();
     if let Some(ply) = &a.error_ply {
-        let predicted = eval::predictions(&map, &direct, src.faces())?;
-        let errors = ev.errors(&predicted, &direct.target)?;
-        let colors = eval::colors::vertex_error_colors(&src, &direct.source, &errors, a.error_max)
-            .context("one error per ground-truth point")?;
+        // the colours of `spatialmaps view`'s error field, on the scale given here
+        let errors = crate::view::vertex_errors(&src, &tgt, &map, &direct)?;
+        let colors: Vec<[u8; 3]> = errors
+            .per_vertex
+            .iter()
+            .map(|e| match e {
+                Some(e) => crate::view::error_color(e / a.error_max),
+                None => crate::view::NO_ERROR_COLOR,
+            })
+            .collect();
         let enc = meshio::PlyEncoding::BinaryLittleEndian;
         meshio::write_atomic(ply, &meshio::encode_ply(&src, Some(&colors), enc, ply)?)?;
     }

@@ -111,6 +111,10 @@ pub fn pulled_colors(map: &[SurfacePoint], tgt: &TriMesh, tgt_colors: &[[u8; 3]]
         .collect()
 }
 
+/// The colour of a vertex with no error to show (no ground-truth point within
+/// [`FILL_RINGS`] rings): grey.
+pub const NO_ERROR_COLOR: [u8; 3] = [150, 150, 150];
+
 /// A sequential colour map (yellow → orange → dark red) at `t` in [0, 1].
 pub fn error_color(t: f64) -> [u8; 3] {
     const STOPS: [[f64; 3]; 5] = [
@@ -265,7 +269,7 @@ impl Page<'_> {
                 .iter()
                 .map(|e| match e {
                     Some(e) => error_color(e / ERROR_SCALE_MAX),
-                    None => [150, 150, 150],
+                    None => NO_ERROR_COLOR,
                 })
                 .collect();
             data["error"] = serde_json::json!({

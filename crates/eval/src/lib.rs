@@ -41,7 +41,6 @@ use meshio::{Correspondence, SurfacePoint, TriMesh, vec3};
 use rayon::prelude::*;
 use serde::Serialize;
 
-pub mod colors;
 pub mod svg;
 
 /// Errors of the evaluation.
