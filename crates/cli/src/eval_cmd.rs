@@ -160,7 +160,7 @@ pub fn run(a: Args, quiet: bool) -> Result<()> {
     let seconds = t0.elapsed().as_secs_f64();
     if let Some(ply) = &a.error_ply {
         // the colours of `spatialmaps view`'s error field, on the scale given here
-        let errors = crate::view::vertex_errors(&src, &tgt, &map, &direct)?;
+        let errors = crate::view::vertex_errors(&src, &ev, &map, &direct)?;
         let colors: Vec<[u8; 3]> = errors
             .per_vertex
             .iter()

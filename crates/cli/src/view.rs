@@ -173,15 +173,14 @@ fn fill_from_neighbours(mesh: &TriMesh, values: &mut [Option<f64>], rounds: usiz
     }
 }
 
-/// The errors of `map` against `truth`: [`eval::Evaluator::errors`] at every ground-truth point,
+/// The errors of `map` against `truth` on `ev`'s target: [`eval::Evaluator::errors`] at every ground-truth point,
 /// put on the source vertex of the point (its nearest vertex for a face point).
 pub fn vertex_errors(
     src: &TriMesh,
-    tgt: &TriMesh,
+    ev: &eval::Evaluator<'_>,
     map: &[SurfacePoint],
     truth: &meshio::Correspondence,
 ) -> Result<Errors> {
-    let ev = eval::Evaluator::new(tgt);
     let pred = eval::predictions(map, truth, src.faces())?;
     let e = ev.errors(&pred, &truth.target)?;
     let mut sum = vec![0.0; src.n_vertices()];
@@ -322,7 +321,12 @@ pub fn run(a: Args, quiet: bool) -> Result<()> {
     };
     let errors = if truth.given() {
         let (direct, _) = truth.read(&src, &tgt)?;
-        Some(vertex_errors(&src, &tgt, &map, &direct)?)
+        Some(vertex_errors(
+            &src,
+            &eval::Evaluator::new(&tgt),
+            &map,
+            &direct,
+        )?)
     } else {
         None
     };
