@@ -405,13 +405,10 @@ pub fn run(bench: Bench, a: Args) -> Result<()> {
     if let Some(k) = a.zoomout_step {
         opts.fmap.zoomout.step = k;
     }
-    match a.init_search.as_deref() {
-        None => {}
-        Some("off") => opts.fmap.search = None,
-        Some(o) => match (o.parse::<usize>(), opts.fmap.search.as_mut()) {
-            (Ok(k), Some(so)) if (1..=12).contains(&k) => so.sign_k = k,
-            _ => bail!("--init-search {o}: expected `off` or a number 1–12, as `match`"),
-        },
+    if let Some(o) = &a.init_search {
+        o.parse::<fmap::search::InitSearch>()
+            .map_err(|e| anyhow::anyhow!("--init-search {o}: {e}"))?
+            .apply(&mut opts.fmap.search);
     }
     let (root, pairs) = pair_list(bench, &a)?;
     let (shard_i, shard_n) = match &a.shard {

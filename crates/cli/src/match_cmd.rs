@@ -1,5 +1,6 @@
 //! `spatialmaps match SRC TGT --out DIR [--method …]`: validate, match, write the map.
 
+use fmap::search::InitSearch;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -124,23 +125,8 @@ pub struct Args {
     pub(crate) spatial_options: Option<PathBuf>,
 }
 
-/// The value of `--init-search`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum InitSearch {
-    /// No search: the published single start.
-    Off,
-    /// Sign flips of this many leading eigenfunctions.
-    Signs(usize),
-}
-
 fn parse_init_search(s: &str) -> std::result::Result<InitSearch, String> {
-    if s == "off" {
-        return Ok(InitSearch::Off);
-    }
-    match s.parse::<usize>() {
-        Ok(k) if (1..=12).contains(&k) => Ok(InitSearch::Signs(k)),
-        _ => Err(format!("expected `off` or a number 1–12, got `{s}`")),
-    }
+    s.parse()
 }
 
 /// A validated (possibly repaired) input mesh and the way back to the user's ids.
@@ -435,14 +421,8 @@ fn options(a: &Args) -> Result<Settings> {
     if let Some(k) = a.k {
         o.k = k;
     }
-    match a.init_search {
-        Some(InitSearch::Off) => o.search = None,
-        Some(InitSearch::Signs(k)) => {
-            if let Some(so) = o.search.as_mut() {
-                so.sign_k = k;
-            }
-        }
-        None => {}
+    if let Some(i) = a.init_search {
+        i.apply(&mut o.search);
     }
 
     let need = o.k.max(o.zoomout.k_final).max(o.k_zoomout_start);

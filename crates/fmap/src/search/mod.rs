@@ -121,6 +121,46 @@ impl Default for SearchOptions {
     }
 }
 
+/// The `--init-search` setting of `spatialmaps match` and the bench tasks: `off` (no search,
+/// the published single start) or `K` ([`SearchOptions::sign_k`], 1–12).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum InitSearch {
+    /// No search: the published single start.
+    Off,
+    /// Sign flips of this many leading eigenfunctions.
+    Signs(usize),
+}
+
+impl std::str::FromStr for InitSearch {
+    type Err = String;
+
+    /// `off` or a number 1–12.
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        if s == "off" {
+            return Ok(InitSearch::Off);
+        }
+        match s.parse::<usize>() {
+            Ok(k) if (1..=12).contains(&k) => Ok(InitSearch::Signs(k)),
+            _ => Err(format!("expected `off` or a number 1–12, got `{s}`")),
+        }
+    }
+}
+
+impl InitSearch {
+    /// Applies the setting to the pipeline's search options
+    /// ([`crate::PipelineOptions::search`]); `Signs` leaves a disabled search disabled.
+    pub fn apply(self, search: &mut Option<SearchOptions>) {
+        match self {
+            InitSearch::Off => *search = None,
+            InitSearch::Signs(k) => {
+                if let Some(so) = search.as_mut() {
+                    so.sign_k = k;
+                }
+            }
+        }
+    }
+}
+
 /// Weights of pointwise features in the sampled ZoomOut's point-map search: the nearest
 /// neighbour is sought in the joint space of the spectral embedding and these features scaled
 /// by the weights. Both 0: the plain ZoomOut.
