@@ -105,7 +105,9 @@ pub struct Args {
     /// Robust initialization of ZoomOut (and so of the spatial map): `K` enumerates the signs
     /// of the first K − 1 non-constant eigenfunctions (2^(K−1) starts, each refined in two ways,
     /// beside the descriptor-based starts), more = slower and more robust; `off` starts from
-    /// the single descriptor-based map, as published. Default 6. Landmarks bypass the search.
+    /// the single descriptor-based map, as published. Default 6, extended to the signs of 8 when
+    /// the winner's margin is below 0.15 (`init_search.extended` in report.json; K ≥ 8: no
+    /// extension). Landmarks bypass the search.
     #[arg(long, value_name = "K|off", value_parser = parse_init_search)]
     pub(crate) init_search: Option<InitSearch>,
     /// The spectral method the spatial map starts from (`--method spatial` only; default

@@ -182,7 +182,7 @@ fn main() -> anyhow::Result<()> {
         let line = serde_json::json!({
             "finalists": finalists,
             "source": s, "target": t, "winner": r.report.winner, "margin": r.report.margin,
-            "search_seconds": r.report.seconds, "part_seconds": r.report.part_seconds, "final_err": err(&zmap), "candidates": cands,
+            "search_seconds": r.report.seconds, "part_seconds": r.report.part_seconds, "reused_runs": r.report.reused_runs, "final_err": err(&zmap), "candidates": cands,
             "truth": {"label": "truth", "scores": truth_scores, "err": err(&truth)},
         });
         writeln!(out, "{line}")?;

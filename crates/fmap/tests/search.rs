@@ -154,3 +154,40 @@ fn too_few_eigenpairs_are_refused() {
     let e = search(&c.src, &c.tgt, &o.fm_full, o.k_zoomout_start, &so).unwrap_err();
     assert!(e.to_string().contains("eigenpairs"), "{e}");
 }
+
+#[test]
+fn a_small_margin_extends_the_search_with_more_sign_flips() {
+    let c = case();
+    let o = opts();
+    let never = SearchOptions {
+        extend_margin: 0.0,
+        ..Default::default()
+    };
+    let always = SearchOptions {
+        extend_margin: f64::INFINITY,
+        ..Default::default()
+    };
+    let a = search(&c.src, &c.tgt, &o.fm_full, o.k_zoomout_start, &never).unwrap();
+    let b = search(&c.src, &c.tgt, &o.fm_full, o.k_zoomout_start, &always).unwrap();
+    assert!(!a.report.extended && b.report.extended);
+    // 1 descriptor start and 32 sign patterns, then the 96 patterns of 8 that flip φ6 or φ7;
+    // each under the two steerings
+    assert_eq!(a.report.candidates.len(), 2 * 33);
+    assert_eq!(b.report.candidates.len(), 2 * (33 + 96));
+    // the first candidates are those of the search that did not extend
+    assert_eq!(a.report.candidates[..], b.report.candidates[..2 * 33]);
+    assert!(
+        b.report.candidates[2 * 33..]
+            .iter()
+            .all(|cand| cand.label.len() == "signs".len() + 7
+                || cand.label.starts_with("signs") && cand.label.contains('@'))
+    );
+    // the winner is the best of all
+    let best = b
+        .report
+        .candidates
+        .iter()
+        .map(|cand| cand.total)
+        .fold(f64::INFINITY, f64::min);
+    assert_eq!(b.report.candidates[b.report.winner].total, best);
+}

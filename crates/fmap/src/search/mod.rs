@@ -8,7 +8,9 @@
 //! * the descriptor-based solve ([`crate::PipelineOptions::fm_full`], size `k_zoomout_start`,
 //!   with the orientation-preserving term of Ren et al. 2018);
 //! * the sign ambiguity of the first eigenfunctions: every diagonal `diag(1, ±1, …, ±1)` of size
-//!   [`SearchOptions::sign_k`] (`2^(sign_k − 1)` candidates, as Smooth Shells' initial search);
+//!   [`SearchOptions::sign_k`] (`2^(sign_k − 1)` candidates, as Smooth Shells' initial search),
+//!   and, when the winner's margin is small, the further patterns of
+//!   [`SearchOptions::extend_sign_k`];
 //!
 //! refines each by ZoomOut on [`SearchOptions::n_samples`] farthest points up to
 //! [`SearchOptions::k_coarse`] — once plainly and once with the point-map search steered by
@@ -41,7 +43,7 @@ use crate::energy::{FmapOptions, Orientation, SolveStats};
 use crate::error::{FmapError, Result};
 use crate::map::FunctionalMap;
 use crate::pipeline::{PreparedShape, solve_fmap};
-use sampled::{Pinv, Sampled, inverse_sample_map, sampled_zoomout};
+use sampled::{Pinv, RunMemo, Sampled, inverse_sample_map, sampled_zoomout_memo};
 
 /// Options of [`search`].
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -89,6 +91,12 @@ pub struct SearchOptions {
     pub w_descriptor: f64,
     /// Weight of [`Scores::round_trip`] in the total (default 0).
     pub w_round_trip: f64,
+    /// When the winner's margin ([`SearchReport::margin`]) is below `extend_margin`, the
+    /// search goes on with the sign patterns of this many eigenfunctions that flip one beyond
+    /// `sign_k` (default 8: 96 more starts; `sign_k` or less: never) ...
+    pub extend_sign_k: usize,
+    /// ... this margin (default 0.15).
+    pub extend_margin: f64,
 }
 
 impl Default for SearchOptions {
@@ -117,6 +125,8 @@ impl Default for SearchOptions {
             w_orientation: 1.0,
             w_descriptor: 0.3,
             w_round_trip: 0.0,
+            extend_sign_k: 8,
+            extend_margin: 0.15,
         }
     }
 }
@@ -226,11 +236,20 @@ pub struct SearchReport {
     /// Total of the best candidate whose map differs from the winner's, minus the winner's
     /// (`None` when every candidate reached the same map). Small margins mean an uncertain choice.
     pub margin: Option<f64>,
+    /// Whether the margin of the first candidates was small enough for the search to go on
+    /// with [`SearchOptions::extend_sign_k`] (the margin above is then that of all of them).
+    #[serde(default)]
+    pub extended: bool,
     /// Wall-clock seconds of the whole search.
     pub seconds: f64,
     /// Seconds of its parts: sampling both shapes (farthest points, biharmonic distances),
     /// the descriptor-based solves, the sampled ZoomOuts and scores of all candidates.
     pub part_seconds: SearchSeconds,
+    /// Sampled ZoomOut runs that reached a state an earlier run had passed through, and so
+    /// were answered with that run's outcome instead of being computed (the outcome is the
+    /// same).
+    #[serde(default)]
+    pub reused_runs: usize,
 }
 
 /// Seconds of the parts of [`search`].
@@ -286,14 +305,14 @@ pub fn search(
     let pairs = chiral_pairs(src.descriptors.ncols(), opts.chiral_pairs);
     let ss = Sampled::new(src, opts.n_samples, opts.k_dist, &pairs, opts.chiral_smooth)?;
     let st = Sampled::new(tgt, opts.n_samples, opts.k_dist, &pairs, opts.chiral_smooth)?;
-    let mut pinv = Pinv::new();
+    let pinv = Pinv::new();
     let mut part = SearchSeconds {
         sampling: t0.elapsed().as_secs_f64(),
         ..Default::default()
     };
     let t = Instant::now();
 
-    let mut starts: Vec<(CandidateKind, Mat<f64>)> = Vec::new();
+    let mut starts: Vec<(CandidateKind, String, Mat<f64>)> = Vec::new();
     let mut solve = None;
     for &o in &opts.descriptor_orientations {
         let fo = FmapOptions {
@@ -302,22 +321,17 @@ pub fn search(
         };
         let (c, stats) = solve_fmap(src, tgt, k0, &fo)?;
         solve.get_or_insert(stats);
-        starts.push((CandidateKind::Descriptors(o), c.c));
+        let kind = CandidateKind::Descriptors(o);
+        let label = kind.label(opts.sign_k);
+        starts.push((kind, label, c.c));
     }
     part.solves = t.elapsed().as_secs_f64();
     let t = Instant::now();
     if opts.sign_k >= 2 {
         for bits in 0..(1u32 << (opts.sign_k - 1)) {
-            let c = Mat::from_fn(opts.sign_k, opts.sign_k, |i, j| {
-                if i != j {
-                    0.0
-                } else if i > 0 && (bits >> (i - 1)) & 1 == 1 {
-                    -1.0
-                } else {
-                    1.0
-                }
-            });
-            starts.push((CandidateKind::Signs(bits), c));
+            let kind = CandidateKind::Signs(bits);
+            let label = kind.label(opts.sign_k);
+            starts.push((kind, label, sign_matrix(opts.sign_k, bits)));
         }
     }
     if starts.is_empty() {
@@ -340,102 +354,39 @@ pub fn search(
             + opts.w_laplacian * scores.laplacian;
         Ok((scores, total))
     };
-    let runs: Vec<(&CandidateKind, &Mat<f64>, Steering)> = starts
-        .iter()
-        .flat_map(|(kind, c0)| opts.steering.iter().map(move |st| (kind, c0, *st)))
-        .collect();
-    // stage 1: every run to `k_prune`; stage 2: the best `beam` distinct ones to `k_coarse`
-    let prune = opts.beam > 0 && opts.beam < runs.len() && opts.k_prune < opts.k_coarse;
-    let k1 = if prune { opts.k_prune } else { opts.k_coarse };
-    let mut candidates = Vec::with_capacity(runs.len());
-    let mut maps = Vec::with_capacity(runs.len());
-    let mut sample_maps = Vec::with_capacity(runs.len());
-    for &(kind, c0, steering) in &runs {
-        let weights = sampled::MapWeights {
-            descr: steering.descriptors,
-            chiral: steering.chiral,
-        };
-        let (c, map) = sampled_zoomout(
-            c0.as_ref(),
-            &ss,
-            &st,
-            &mut pinv,
-            k1,
-            opts.fine_until,
-            opts.step,
-            weights,
-        )?;
-        let (scores, total) = evaluate(&c, &map)?;
-        let mut label = kind.label(opts.sign_k);
-        if steering != Steering::default() {
-            label += &format!("@d{}c{}", steering.descriptors, steering.chiral);
-        }
-        candidates.push(Candidate {
-            label,
-            kind: kind.clone(),
-            steering,
-            scores,
-            total,
-            finalist: !prune,
-        });
-        maps.push(c);
-        sample_maps.push(map);
+    let mut runs = Runs::default();
+    let mut memo = RunMemo::default();
+    let mut pinv = pinv;
+    let mut batch = |starts: &[(CandidateKind, String, Mat<f64>)], runs: &mut Runs| -> Result<()> {
+        run_batch(
+            starts, runs, &mut memo, &mut pinv, &ss, &st, opts, &evaluate,
+        )
+    };
+    batch(&starts, &mut runs)?;
+    let (mut winner, mut margin) = runs.winner(&st);
+    let extend = opts.extend_sign_k > opts.sign_k.max(1)
+        && opts.extend_sign_k <= k_max
+        && margin.is_none_or(|m| m < opts.extend_margin);
+    if extend {
+        // the sign patterns of `extend_sign_k` that flip an eigenfunction beyond `sign_k`
+        let more: Vec<_> = (0..(1u32 << (opts.extend_sign_k - 1)))
+            .filter(|bits| bits >> (opts.sign_k.max(1) - 1) != 0)
+            .map(|bits| {
+                let kind = CandidateKind::Signs(bits);
+                let label = kind.label(opts.extend_sign_k);
+                (kind, label, sign_matrix(opts.extend_sign_k, bits))
+            })
+            .collect();
+        batch(&more, &mut runs)?;
+        (winner, margin) = runs.winner(&st);
     }
-    if prune {
-        let mut order: Vec<usize> = (0..candidates.len()).collect();
-        order.sort_by(|&a, &b| candidates[a].total.total_cmp(&candidates[b].total));
-        let mut kept: Vec<usize> = Vec::new();
-        for &i in &order {
-            if kept.len() >= opts.beam {
-                break;
-            }
-            if kept
-                .iter()
-                .all(|&j| different(&sample_maps[i], &sample_maps[j], &st))
-            {
-                kept.push(i);
-            }
-        }
-        for &i in &kept {
-            let steering = candidates[i].steering;
-            let weights = sampled::MapWeights {
-                descr: steering.descriptors,
-                chiral: steering.chiral,
-            };
-            let (c, map) = sampled_zoomout(
-                maps[i].c.as_ref(),
-                &ss,
-                &st,
-                &mut pinv,
-                opts.k_coarse,
-                opts.fine_until,
-                opts.step,
-                weights,
-            )?;
-            let (scores, total) = evaluate(&c, &map)?;
-            let cand = &mut candidates[i];
-            cand.scores = scores;
-            cand.total = total;
-            cand.finalist = true;
-            maps[i] = c;
-            sample_maps[i] = map;
-        }
-    }
+    let reused_runs = memo.hits;
     part.candidates = t.elapsed().as_secs_f64();
-    let finalists: Vec<usize> = (0..candidates.len())
-        .filter(|&i| candidates[i].finalist)
-        .collect();
-    let winner = finalists
-        .iter()
-        .copied()
-        .min_by(|&a, &b| candidates[a].total.total_cmp(&candidates[b].total))
-        .expect("non-empty");
-    let margin = finalists
-        .iter()
-        .copied()
-        .filter(|&i| different(&sample_maps[i], &sample_maps[winner], &st))
-        .map(|i| candidates[i].total - candidates[winner].total)
-        .min_by(f64::total_cmp);
+    let Runs {
+        candidates,
+        maps,
+        sample_maps: _,
+    } = runs;
     Ok(SearchResult {
         fmap: maps[winner].clone(),
         candidate_maps: maps,
@@ -443,11 +394,143 @@ pub fn search(
             candidates,
             winner,
             margin,
+            extended: extend,
             seconds: t0.elapsed().as_secs_f64(),
             part_seconds: part,
+            reused_runs,
         },
         solve: solve.unwrap_or_default(),
     })
+}
+
+/// Scores a candidate's map and sample map: its [`Scores`] and weighted total.
+type Evaluate<'a> = dyn Fn(&FunctionalMap, &[u32]) -> Result<(Scores, f64)> + 'a;
+
+/// Every run of [`search`] so far, in the order generated.
+#[derive(Default)]
+struct Runs {
+    candidates: Vec<Candidate>,
+    maps: Vec<FunctionalMap>,
+    sample_maps: Vec<Vec<u32>>,
+}
+
+impl Runs {
+    /// The best finalist and its margin over the best finalist with a different map.
+    fn winner(&self, st: &Sampled) -> (usize, Option<f64>) {
+        let finalists: Vec<usize> = (0..self.candidates.len())
+            .filter(|&i| self.candidates[i].finalist)
+            .collect();
+        let total = |i: usize| self.candidates[i].total;
+        let winner = finalists
+            .iter()
+            .copied()
+            .min_by(|&a, &b| total(a).total_cmp(&total(b)))
+            .unwrap_or(0);
+        let margin = finalists
+            .iter()
+            .copied()
+            .filter(|&i| different(&self.sample_maps[i], &self.sample_maps[winner], st))
+            .map(|i| total(i) - total(winner))
+            .min_by(f64::total_cmp);
+        (winner, margin)
+    }
+}
+
+/// Runs every start under every steering of `opts` (to `k_prune` and the best `beam` on to
+/// `k_coarse` when pruning, else all to `k_coarse`) and appends them to `runs`.
+#[allow(clippy::too_many_arguments)]
+fn run_batch(
+    starts: &[(CandidateKind, String, Mat<f64>)],
+    runs: &mut Runs,
+    memo: &mut RunMemo,
+    pinv: &mut Pinv,
+    ss: &Sampled,
+    st: &Sampled,
+    opts: &SearchOptions,
+    evaluate: &Evaluate<'_>,
+) -> Result<()> {
+    let batch: Vec<(&CandidateKind, &String, &Mat<f64>, Steering)> = starts
+        .iter()
+        .flat_map(|(kind, label, c0)| opts.steering.iter().map(move |s| (kind, label, c0, *s)))
+        .collect();
+    // stage 1: every run to `k_prune`; stage 2: the best `beam` distinct ones to `k_coarse`
+    let prune = opts.beam > 0 && opts.beam < batch.len() && opts.k_prune < opts.k_coarse;
+    let k1 = if prune { opts.k_prune } else { opts.k_coarse };
+    let first = runs.candidates.len();
+    let weights = |s: Steering| sampled::MapWeights {
+        descr: s.descriptors,
+        chiral: s.chiral,
+    };
+    for &(kind, label, c0, steering) in &batch {
+        let (c, map) = sampled_zoomout_memo(
+            c0.as_ref(),
+            ss,
+            st,
+            pinv,
+            k1,
+            opts.fine_until,
+            opts.step,
+            weights(steering),
+            Some(&mut *memo),
+        )?;
+        let (scores, total) = evaluate(&c, &map)?;
+        let mut label = label.clone();
+        if steering != Steering::default() {
+            label += &format!("@d{}c{}", steering.descriptors, steering.chiral);
+        }
+        runs.candidates.push(Candidate {
+            label,
+            kind: kind.clone(),
+            steering,
+            scores,
+            total,
+            finalist: !prune,
+        });
+        runs.maps.push(c);
+        runs.sample_maps.push(map);
+    }
+    if prune {
+        let mut order: Vec<usize> = (first..runs.candidates.len()).collect();
+        order.sort_by(|&a, &b| {
+            runs.candidates[a]
+                .total
+                .total_cmp(&runs.candidates[b].total)
+        });
+        let mut kept: Vec<usize> = Vec::new();
+        for &i in &order {
+            if kept.len() >= opts.beam {
+                break;
+            }
+            if kept
+                .iter()
+                .all(|&j| different(&runs.sample_maps[i], &runs.sample_maps[j], st))
+            {
+                kept.push(i);
+            }
+        }
+        for &i in &kept {
+            let steering = runs.candidates[i].steering;
+            let (c, map) = sampled_zoomout_memo(
+                runs.maps[i].c.as_ref(),
+                ss,
+                st,
+                pinv,
+                opts.k_coarse,
+                opts.fine_until,
+                opts.step,
+                weights(steering),
+                Some(&mut *memo),
+            )?;
+            let (scores, total) = evaluate(&c, &map)?;
+            let cand = &mut runs.candidates[i];
+            cand.scores = scores;
+            cand.total = total;
+            cand.finalist = true;
+            runs.maps[i] = c;
+            runs.sample_maps[i] = map;
+        }
+    }
+    Ok(())
 }
 
 /// Scores a full-resolution vertex map `map` (`map[i]` = target vertex of source vertex `i`)
@@ -508,6 +591,20 @@ pub fn score_vertex_map(
         })
         .collect();
     Ok(score::scores(&sample_map, &inverse, &ss, &st))
+}
+
+/// `diag(1, s_1, …, s_{k−1})` of [`CandidateKind::Signs`] `bits` (`s_l = −1` where bit `l − 1`
+/// is set).
+fn sign_matrix(k: usize, bits: u32) -> Mat<f64> {
+    Mat::from_fn(k, k, |i, j| {
+        if i != j {
+            0.0
+        } else if i > 0 && (bits >> (i - 1)) & 1 == 1 {
+            -1.0
+        } else {
+            1.0
+        }
+    })
 }
 
 /// `count` pairs of descriptor columns `(a, a + gap)` spread evenly over `q` columns.

@@ -3,6 +3,8 @@
 //! functional map is the least-squares fit on the source samples, so one iteration costs
 //! O(s² k) instead of O(n² k).
 
+use std::collections::HashMap;
+
 use faer::linalg::matmul::matmul;
 use faer::linalg::solvers::Solve;
 use faer::{Accum, Mat, MatRef, Par, Side};
@@ -380,17 +382,83 @@ pub(crate) fn sampled_zoomout(
     step: usize,
     w: MapWeights,
 ) -> Result<(FunctionalMap, Vec<u32>)> {
+    sampled_zoomout_memo(c0, src, tgt, pinv, k_end, fine_until, step, w, None)
+}
+
+/// The outcomes of earlier [`sampled_zoomout_memo`] runs between one pair of sample sets, keyed
+/// by every state they passed through. A run's future depends only on its current sample point
+/// map, its size `k`, the weights and the schedule; so a run that reaches a state an earlier run
+/// passed through ends where that run ended, and is not computed again. Many sign-flip
+/// candidates of the search collapse onto the same map after a few steps.
+#[derive(Default)]
+pub(crate) struct RunMemo {
+    /// State → index in `outcomes`.
+    seen: HashMap<RunState, usize>,
+    outcomes: Vec<(FunctionalMap, Vec<u32>)>,
+    /// Runs answered from the memo.
+    pub hits: usize,
+}
+
+/// A run's state: (weights' bits, k_end, fine_until, step, k, sample point map).
+type RunState = (u64, u64, usize, usize, usize, usize, Vec<u32>);
+
+/// [`sampled_zoomout`], answering from and recording into `memo` when given: the result is
+/// exactly that of the plain run.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn sampled_zoomout_memo(
+    c0: MatRef<'_, f64>,
+    src: &Sampled,
+    tgt: &Sampled,
+    pinv: &mut Pinv,
+    k_end: usize,
+    fine_until: usize,
+    step: usize,
+    w: MapWeights,
+    mut memo: Option<&mut RunMemo>,
+) -> Result<(FunctionalMap, Vec<u32>)> {
     let mut c = c0.to_owned();
     let mut k = c.ncols();
     let k_end = k_end.min(src.phi.ncols()).min(tgt.phi.ncols());
+    let mut visited = Vec::new();
     while k < k_end {
         let map = sample_map(c.as_ref(), src, tgt, w)?;
-        let inc = if k < fine_until { 1 } else { step.max(1) };
-        k = (k + inc).min(k_end);
-        c = fit(&map, src, tgt, pinv, k)?;
+        if let Some(m) = memo.as_deref_mut() {
+            let key = (
+                w.descr.to_bits(),
+                w.chiral.to_bits(),
+                k_end,
+                fine_until,
+                step,
+                k,
+                map,
+            );
+            if let Some(&r) = m.seen.get(&key) {
+                for v in visited {
+                    m.seen.insert(v, r);
+                }
+                m.hits += 1;
+                return Ok(m.outcomes[r].clone());
+            }
+            let inc = if k < fine_until { 1 } else { step.max(1) };
+            k = (k + inc).min(k_end);
+            c = fit(&key.6, src, tgt, pinv, k)?;
+            visited.push(key);
+        } else {
+            let inc = if k < fine_until { 1 } else { step.max(1) };
+            k = (k + inc).min(k_end);
+            c = fit(&map, src, tgt, pinv, k)?;
+        }
     }
     let map = sample_map(c.as_ref(), src, tgt, MapWeights::default())?;
-    Ok((FunctionalMap::new(c), map))
+    let out = (FunctionalMap::new(c), map);
+    if let Some(m) = memo {
+        let r = m.outcomes.len();
+        m.outcomes.push(out.clone());
+        for v in visited {
+            m.seen.insert(v, r);
+        }
+    }
+    Ok(out)
 }
 
 /// The `k × k` functional map fitting the sample map `map` in the least-squares sense:
@@ -462,5 +530,59 @@ mod tests {
             let got = pool.install(|| farthest_points_with_owner(&mesh, 300));
             assert_eq!(got, want, "{threads} threads");
         }
+    }
+
+    #[test]
+    fn memoized_runs_equal_the_plain_ones_and_repeats_are_answered() {
+        // an ellipsoid and a bent copy, 642 vertices each; 16 sign-flip starts of size 5
+        let o = crate::PipelineOptions {
+            n_eigen: 30,
+            ..Default::default()
+        };
+        let a = meshio::primitives::icosphere(3)
+            .map_positions(|p| [1.5 * p[0], p[1], 0.7 * p[2]])
+            .unwrap();
+        let b = a
+            .map_positions(|p| [p[0], p[1] + 0.2 * p[0] * p[0], p[2]])
+            .unwrap();
+        let (sa, _, _) = PreparedShape::new(&a, &o).unwrap();
+        let (sb, _, _) = PreparedShape::new(&b, &o).unwrap();
+        let ss = Sampled::new(&sa, 120, 20, &[], 0).unwrap();
+        let st = Sampled::new(&sb, 120, 20, &[], 0).unwrap();
+        let mut pinv = Pinv::new();
+        let mut memo = RunMemo::default();
+        let w = MapWeights::default();
+        for (n, bits) in (0..16u32).chain([3, 9]).enumerate() {
+            let c0 = Mat::from_fn(5, 5, |i, j| {
+                if i != j {
+                    0.0
+                } else if i > 0 && (bits >> (i - 1)) & 1 == 1 {
+                    -1.0
+                } else {
+                    1.0
+                }
+            });
+            let plain = sampled_zoomout(c0.as_ref(), &ss, &st, &mut pinv, 20, 12, 2, w).unwrap();
+            let hits = memo.hits;
+            let memoized = sampled_zoomout_memo(
+                c0.as_ref(),
+                &ss,
+                &st,
+                &mut pinv,
+                20,
+                12,
+                2,
+                w,
+                Some(&mut memo),
+            )
+            .unwrap();
+            assert_eq!(plain.0.c, memoized.0.c, "signs {bits:b}");
+            assert_eq!(plain.1, memoized.1, "signs {bits:b}");
+            if n >= 16 {
+                // a repeated start is answered from the memo
+                assert_eq!(memo.hits, hits + 1, "signs {bits:b}");
+            }
+        }
+        assert!(memo.hits >= 2, "{}", memo.hits);
     }
 }
