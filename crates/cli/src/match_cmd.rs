@@ -107,7 +107,8 @@ pub struct Args {
     /// beside the descriptor-based starts), more = slower and more robust; `off` starts from
     /// the single descriptor-based map, as published. Default 6, extended to the signs of 8 when
     /// the winner's margin is below 0.15 (`init_search.extended` in report.json; K ≥ 8: no
-    /// extension). Landmarks bypass the search.
+    /// extension), and below 0.05 with the lifted sign starts (`init_search.lifted`). Landmarks
+    /// bypass the search.
     #[arg(long, value_name = "K|off", value_parser = parse_init_search)]
     pub(crate) init_search: Option<InitSearch>,
     /// The spectral method the spatial map starts from (`--method spatial` only; default

@@ -161,10 +161,12 @@ fn a_small_margin_extends_the_search_with_more_sign_flips() {
     let o = opts();
     let never = SearchOptions {
         extend_margin: 0.0,
+        lift_k: 0,
         ..Default::default()
     };
     let always = SearchOptions {
         extend_margin: f64::INFINITY,
+        lift_k: 0,
         ..Default::default()
     };
     let a = search(&c.src, &c.tgt, &o.fm_full, o.k_zoomout_start, &never).unwrap();
@@ -190,4 +192,33 @@ fn a_small_margin_extends_the_search_with_more_sign_flips() {
         .map(|cand| cand.total)
         .fold(f64::INFINITY, f64::min);
     assert_eq!(b.report.candidates[b.report.winner].total, best);
+}
+
+#[test]
+fn a_tiny_margin_adds_the_lifted_sign_starts() {
+    let c = case();
+    let o = opts();
+    let so = SearchOptions {
+        extend_margin: 0.0,
+        lift_margin: f64::INFINITY,
+        ..Default::default()
+    };
+    let r = search(&c.src, &c.tgt, &o.fm_full, o.k_zoomout_start, &so).unwrap();
+    // 66 first starts, then one lifted solve per sign pattern of 6, each refined twice
+    assert_eq!(r.report.candidates.len(), 2 * 33 + 2 * 32);
+    let lifted = &r.report.candidates[2 * 33..];
+    assert!(lifted.iter().all(|cand| cand.label.starts_with("lifted")));
+    assert_eq!(lifted[0].label, "lifted+++++");
+    // each lifted start holds its pattern: the direct map's pattern ends on the direct map,
+    // so the search still picks it over the mirror
+    let winner = &r.report.candidates[r.report.winner];
+    assert!(winner.scores.orientation < 0.3, "{winner:?}");
+    let (_, map) = zoomout(&r.fmap, &c.src.basis, &c.tgt.basis, &o.zoomout).unwrap();
+    assert!(agreement(&map, &c.truth) > 0.9);
+    // and the lifted starts reach different maps (they are not all the descriptor solve)
+    let distinct: std::collections::BTreeSet<u64> = lifted
+        .iter()
+        .map(|cand| (cand.scores.distortion * 1e6) as u64)
+        .collect();
+    assert!(distinct.len() > 2, "{distinct:?}");
 }

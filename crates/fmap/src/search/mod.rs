@@ -11,6 +11,9 @@
 //!   [`SearchOptions::sign_k`] (`2^(sign_k − 1)` candidates, as Smooth Shells' initial search),
 //!   and, when the winner's margin is small, the further patterns of
 //!   [`SearchOptions::extend_sign_k`];
+//! * when the margin is smaller still, the descriptor-based solve once per sign pattern, the
+//!   pattern held by the first eigenfunctions added as descriptors
+//!   ([`SearchOptions::lift_k`]): a start of size `k0` whose low block is the pattern;
 //!
 //! refines each by ZoomOut on [`SearchOptions::n_samples`] farthest points up to
 //! [`SearchOptions::k_coarse`] — once plainly and once with the point-map search steered by
@@ -97,6 +100,19 @@ pub struct SearchOptions {
     pub extend_sign_k: usize,
     /// ... this margin (default 0.15).
     pub extend_margin: f64,
+    /// Lifted sign starts: when the margin is still below `lift_margin`, the descriptor-based
+    /// solve of size `k0` is repeated once per sign pattern of the first `lift_k` − 1
+    /// non-constant eigenfunctions, with those eigenfunctions added as descriptors (the
+    /// target's sign-flipped, weight [`SearchOptions::lift_weight`]), so that each start holds
+    /// its low block and the descriptors fill in the rest. ZoomOut can leave a right start of
+    /// size 6–10 while it keeps one of size 20 (docs/RESULTS.md, michael12-michael9)
+    /// (default 6: 32 solves and 64 more runs; 0 or 1: never) ...
+    pub lift_k: usize,
+    /// ... this margin (default 0.05) ...
+    pub lift_margin: f64,
+    /// ... and the weight of the added eigenfunctions, relative to the mean descriptor column
+    /// (default 1).
+    pub lift_weight: f64,
 }
 
 impl Default for SearchOptions {
@@ -127,6 +143,9 @@ impl Default for SearchOptions {
             w_round_trip: 0.0,
             extend_sign_k: 8,
             extend_margin: 0.15,
+            lift_k: 6,
+            lift_margin: 0.05,
+            lift_weight: 1.0,
         }
     }
 }
@@ -190,6 +209,9 @@ pub enum CandidateKind {
     Descriptors(Orientation),
     /// `diag(1, s_1, …)`: bit `l − 1` set means `s_l = −1`.
     Signs(u32),
+    /// The descriptor-based solve with the signs `bits` (as [`CandidateKind::Signs`]) held by
+    /// added descriptors ([`SearchOptions::lift_k`]).
+    Lifted(u32),
 }
 
 impl CandidateKind {
@@ -203,6 +225,9 @@ impl CandidateKind {
                     .map(|l| if bits >> (l - 1) & 1 == 1 { '-' } else { '+' })
                     .collect();
                 format!("signs{s}")
+            }
+            CandidateKind::Lifted(bits) => {
+                format!("lifted{}", &CandidateKind::Signs(*bits).label(sign_k)[5..])
             }
         }
     }
@@ -240,6 +265,10 @@ pub struct SearchReport {
     /// with [`SearchOptions::extend_sign_k`] (the margin above is then that of all of them).
     #[serde(default)]
     pub extended: bool,
+    /// Whether the margin was then still small enough for the lifted sign starts
+    /// ([`SearchOptions::lift_k`]).
+    #[serde(default)]
+    pub lifted: bool,
     /// Wall-clock seconds of the whole search.
     pub seconds: f64,
     /// Seconds of its parts: sampling both shapes (farthest points, biharmonic distances),
@@ -380,6 +409,12 @@ pub fn search(
         batch(&more, &mut runs)?;
         (winner, margin) = runs.winner(&st);
     }
+    let lift = opts.lift_k >= 2 && margin.is_none_or(|m| m < opts.lift_margin);
+    if lift {
+        let lifted = lifted_starts(src, tgt, fm, k0, opts)?;
+        batch(&lifted, &mut runs)?;
+        (winner, margin) = runs.winner(&st);
+    }
     let reused_runs = memo.hits;
     part.candidates = t.elapsed().as_secs_f64();
     let Runs {
@@ -395,6 +430,7 @@ pub fn search(
             winner,
             margin,
             extended: extend,
+            lifted: lift,
             seconds: t0.elapsed().as_secs_f64(),
             part_seconds: part,
             reused_runs,
@@ -591,6 +627,83 @@ pub fn score_vertex_map(
         })
         .collect();
     Ok(score::scores(&sample_map, &inverse, &ss, &st))
+}
+
+/// The starts of [`SearchOptions::lift_k`]: one descriptor-based solve of size `k0` per sign
+/// pattern, the first `lift_k` − 1 non-constant eigenfunctions added to both shapes'
+/// descriptors (the target's with the pattern's signs), each scaled to `lift_weight` times the
+/// mean descriptor column norm. The commutativity and orientation operators keep the plain
+/// descriptors.
+fn lifted_starts(
+    src: &PreparedShape,
+    tgt: &PreparedShape,
+    fm: &FmapOptions,
+    k0: usize,
+    opts: &SearchOptions,
+) -> Result<Vec<(CandidateKind, String, Mat<f64>)>> {
+    use crate::energy::{FmapProblem, ShapeData};
+    let q = src.descriptors.ncols();
+    let l = opts.lift_k.min(k0).min(src.basis.k()).min(tgt.basis.k());
+    let augmented = |s: &PreparedShape, bits: u32| -> Mat<f64> {
+        let d = &s.descriptors;
+        let mean_norm = (0..q)
+            .map(|j| {
+                (0..d.nrows())
+                    .map(|i| d[(i, j)] * d[(i, j)])
+                    .sum::<f64>()
+                    .sqrt()
+            })
+            .sum::<f64>()
+            / q.max(1) as f64;
+        let phi = &s.basis.vectors;
+        let scale: Vec<f64> = (1..l)
+            .map(|e| {
+                let norm = (0..phi.nrows())
+                    .map(|i| phi[(i, e)] * phi[(i, e)])
+                    .sum::<f64>()
+                    .sqrt();
+                let sign = if (bits >> (e - 1)) & 1 == 1 {
+                    -1.0
+                } else {
+                    1.0
+                };
+                sign * opts.lift_weight * mean_norm / norm.max(f64::MIN_POSITIVE)
+            })
+            .collect();
+        Mat::from_fn(d.nrows(), q + l - 1, |i, j| {
+            if j < q {
+                d[(i, j)]
+            } else {
+                scale[j - q] * phi[(i, j - q + 1)]
+            }
+        })
+    };
+    let fo = FmapOptions {
+        orientation: Orientation::Preserving,
+        operator_descriptors: Some(fm.operator_descriptors.unwrap_or(q).min(q)),
+        ..fm.clone()
+    };
+    let src_aug = augmented(src, 0);
+    let src_data = ShapeData {
+        basis: &src.basis,
+        mesh: &src.mesh,
+        descriptors: src_aug.as_ref(),
+    };
+    let mut out = Vec::new();
+    for bits in 0..(1u32 << (l - 1)) {
+        let tgt_aug = augmented(tgt, bits);
+        let tgt_data = ShapeData {
+            basis: &tgt.basis,
+            mesh: &tgt.mesh,
+            descriptors: tgt_aug.as_ref(),
+        };
+        let problem = FmapProblem::new(&tgt_data, &src_data, k0, k0, &fo)?;
+        let (x, _) = problem.solve()?;
+        let kind = CandidateKind::Lifted(bits);
+        let label = kind.label(l);
+        out.push((kind, label, FunctionalMap::from_pull_back(x.as_ref()).c));
+    }
+    Ok(out)
 }
 
 /// `diag(1, s_1, …, s_{k−1})` of [`CandidateKind::Signs`] `bits` (`s_l = −1` where bit `l − 1`
