@@ -633,7 +633,7 @@ pub fn score_vertex_map(
 /// pattern, the first `lift_k` − 1 non-constant eigenfunctions added to both shapes'
 /// descriptors (the target's with the pattern's signs), each scaled to `lift_weight` times the
 /// mean descriptor column norm. The commutativity and orientation operators keep the plain
-/// descriptors.
+/// descriptors. `lift_k` solves (the solve is affine in the target's descriptors).
 fn lifted_starts(
     src: &PreparedShape,
     tgt: &PreparedShape,
@@ -689,8 +689,10 @@ fn lifted_starts(
         mesh: &src.mesh,
         descriptors: src_aug.as_ref(),
     };
-    let mut out = Vec::new();
-    for bits in 0..(1u32 << (l - 1)) {
+    // The solve is affine in the target's descriptors and a pattern only flips added columns,
+    // so the map of any pattern is that of no flip plus the change each of its flips makes
+    // alone: l solves instead of 2^(l−1).
+    let solve = |bits: u32| -> Result<Mat<f64>> {
         let tgt_aug = augmented(tgt, bits);
         let tgt_data = ShapeData {
             basis: &tgt.basis,
@@ -699,9 +701,23 @@ fn lifted_starts(
         };
         let problem = FmapProblem::new(&tgt_data, &src_data, k0, k0, &fo)?;
         let (x, _) = problem.solve()?;
+        Ok(FunctionalMap::from_pull_back(x.as_ref()).c)
+    };
+    let base = solve(0)?;
+    let single: Vec<Mat<f64>> = (1..l)
+        .map(|e| Ok(solve(1 << (e - 1))? - &base))
+        .collect::<Result<_>>()?;
+    let mut out = Vec::new();
+    for bits in 0..(1u32 << (l - 1)) {
+        let mut c = base.clone();
+        for (e, d) in single.iter().enumerate() {
+            if (bits >> e) & 1 == 1 {
+                c += d;
+            }
+        }
         let kind = CandidateKind::Lifted(bits);
         let label = kind.label(l);
-        out.push((kind, label, FunctionalMap::from_pull_back(x.as_ref()).c));
+        out.push((kind, label, c));
     }
     Ok(out)
 }
