@@ -269,6 +269,7 @@ pub fn zoomout_sampled(
         0,
         opts.step,
         MapWeights::default(),
+        None,
     )?;
     let k = c.k_source();
     // pyFM's rule at full resolution: source vertex i → the target vertex whose pulled-back

@@ -46,7 +46,7 @@ use crate::energy::{FmapOptions, Orientation, SolveStats};
 use crate::error::{FmapError, Result};
 use crate::map::FunctionalMap;
 use crate::pipeline::{PreparedShape, solve_fmap};
-use sampled::{Pinv, RunMemo, Sampled, inverse_sample_map, sampled_zoomout_memo};
+use sampled::{Pinv, RunMemo, Sampled, inverse_sample_map, sampled_zoomout};
 
 /// Options of [`search`].
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -498,7 +498,7 @@ fn run_batch(
         chiral: s.chiral,
     };
     for &(kind, label, c0, steering) in &batch {
-        let (c, map) = sampled_zoomout_memo(
+        let (c, map) = sampled_zoomout(
             c0.as_ref(),
             ss,
             st,
@@ -546,7 +546,7 @@ fn run_batch(
         }
         for &i in &kept {
             let steering = runs.candidates[i].steering;
-            let (c, map) = sampled_zoomout_memo(
+            let (c, map) = sampled_zoomout(
                 runs.maps[i].c.as_ref(),
                 ss,
                 st,

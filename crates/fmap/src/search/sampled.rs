@@ -369,23 +369,7 @@ pub(crate) fn inverse_sample_map(
     nearest_neighbors(emb.as_ref(), src.phi.as_ref().subcols(0, ks))
 }
 
-/// Sampled ZoomOut from `c0` (square, `k0 × k0`) up to `k_end`: `k` grows by 1 up to
-/// `fine_until`, then by `step`. Returns the final map (`k_end × k_end`, or the largest size the
-/// schedule reaches) and its sample point map.
-pub(crate) fn sampled_zoomout(
-    c0: MatRef<'_, f64>,
-    src: &Sampled,
-    tgt: &Sampled,
-    pinv: &mut Pinv,
-    k_end: usize,
-    fine_until: usize,
-    step: usize,
-    w: MapWeights,
-) -> Result<(FunctionalMap, Vec<u32>)> {
-    sampled_zoomout_memo(c0, src, tgt, pinv, k_end, fine_until, step, w, None)
-}
-
-/// The outcomes of earlier [`sampled_zoomout_memo`] runs between one pair of sample sets, keyed
+/// The outcomes of earlier [`sampled_zoomout`] runs between one pair of sample sets, keyed
 /// by every state they passed through. A run's future depends only on its current sample point
 /// map, its size `k`, the weights and the schedule; so a run that reaches a state an earlier run
 /// passed through ends where that run ended, and is not computed again. Many sign-flip
@@ -402,10 +386,12 @@ pub(crate) struct RunMemo {
 /// A run's state: (weights' bits, k_end, fine_until, step, k, sample point map).
 type RunState = (u64, u64, usize, usize, usize, usize, Vec<u32>);
 
-/// [`sampled_zoomout`], answering from and recording into `memo` when given: the result is
-/// exactly that of the plain run.
+/// Sampled ZoomOut from `c0` (square, `k0 × k0`) up to `k_end`: `k` grows by 1 up to
+/// `fine_until`, then by `step`. Returns the final map (`k_end × k_end`, or the largest size the
+/// schedule reaches) and its sample point map. With a `memo`, a run that reaches a state an
+/// earlier run passed through returns that run's outcome (the same result as computing it).
 #[allow(clippy::too_many_arguments)]
-pub(crate) fn sampled_zoomout_memo(
+pub(crate) fn sampled_zoomout(
     c0: MatRef<'_, f64>,
     src: &Sampled,
     tgt: &Sampled,
@@ -553,18 +539,11 @@ mod tests {
         let mut memo = RunMemo::default();
         let w = MapWeights::default();
         for (n, bits) in (0..16u32).chain([3, 9]).enumerate() {
-            let c0 = Mat::from_fn(5, 5, |i, j| {
-                if i != j {
-                    0.0
-                } else if i > 0 && (bits >> (i - 1)) & 1 == 1 {
-                    -1.0
-                } else {
-                    1.0
-                }
-            });
-            let plain = sampled_zoomout(c0.as_ref(), &ss, &st, &mut pinv, 20, 12, 2, w).unwrap();
+            let c0 = crate::search::sign_matrix(5, bits);
+            let plain =
+                sampled_zoomout(c0.as_ref(), &ss, &st, &mut pinv, 20, 12, 2, w, None).unwrap();
             let hits = memo.hits;
-            let memoized = sampled_zoomout_memo(
+            let memoized = sampled_zoomout(
                 c0.as_ref(),
                 &ss,
                 &st,
