@@ -82,8 +82,8 @@ pub struct Args {
     /// `off`: ZoomOut starts from the single descriptor-based map (no initialization search);
     /// `K`: the search enumerates the signs of the first K − 1 non-constant eigenfunctions
     /// (1–12, default 6); as `match --init-search`.
-    #[arg(long)]
-    init_search: Option<String>,
+    #[arg(long, value_name = "K|off")]
+    init_search: Option<fmap::search::InitSearch>,
     /// Eigenpairs per shape (default that of `fmap::PipelineOptions`, 128), as `n_eigen` in
     /// `match --config`.
     #[arg(long)]
@@ -405,10 +405,8 @@ pub fn run(bench: Bench, a: Args) -> Result<()> {
     if let Some(k) = a.zoomout_step {
         opts.fmap.zoomout.step = k;
     }
-    if let Some(o) = &a.init_search {
-        o.parse::<fmap::search::InitSearch>()
-            .map_err(|e| anyhow::anyhow!("--init-search {o}: {e}"))?
-            .apply(&mut opts.fmap.search);
+    if let Some(i) = a.init_search {
+        i.apply(&mut opts.fmap.search);
     }
     let (root, pairs) = pair_list(bench, &a)?;
     let (shard_i, shard_n) = match &a.shard {

@@ -161,14 +161,7 @@ pub fn run(a: Args, quiet: bool) -> Result<()> {
     if let Some(ply) = &a.error_ply {
         // the colours of `spatialmaps view`'s error field, on the scale given here
         let errors = crate::view::vertex_errors(&src, &ev, &map, &direct)?;
-        let colors: Vec<[u8; 3]> = errors
-            .per_vertex
-            .iter()
-            .map(|e| match e {
-                Some(e) => crate::view::error_color(e / a.error_max),
-                None => crate::view::NO_ERROR_COLOR,
-            })
-            .collect();
+        let colors = crate::view::error_colors(&errors, a.error_max);
         let enc = meshio::PlyEncoding::BinaryLittleEndian;
         meshio::write_atomic(ply, &meshio::encode_ply(&src, Some(&colors), enc, ply)?)?;
     }

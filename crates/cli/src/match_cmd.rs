@@ -109,7 +109,7 @@ pub struct Args {
     /// the winner's margin is below 0.15 (`init_search.extended` in report.json; K ≥ 8: no
     /// extension), and below 0.05 with the lifted sign starts (`init_search.lifted`). Landmarks
     /// bypass the search.
-    #[arg(long, value_name = "K|off", value_parser = parse_init_search)]
+    #[arg(long, value_name = "K|off")]
     pub(crate) init_search: Option<InitSearch>,
     /// The spectral method the spatial map starts from (`--method spatial` only; default
     /// zoomout). `idpc` or `fm` is the paper's own setting.
@@ -126,10 +126,6 @@ pub struct Args {
     /// their defaults, e.g. `{"matched_coverage": 0.95, "support": {"radius_edges": 2.0}}`).
     #[arg(long)]
     pub(crate) spatial_options: Option<PathBuf>,
-}
-
-fn parse_init_search(s: &str) -> std::result::Result<InitSearch, String> {
-    s.parse()
 }
 
 /// A validated (possibly repaired) input mesh and the way back to the user's ids.

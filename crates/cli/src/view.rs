@@ -115,6 +115,19 @@ pub fn pulled_colors(map: &[SurfacePoint], tgt: &TriMesh, tgt_colors: &[[u8; 3]]
 /// [`FILL_RINGS`] rings): grey.
 pub const NO_ERROR_COLOR: [u8; 3] = [150, 150, 150];
 
+/// Per-vertex colours of an error field: [`error_color`] of `error / max`, [`NO_ERROR_COLOR`]
+/// where there is none. O(n).
+pub fn error_colors(errors: &Errors, max: f64) -> Vec<[u8; 3]> {
+    errors
+        .per_vertex
+        .iter()
+        .map(|e| match e {
+            Some(e) => error_color(e / max),
+            None => NO_ERROR_COLOR,
+        })
+        .collect()
+}
+
 /// A sequential colour map (yellow → orange → dark red) at `t` in [0, 1].
 pub fn error_color(t: f64) -> [u8; 3] {
     const STOPS: [[f64; 3]; 5] = [
@@ -263,14 +276,7 @@ impl Page<'_> {
             ],
         });
         if let Some(errors) = &self.errors {
-            let ecol: Vec<[u8; 3]> = errors
-                .per_vertex
-                .iter()
-                .map(|e| match e {
-                    Some(e) => error_color(e / ERROR_SCALE_MAX),
-                    None => NO_ERROR_COLOR,
-                })
-                .collect();
+            let ecol = error_colors(errors, ERROR_SCALE_MAX);
             data["error"] = serde_json::json!({
                 "col": rgb_b64(&ecol),
                 "mean": errors.mean,

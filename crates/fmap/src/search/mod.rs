@@ -220,15 +220,8 @@ impl CandidateKind {
         match self {
             CandidateKind::Descriptors(Orientation::Preserving) => "descriptors".into(),
             CandidateKind::Descriptors(Orientation::Reversing) => "descriptors-reversed".into(),
-            CandidateKind::Signs(bits) => {
-                let s: String = (1..sign_k)
-                    .map(|l| if bits >> (l - 1) & 1 == 1 { '-' } else { '+' })
-                    .collect();
-                format!("signs{s}")
-            }
-            CandidateKind::Lifted(bits) => {
-                format!("lifted{}", &CandidateKind::Signs(*bits).label(sign_k)[5..])
-            }
+            CandidateKind::Signs(bits) => format!("signs{}", sign_string(*bits, sign_k)),
+            CandidateKind::Lifted(bits) => format!("lifted{}", sign_string(*bits, sign_k)),
         }
     }
 }
@@ -334,7 +327,6 @@ pub fn search(
     let pairs = chiral_pairs(src.descriptors.ncols(), opts.chiral_pairs);
     let ss = Sampled::new(src, opts.n_samples, opts.k_dist, &pairs, opts.chiral_smooth)?;
     let st = Sampled::new(tgt, opts.n_samples, opts.k_dist, &pairs, opts.chiral_smooth)?;
-    let pinv = Pinv::new();
     let mut part = SearchSeconds {
         sampling: t0.elapsed().as_secs_f64(),
         ..Default::default()
@@ -385,7 +377,7 @@ pub fn search(
     };
     let mut runs = Runs::default();
     let mut memo = RunMemo::default();
-    let mut pinv = pinv;
+    let mut pinv = Pinv::new();
     let mut batch = |starts: &[(CandidateKind, String, Mat<f64>)], runs: &mut Runs| -> Result<()> {
         run_batch(
             starts, runs, &mut memo, &mut pinv, &ss, &st, opts, &evaluate,
@@ -644,31 +636,23 @@ fn lifted_starts(
     use crate::energy::{FmapProblem, ShapeData};
     let q = src.descriptors.ncols();
     let l = opts.lift_k.min(k0).min(src.basis.k()).min(tgt.basis.k());
-    let augmented = |s: &PreparedShape, bits: u32| -> Mat<f64> {
+    if l < 2 {
+        return Ok(Vec::new());
+    }
+    // the shape's descriptors and its eigenfunctions 1 … l − 1, each scaled to `lift_weight`
+    // times the mean descriptor column norm
+    let augmented = |s: &PreparedShape| -> Mat<f64> {
         let d = &s.descriptors;
-        let mean_norm = (0..q)
-            .map(|j| {
-                (0..d.nrows())
-                    .map(|i| d[(i, j)] * d[(i, j)])
-                    .sum::<f64>()
-                    .sqrt()
-            })
-            .sum::<f64>()
-            / q.max(1) as f64;
         let phi = &s.basis.vectors;
+        let col_norm = |m: &Mat<f64>, j: usize| {
+            (0..m.nrows())
+                .map(|i| m[(i, j)] * m[(i, j)])
+                .sum::<f64>()
+                .sqrt()
+        };
+        let mean_norm = (0..q).map(|j| col_norm(d, j)).sum::<f64>() / q.max(1) as f64;
         let scale: Vec<f64> = (1..l)
-            .map(|e| {
-                let norm = (0..phi.nrows())
-                    .map(|i| phi[(i, e)] * phi[(i, e)])
-                    .sum::<f64>()
-                    .sqrt();
-                let sign = if (bits >> (e - 1)) & 1 == 1 {
-                    -1.0
-                } else {
-                    1.0
-                };
-                sign * opts.lift_weight * mean_norm / norm.max(f64::MIN_POSITIVE)
-            })
+            .map(|e| opts.lift_weight * mean_norm / col_norm(phi, e).max(f64::MIN_POSITIVE))
             .collect();
         Mat::from_fn(d.nrows(), q + l - 1, |i, j| {
             if j < q {
@@ -683,7 +667,8 @@ fn lifted_starts(
         operator_descriptors: Some(fm.operator_descriptors.unwrap_or(q).min(q)),
         ..fm.clone()
     };
-    let src_aug = augmented(src, 0);
+    let src_aug = augmented(src);
+    let tgt_plain = augmented(tgt);
     let src_data = ShapeData {
         basis: &src.basis,
         mesh: &src.mesh,
@@ -692,8 +677,12 @@ fn lifted_starts(
     // The solve is affine in the target's descriptors and a pattern only flips added columns,
     // so the map of any pattern is that of no flip plus the change each of its flips makes
     // alone: l solves instead of 2^(l−1).
-    let solve = |bits: u32| -> Result<Mat<f64>> {
-        let tgt_aug = augmented(tgt, bits);
+    let solve = |flip: Option<usize>| -> Result<Mat<f64>> {
+        let mut tgt_aug = tgt_plain.clone();
+        if let Some(e) = flip {
+            // eigenfunction e (1-based) is added column q + e − 1
+            tgt_aug.col_mut(q + e - 1).iter_mut().for_each(|x| *x = -*x);
+        }
         let tgt_data = ShapeData {
             basis: &tgt.basis,
             mesh: &tgt.mesh,
@@ -703,9 +692,9 @@ fn lifted_starts(
         let (x, _) = problem.solve()?;
         Ok(FunctionalMap::from_pull_back(x.as_ref()).c)
     };
-    let base = solve(0)?;
+    let base = solve(None)?;
     let single: Vec<Mat<f64>> = (1..l)
-        .map(|e| Ok(solve(1 << (e - 1))? - &base))
+        .map(|e| Ok(solve(Some(e))? - &base))
         .collect::<Result<_>>()?;
     let mut out = Vec::new();
     for bits in 0..(1u32 << (l - 1)) {
@@ -720,6 +709,13 @@ fn lifted_starts(
         out.push((kind, label, c));
     }
     Ok(out)
+}
+
+/// `+`/`-` for `s_1 … s_{k−1}` of a sign pattern (bit `l − 1` set: `s_l = −1`).
+fn sign_string(bits: u32, k: usize) -> String {
+    (1..k)
+        .map(|l| if bits >> (l - 1) & 1 == 1 { '-' } else { '+' })
+        .collect()
 }
 
 /// `diag(1, s_1, …, s_{k−1})` of [`CandidateKind::Signs`] `bits` (`s_l = −1` where bit `l − 1`

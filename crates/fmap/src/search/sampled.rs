@@ -400,15 +400,18 @@ pub(crate) fn sampled_zoomout(
     fine_until: usize,
     step: usize,
     w: MapWeights,
-    mut memo: Option<&mut RunMemo>,
+    memo: Option<&mut RunMemo>,
 ) -> Result<(FunctionalMap, Vec<u32>)> {
     let mut c = c0.to_owned();
     let mut k = c.ncols();
     let k_end = k_end.min(src.phi.ncols()).min(tgt.phi.ncols());
+    // the states this run passes through (only kept with a memo), and the earlier run it
+    // joins, if any
     let mut visited = Vec::new();
+    let mut joined = None;
     while k < k_end {
         let map = sample_map(c.as_ref(), src, tgt, w)?;
-        if let Some(m) = memo.as_deref_mut() {
+        if let Some(m) = memo.as_deref() {
             let key = (
                 w.descr.to_bits(),
                 w.chiral.to_bits(),
@@ -416,35 +419,37 @@ pub(crate) fn sampled_zoomout(
                 fine_until,
                 step,
                 k,
-                map,
+                map.clone(),
             );
             if let Some(&r) = m.seen.get(&key) {
-                for v in visited {
-                    m.seen.insert(v, r);
-                }
-                m.hits += 1;
-                return Ok(m.outcomes[r].clone());
+                joined = Some(r);
+                break;
             }
-            let inc = if k < fine_until { 1 } else { step.max(1) };
-            k = (k + inc).min(k_end);
-            c = fit(&key.6, src, tgt, pinv, k)?;
             visited.push(key);
-        } else {
-            let inc = if k < fine_until { 1 } else { step.max(1) };
-            k = (k + inc).min(k_end);
-            c = fit(&map, src, tgt, pinv, k)?;
         }
+        let inc = if k < fine_until { 1 } else { step.max(1) };
+        k = (k + inc).min(k_end);
+        c = fit(&map, src, tgt, pinv, k)?;
     }
-    let map = sample_map(c.as_ref(), src, tgt, MapWeights::default())?;
-    let out = (FunctionalMap::new(c), map);
-    if let Some(m) = memo {
-        let r = m.outcomes.len();
-        m.outcomes.push(out.clone());
-        for v in visited {
-            m.seen.insert(v, r);
+    let Some(m) = memo else {
+        let map = sample_map(c.as_ref(), src, tgt, MapWeights::default())?;
+        return Ok((FunctionalMap::new(c), map));
+    };
+    let r = match joined {
+        Some(r) => {
+            m.hits += 1;
+            r
         }
+        None => {
+            let map = sample_map(c.as_ref(), src, tgt, MapWeights::default())?;
+            m.outcomes.push((FunctionalMap::new(c), map));
+            m.outcomes.len() - 1
+        }
+    };
+    for v in visited {
+        m.seen.insert(v, r);
     }
-    Ok(out)
+    Ok(m.outcomes[r].clone())
 }
 
 /// The `k × k` functional map fitting the sample map `map` in the least-squares sense:
