@@ -76,7 +76,22 @@ fn main() -> anyhow::Result<()> {
         };
         let r = search(&ps, &pt, &opts.fm_full, opts.k_zoomout_start, &sopts)?;
         let mut cands = Vec::new();
-        for (c, fm) in r.report.candidates.iter().zip(&r.candidate_maps) {
+        // CAND_ERR=0: the candidates' errors are skipped (NaN), except the winner's (each
+        // costs a full-resolution point map)
+        let cand_err = std::env::var("CAND_ERR").as_deref() != Ok("0");
+        for (i, (c, fm)) in r
+            .report
+            .candidates
+            .iter()
+            .zip(&r.candidate_maps)
+            .enumerate()
+        {
+            if !cand_err && i != r.report.winner {
+                cands.push(serde_json::json!({
+                    "label": c.label, "scores": c.scores, "total": c.total, "err": f64::NAN, "err_sym": f64::NAN,
+                }));
+                continue;
+            }
             let map = point_map(fm, &ps.basis, &pt.basis, opts.rule)?;
             if let Ok(d) = std::env::var("DUMP_DIR") {
                 let p = PathBuf::from(d).join(format!("{s}__{t}__{}.txt", c.label));
@@ -117,13 +132,14 @@ fn main() -> anyhow::Result<()> {
             .and_then(|s| s.parse().ok())
             .unwrap_or(4);
         let oracle = (0..cands.len())
+            .filter(|_| cand_err)
             .min_by(|&a, &b| {
                 cands[a]["err"]
                     .as_f64()
                     .unwrap()
                     .total_cmp(&cands[b]["err"].as_f64().unwrap())
             })
-            .unwrap();
+            .unwrap_or(r.report.winner);
         let mut picked: Vec<usize> = Vec::new();
         let mut picked_maps: Vec<Vec<u32>> = Vec::new();
         for &i in order.iter().chain(std::iter::once(&oracle)) {

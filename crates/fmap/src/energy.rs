@@ -239,6 +239,8 @@ pub struct FmapProblem {
     tol: f64,
     max_iter: usize,
     dense_max_unknowns: usize,
+    /// Descriptor columns the operators were built from (the first `n_op`).
+    n_op: usize,
 }
 
 impl FmapProblem {
@@ -393,12 +395,38 @@ impl FmapProblem {
             tol: opts.tol,
             max_iter: opts.max_iter,
             dense_max_unknowns: opts.dense_max_unknowns,
+            n_op,
         })
     }
 
     /// `(k_to, k_from)`.
     pub fn shape(&self) -> (usize, usize) {
         (self.k_to, self.k_from)
+    }
+
+    /// The same energy with the `from` shape's descriptor columns `cols` negated, without
+    /// assembling it again: only `A` changes sign in those columns (`AAᵀ`, the weights of
+    /// `normalize_weights` and the operators do not depend on the signs), so the result is
+    /// exactly the problem [`FmapProblem::new`] would build from the negated descriptors.
+    /// O(k p) for the copy of `A`, plus the clone of the operators. The lifted starts of the
+    /// initialization search solve one problem per sign of each added column this way.
+    ///
+    /// # Errors
+    /// [`FmapError::InvalidArgument`] for a column beyond the descriptors, or among the first
+    /// `operator_descriptors` columns (the operators would change with its sign).
+    pub fn with_from_columns_negated(&self, cols: &[usize]) -> Result<FmapProblem> {
+        let p = self.a.ncols();
+        if let Some(&c) = cols.iter().find(|&&c| c >= p || c < self.n_op) {
+            return Err(FmapError::InvalidArgument(format!(
+                "descriptor column {c} cannot be negated: columns {}..{p} are outside the operators",
+                self.n_op
+            )));
+        }
+        let mut out = self.clone();
+        for &c in cols {
+            out.a.col_mut(c).iter_mut().for_each(|x| *x = -*x);
+        }
+        Ok(out)
     }
 
     /// Descriptor coefficients `(A, B)` (k_from × p, k_to × p).

@@ -167,6 +167,67 @@ fn dense_direct_solve_equals_cg_solve() {
 }
 
 #[test]
+fn negating_added_descriptor_columns_equals_assembling_the_negated_problem() {
+    // the lifted starts of the search: one assembly, one solve per negated added column
+    let m = blob(2);
+    let m2 = m.map_positions(|p| [p[0] * 1.1, p[1], p[2] * 0.9]).unwrap();
+    let opts = PipelineOptions {
+        n_eigen: 30,
+        ..Default::default()
+    };
+    let (a, _, _) = PreparedShape::new(&m, &opts).unwrap();
+    let (b, _, _) = PreparedShape::new(&m2, &opts).unwrap();
+    let q = a.descriptors.ncols();
+    // three added columns: eigenfunctions 1, 2, 3 of each shape
+    let aug = |s: &PreparedShape, negate: &[usize]| -> Mat<f64> {
+        Mat::from_fn(s.descriptors.nrows(), q + 3, |i, j| {
+            if j < q {
+                s.descriptors[(i, j)]
+            } else {
+                let v = s.basis.vectors[(i, j - q + 1)];
+                if negate.contains(&j) { -v } else { v }
+            }
+        })
+    };
+    let fm = FmapOptions {
+        operator_descriptors: Some(q),
+        ..FmapOptions::default()
+    };
+    let (ab, bb) = (aug(&a, &[]), aug(&b, &[]));
+    fn data<'a>(s: &'a PreparedShape, d: &'a Mat<f64>) -> ShapeData<'a> {
+        ShapeData {
+            basis: &s.basis,
+            mesh: &s.mesh,
+            descriptors: d.as_ref(),
+        }
+    }
+    let base = FmapProblem::new(&data(&a, &ab), &data(&b, &bb), 12, 12, &fm).unwrap();
+    let flips = [q, q + 2];
+    let an = aug(&a, &flips);
+    let fresh = FmapProblem::new(&data(&a, &an), &data(&b, &bb), 12, 12, &fm).unwrap();
+    let reused = base.with_from_columns_negated(&flips).unwrap();
+    assert_eq!(fresh.mu, reused.mu);
+    let (xf, _) = fresh.solve().unwrap();
+    let (xr, _) = reused.solve().unwrap();
+    let (x0, _) = base.solve().unwrap();
+    let (mut diff, mut moved) = (0.0f64, 0.0f64);
+    for j in 0..12 {
+        for i in 0..12 {
+            diff = diff.max((xf[(i, j)] - xr[(i, j)]).abs());
+            moved = moved.max((xf[(i, j)] - x0[(i, j)]).abs());
+        }
+    }
+    assert!(diff < 1e-12, "reused and fresh solutions differ by {diff}");
+    assert!(
+        moved > 1e-6,
+        "the flips must change the solution (moved {moved})"
+    );
+    // an operator descriptor's sign is part of the operators: refused
+    assert!(base.with_from_columns_negated(&[0]).is_err());
+    assert!(base.with_from_columns_negated(&[q + 3]).is_err());
+}
+
+#[test]
 fn energy_gradient_matches_finite_differences() {
     let (p, _, _) = problem(12, 9);
     let mut rng = Lcg(3);

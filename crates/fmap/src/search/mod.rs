@@ -668,33 +668,30 @@ fn lifted_starts(
         ..fm.clone()
     };
     let src_aug = augmented(src);
-    let tgt_plain = augmented(tgt);
+    let tgt_aug = augmented(tgt);
     let src_data = ShapeData {
         basis: &src.basis,
         mesh: &src.mesh,
         descriptors: src_aug.as_ref(),
     };
+    let tgt_data = ShapeData {
+        basis: &tgt.basis,
+        mesh: &tgt.mesh,
+        descriptors: tgt_aug.as_ref(),
+    };
     // The solve is affine in the target's descriptors and a pattern only flips added columns,
     // so the map of any pattern is that of no flip plus the change each of its flips makes
-    // alone: l solves instead of 2^(l−1).
-    let solve = |flip: Option<usize>| -> Result<Mat<f64>> {
-        let mut tgt_aug = tgt_plain.clone();
-        if let Some(e) = flip {
-            // eigenfunction e (1-based) is added column q + e − 1
-            tgt_aug.col_mut(q + e - 1).iter_mut().for_each(|x| *x = -*x);
-        }
-        let tgt_data = ShapeData {
-            basis: &tgt.basis,
-            mesh: &tgt.mesh,
-            descriptors: tgt_aug.as_ref(),
-        };
-        let problem = FmapProblem::new(&tgt_data, &src_data, k0, k0, &fo)?;
-        let (x, _) = problem.solve()?;
+    // alone: l solves instead of 2^(l−1), of one assembled problem (a flip changes only its
+    // right-hand side).
+    let problem = FmapProblem::new(&tgt_data, &src_data, k0, k0, &fo)?;
+    let solve = |p: &FmapProblem| -> Result<Mat<f64>> {
+        let (x, _) = p.solve()?;
         Ok(FunctionalMap::from_pull_back(x.as_ref()).c)
     };
-    let base = solve(None)?;
+    let base = solve(&problem)?;
+    // eigenfunction e (1-based) is added column q + e − 1
     let single: Vec<Mat<f64>> = (1..l)
-        .map(|e| Ok(solve(Some(e))? - &base))
+        .map(|e| Ok(solve(&problem.with_from_columns_negated(&[q + e - 1])?)? - &base))
         .collect::<Result<_>>()?;
     let mut out = Vec::new();
     for bits in 0..(1u32 << (l - 1)) {
