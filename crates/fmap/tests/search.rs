@@ -3,7 +3,7 @@
 
 mod common;
 
-use fmap::search::{SearchOptions, score_vertex_map, search};
+use fmap::search::{SearchOptions, Steering, score_vertex_map, search};
 use fmap::{PipelineOptions, PreparedShape, ZoomOutOptions, zoomout};
 use meshio::TriMesh;
 
@@ -195,7 +195,7 @@ fn a_small_margin_extends_the_search_with_more_sign_flips() {
 }
 
 #[test]
-fn a_tiny_margin_adds_the_lifted_sign_starts() {
+fn an_uncertain_winner_adds_the_lifted_sign_starts() {
     let c = case();
     let o = opts();
     let so = SearchOptions {
@@ -204,10 +204,15 @@ fn a_tiny_margin_adds_the_lifted_sign_starts() {
         ..Default::default()
     };
     let r = search(&c.src, &c.tgt, &o.fm_full, o.k_zoomout_start, &so).unwrap();
-    // 66 first starts, then one lifted solve per sign pattern of 6, each refined twice
-    assert_eq!(r.report.candidates.len(), 2 * 33 + 2 * 32);
+    // 66 first starts, then one lifted solve per sign pattern of 6, each refined once (plain)
+    assert_eq!(r.report.candidates.len(), 2 * 33 + 32);
+    assert!(r.report.lifted);
     let lifted = &r.report.candidates[2 * 33..];
-    assert!(lifted.iter().all(|cand| cand.label.starts_with("lifted")));
+    assert!(
+        lifted
+            .iter()
+            .all(|cand| cand.label.starts_with("lifted") && cand.steering == Steering::default())
+    );
     assert_eq!(lifted[0].label, "lifted+++++");
     // each lifted start holds its pattern: the direct map's pattern ends on the direct map,
     // so the search still picks it over the mirror

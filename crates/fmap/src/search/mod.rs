@@ -11,12 +11,13 @@
 //!   [`SearchOptions::sign_k`] (`2^(sign_k − 1)` candidates, as Smooth Shells' initial search),
 //!   and, when the winner's margin is small, the further patterns of
 //!   [`SearchOptions::extend_sign_k`];
-//! * when the margin is smaller still, the descriptor-based solve once per sign pattern, the
+//! * unless the margin is large, the descriptor-based solve once per sign pattern, the
 //!   pattern held by the first eigenfunctions added as descriptors
 //!   ([`SearchOptions::lift_k`]): a start of size `k0` whose low block is the pattern;
 //!
 //! refines each by ZoomOut on [`SearchOptions::n_samples`] farthest points up to
-//! [`SearchOptions::k_coarse`] — once plainly and once with the point-map search steered by
+//! [`SearchOptions::k_coarse`] — once plainly and (all but the lifted starts) once with the
+//! point-map search steered by
 //! chiral descriptors ([`spectral::chiral_descriptors`], which tell left from right and flag
 //! locally mirrored regions; [`SearchOptions::steering`]) — and scores each sample map
 //! ([`Scores`]): metric distortion of biharmonic distances, orientation of small sample
@@ -100,19 +101,27 @@ pub struct SearchOptions {
     pub extend_sign_k: usize,
     /// ... this margin (default 0.15).
     pub extend_margin: f64,
-    /// Lifted sign starts: when the margin is still below `lift_margin`, the descriptor-based
-    /// solve of size `k0` is repeated once per sign pattern of the first `lift_k` − 1
-    /// non-constant eigenfunctions, with those eigenfunctions added as descriptors (the
-    /// target's sign-flipped, weight [`SearchOptions::lift_weight`]), so that each start holds
-    /// its low block and the descriptors fill in the rest. ZoomOut can leave a right start of
-    /// size 6–10 while it keeps one of size 20 (docs/RESULTS.md, michael12-michael9)
-    /// (default 6: 32 solves and 64 more runs; 0 or 1: never) ...
+    /// Lifted sign starts: when the margin (after the extension) is below `lift_margin`, the
+    /// descriptor-based solve of size `k0` is repeated once per sign pattern of the first
+    /// `lift_k` − 1 non-constant eigenfunctions, with those eigenfunctions added as descriptors
+    /// (the target's sign-flipped, weight [`SearchOptions::lift_weight`]), so that each start
+    /// holds its low block and the descriptors fill in the rest. ZoomOut can leave a right
+    /// start of size 6–10 while it keeps one of size 20 (docs/RESULTS.md, michael12-michael9),
+    /// and these starts also hold the front and back of bodies that the plain sign starts turn
+    /// (resampled SCAPE) (default 6: `lift_k` solves of one assembled problem and 32 more runs;
+    /// 0 or 1: never) ...
     pub lift_k: usize,
-    /// ... this margin (default 0.05) ...
+    /// ... this margin (default 0.3: chosen on the odd lines of the four benchmarks' pair lists,
+    /// confirmed on the even ones; docs/RESULTS.md) ...
     pub lift_margin: f64,
     /// ... and the weight of the added eigenfunctions, relative to the mean descriptor column
     /// (default 1).
     pub lift_weight: f64,
+    /// The lifted starts are refined with every [`SearchOptions::steering`] (default false:
+    /// with the first, the plain sampled ZoomOut, only; the descriptors already shaped them,
+    /// and the chiral steering won on 3 of the 52 pairs where the lift changed the map, for
+    /// twice the runs).
+    pub lift_steered: bool,
 }
 
 impl Default for SearchOptions {
@@ -144,8 +153,9 @@ impl Default for SearchOptions {
             extend_sign_k: 8,
             extend_margin: 0.15,
             lift_k: 6,
-            lift_margin: 0.05,
+            lift_margin: 0.3,
             lift_weight: 1.0,
+            lift_steered: false,
         }
     }
 }
@@ -378,12 +388,15 @@ pub fn search(
     let mut runs = Runs::default();
     let mut memo = RunMemo::default();
     let mut pinv = Pinv::new();
-    let mut batch = |starts: &[(CandidateKind, String, Mat<f64>)], runs: &mut Runs| -> Result<()> {
+    let mut batch = |starts: &[(CandidateKind, String, Mat<f64>)],
+                     steering: &[Steering],
+                     runs: &mut Runs|
+     -> Result<()> {
         run_batch(
-            starts, runs, &mut memo, &mut pinv, &ss, &st, opts, &evaluate,
+            starts, steering, runs, &mut memo, &mut pinv, &ss, &st, opts, &evaluate,
         )
     };
-    batch(&starts, &mut runs)?;
+    batch(&starts, &opts.steering, &mut runs)?;
     let (mut winner, mut margin) = runs.winner(&st);
     let extend = opts.extend_sign_k > opts.sign_k.max(1)
         && opts.extend_sign_k <= k_max
@@ -398,13 +411,19 @@ pub fn search(
                 (kind, label, sign_matrix(opts.extend_sign_k, bits))
             })
             .collect();
-        batch(&more, &mut runs)?;
+        batch(&more, &opts.steering, &mut runs)?;
         (winner, margin) = runs.winner(&st);
     }
-    let lift = opts.lift_k >= 2 && margin.is_none_or(|m| m < opts.lift_margin);
-    if lift {
-        let lifted = lifted_starts(src, tgt, fm, k0, opts)?;
-        batch(&lifted, &mut runs)?;
+    let lifted = opts.lift_k >= 2 && margin.is_none_or(|m| m < opts.lift_margin);
+    if lifted {
+        let starts = lifted_starts(src, tgt, fm, k0, opts)?;
+        // the descriptors already shaped these starts: the plain refinement only, by default
+        let steering = if opts.lift_steered {
+            &opts.steering[..]
+        } else {
+            &opts.steering[..opts.steering.len().min(1)]
+        };
+        batch(&starts, steering, &mut runs)?;
         (winner, margin) = runs.winner(&st);
     }
     let reused_runs = memo.hits;
@@ -422,7 +441,7 @@ pub fn search(
             winner,
             margin,
             extended: extend,
-            lifted: lift,
+            lifted,
             seconds: t0.elapsed().as_secs_f64(),
             part_seconds: part,
             reused_runs,
@@ -469,6 +488,7 @@ impl Runs {
 #[allow(clippy::too_many_arguments)]
 fn run_batch(
     starts: &[(CandidateKind, String, Mat<f64>)],
+    steering: &[Steering],
     runs: &mut Runs,
     memo: &mut RunMemo,
     pinv: &mut Pinv,
@@ -479,7 +499,7 @@ fn run_batch(
 ) -> Result<()> {
     let batch: Vec<(&CandidateKind, &String, &Mat<f64>, Steering)> = starts
         .iter()
-        .flat_map(|(kind, label, c0)| opts.steering.iter().map(move |s| (kind, label, c0, *s)))
+        .flat_map(|(kind, label, c0)| steering.iter().map(move |s| (kind, label, c0, *s)))
         .collect();
     // stage 1: every run to `k_prune`; stage 2: the best `beam` distinct ones to `k_coarse`
     let prune = opts.beam > 0 && opts.beam < batch.len() && opts.k_prune < opts.k_coarse;
