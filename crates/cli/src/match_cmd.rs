@@ -83,7 +83,10 @@ pub struct Args {
     /// zoomout_sampled_above (vertex count above which ZoomOut is sub-sampled, default 10000),
     /// zoomout_samples (default 3000), zoomout_local_cells (default 24), spatial_zoomout_k (the
     /// size the spatial map's ZoomOut start is continued to, default 150, for which the spatial
-    /// map computes 150 eigenpairs unless n_eigen is given; 0: none).
+    /// map computes 150 eigenpairs unless n_eigen is given; 0: none); and `search`, an object of
+    /// the initialization search's options (`fmap::search::SearchOptions`, e.g.
+    /// `{"search": {"lift_margin": 0, "extend_margin": 0}}` for the first 66 runs only; keys not
+    /// given keep their defaults; `--init-search` still applies on top).
     #[arg(long)]
     pub(crate) config: Option<PathBuf>,
     /// Landmarks: a file of lines `source_vertex target_vertex` (0-based, input ids) used as
@@ -107,7 +110,7 @@ pub struct Args {
     /// beside the descriptor-based starts), more = slower and more robust; `off` starts from
     /// the single descriptor-based map, as published. Default 6, extended to the signs of 8 when
     /// the winner's margin is below 0.15 (`init_search.extended` in report.json; K ≥ 8: no
-    /// extension), and below 0.05 with the lifted sign starts (`init_search.lifted`). Landmarks
+    /// extension), then, below 0.3, the 32 lifted sign starts (`init_search.lifted`). Landmarks
     /// bypass the search.
     #[arg(long, value_name = "K|off")]
     pub(crate) init_search: Option<InitSearch>,
@@ -397,6 +400,14 @@ fn options(a: &Args) -> Result<Settings> {
             .as_object()
             .with_context(|| format!("{}: expected a JSON object", path.display()))?;
         for (key, val) in obj {
+            if key == "search" {
+                // the initialization search's options (fmap::search::SearchOptions; the keys
+                // not given keep their defaults)
+                let so: fmap::search::SearchOptions = serde_json::from_value(val.clone())
+                    .with_context(|| format!("{}: `search`", path.display()))?;
+                o.search = Some(so);
+                continue;
+            }
             let n = val.as_u64().with_context(|| {
                 format!("{}: `{key}` must be a positive integer", path.display())
             })? as usize;

@@ -119,7 +119,7 @@ pub struct SearchOptions {
     pub lift_weight: f64,
     /// The lifted starts are refined with every [`SearchOptions::steering`] (default false:
     /// with the first, the plain sampled ZoomOut, only; the descriptors already shaped them,
-    /// and the chiral steering won on 3 of the 52 pairs where the lift changed the map, for
+    /// and the chiral steering won on 3 of the 51 pairs where the lift changed the map, for
     /// twice the runs).
     pub lift_steered: bool,
 }
