@@ -1,0 +1,67 @@
+//! `match --config`: the settings of the file reach the pipeline, and a bad one is refused
+//! with the file named.
+
+mod common;
+
+use common::*;
+
+fn search_report(cfg: &str, name: &str) -> serde_json::Value {
+    let d = tmp(name);
+    let (src, tgt, _) = creature_pair(3, 3);
+    let (s, t, o) = (
+        write(&src, &d, "s.off"),
+        write(&tgt, &d, "t.off"),
+        d.join("out"),
+    );
+    let c = d.join("c.json");
+    std::fs::write(&c, cfg).unwrap();
+    match_ok(
+        &s,
+        &t,
+        &o,
+        &["--config", c.to_str().unwrap(), "--method", "zoomout"],
+    );
+    read_report(&o)["init_search"].clone()
+}
+
+#[test]
+fn search_options_in_the_config_reach_the_search() {
+    // no extension and no lift: the 33 starts of the first batch, each refined two ways
+    let first = search_report(
+        r#"{"search": {"extend_margin": 0, "lift_margin": 0}}"#,
+        "cfg_first",
+    );
+    assert_eq!(first["extended"], false);
+    assert_eq!(first["lifted"], false);
+    assert_eq!(first["candidates"].as_array().unwrap().len(), 2 * 33);
+    // the lift forced: 32 lifted starts more, each refined once
+    let lifted = search_report(
+        r#"{"search": {"extend_margin": 0, "lift_margin": 1e9}}"#,
+        "cfg_lifted",
+    );
+    assert_eq!(lifted["lifted"], true);
+    let c = lifted["candidates"].as_array().unwrap();
+    assert_eq!(c.len(), 2 * 33 + 32);
+    assert!(
+        c[2 * 33..]
+            .iter()
+            .all(|x| x["label"].as_str().unwrap().starts_with("lifted"))
+    );
+}
+
+#[test]
+fn a_bad_search_object_is_refused_with_the_file_named() {
+    let d = tmp("cfg_bad");
+    let (src, tgt, _) = creature_pair(3, 3);
+    let (s, t, o) = (
+        write(&src, &d, "s.off"),
+        write(&tgt, &d, "t.off"),
+        d.join("out"),
+    );
+    let c = d.join("bad.json");
+    std::fs::write(&c, r#"{"search": {"lift_margin": "large"}}"#).unwrap();
+    let out = run_match(&s, &t, &o, &["--config", c.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("bad.json") && err.contains("search"), "{err}");
+}
