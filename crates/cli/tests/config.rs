@@ -3,16 +3,24 @@
 
 mod common;
 
+use std::path::PathBuf;
+
 use common::*;
 
-fn search_report(cfg: &str, name: &str) -> serde_json::Value {
+/// The creature pair written to a fresh folder: (source, target, output folder, folder).
+fn pair_files(name: &str) -> (PathBuf, PathBuf, PathBuf, PathBuf) {
     let d = tmp(name);
     let (src, tgt, _) = creature_pair(3, 3);
-    let (s, t, o) = (
+    (
         write(&src, &d, "s.off"),
         write(&tgt, &d, "t.off"),
         d.join("out"),
-    );
+        d,
+    )
+}
+
+fn search_report(cfg: &str, name: &str) -> serde_json::Value {
+    let (s, t, o, d) = pair_files(name);
     let c = d.join("c.json");
     std::fs::write(&c, cfg).unwrap();
     match_ok(
@@ -51,13 +59,7 @@ fn search_options_in_the_config_reach_the_search() {
 
 #[test]
 fn a_bad_search_object_is_refused_with_the_file_named() {
-    let d = tmp("cfg_bad");
-    let (src, tgt, _) = creature_pair(3, 3);
-    let (s, t, o) = (
-        write(&src, &d, "s.off"),
-        write(&tgt, &d, "t.off"),
-        d.join("out"),
-    );
+    let (s, t, o, d) = pair_files("cfg_bad");
     let c = d.join("bad.json");
     std::fs::write(&c, r#"{"search": {"lift_margin": "large"}}"#).unwrap();
     let out = run_match(&s, &t, &o, &["--config", c.to_str().unwrap()]);

@@ -89,11 +89,8 @@ fn problem(k_from: usize, k_to: usize) -> (FmapProblem, PreparedShape, PreparedS
     problem_with(k_from, k_to, &FmapOptions::default())
 }
 
-fn problem_with(
-    k_from: usize,
-    k_to: usize,
-    fm: &FmapOptions,
-) -> (FmapProblem, PreparedShape, PreparedShape) {
+/// A blob and a stretched copy, prepared with 30 eigenpairs.
+fn stretched_pair() -> (PreparedShape, PreparedShape) {
     let m = blob(2);
     let m2 = m.map_positions(|p| [p[0] * 1.1, p[1], p[2] * 0.9]).unwrap();
     let opts = PipelineOptions {
@@ -102,6 +99,15 @@ fn problem_with(
     };
     let (a, _, _) = PreparedShape::new(&m, &opts).unwrap();
     let (b, _, _) = PreparedShape::new(&m2, &opts).unwrap();
+    (a, b)
+}
+
+fn problem_with(
+    k_from: usize,
+    k_to: usize,
+    fm: &FmapOptions,
+) -> (FmapProblem, PreparedShape, PreparedShape) {
+    let (a, b) = stretched_pair();
     let da = ShapeData {
         basis: &a.basis,
         mesh: &a.mesh,
@@ -169,14 +175,7 @@ fn dense_direct_solve_equals_cg_solve() {
 #[test]
 fn negating_added_descriptor_columns_equals_assembling_the_negated_problem() {
     // the lifted starts of the search: one assembly, one solve per negated added column
-    let m = blob(2);
-    let m2 = m.map_positions(|p| [p[0] * 1.1, p[1], p[2] * 0.9]).unwrap();
-    let opts = PipelineOptions {
-        n_eigen: 30,
-        ..Default::default()
-    };
-    let (a, _, _) = PreparedShape::new(&m, &opts).unwrap();
-    let (b, _, _) = PreparedShape::new(&m2, &opts).unwrap();
+    let (a, b) = stretched_pair();
     let q = a.descriptors.ncols();
     // three added columns: eigenfunctions 1, 2, 3 of each shape
     let aug = |s: &PreparedShape, negate: &[usize]| -> Mat<f64> {
