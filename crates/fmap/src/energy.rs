@@ -241,6 +241,13 @@ pub struct FmapProblem {
     dense_max_unknowns: usize,
     /// Descriptor columns the operators were built from (the first `n_op`).
     n_op: usize,
+    /// The weights (descr, lap, dcomm, orient) divided by their sum, and whether μ was
+    /// normalized from them ([`FmapOptions::normalize_weights`]); kept for
+    /// [`FmapProblem::with_descriptors`].
+    w_unit: [f64; 4],
+    normalize_weights: bool,
+    /// The options' weights (μ when not normalized).
+    w_raw: [f64; 4],
 }
 
 impl FmapProblem {
@@ -325,6 +332,7 @@ impl FmapProblem {
         } else {
             Vec::new()
         };
+        let w_raw = w;
         let total: f64 = w.iter().sum();
         let w = w.map(|x| x / total);
         let mu = if opts.normalize_weights {
@@ -396,12 +404,91 @@ impl FmapProblem {
             max_iter: opts.max_iter,
             dense_max_unknowns: opts.dense_max_unknowns,
             n_op,
+            w_unit: w,
+            normalize_weights: opts.normalize_weights,
+            w_raw,
+        })
+    }
+
+    /// The same energy with other descriptors whose first `operator_descriptors` columns are
+    /// those the operators were built from (typically: columns appended), without building the
+    /// commutativity and orientation operators again. Only `A`, `B`, `AAᵀ` and, with
+    /// [`FmapOptions::normalize_weights`], μ are recomputed, by the same code as
+    /// [`FmapProblem::new`]: the result is the problem `new` builds from `from`, `to` and the
+    /// same options with `operator_descriptors` set to this problem's operator count. O(n k p)
+    /// for the projections instead of O(n k q) work per operator descriptor. The lifted starts
+    /// of the initialization search use it to add eigenfunctions to the plain solve's
+    /// descriptors.
+    ///
+    /// # Errors
+    /// [`FmapError::InvalidArgument`] when the descriptors do not fit the bases (rows, column
+    /// counts) or their first operator columns project to other coefficients than this
+    /// problem's (relative difference above 1e-10: not the descriptors of the operators).
+    pub fn with_descriptors(&self, from: &ShapeData<'_>, to: &ShapeData<'_>) -> Result<Self> {
+        let p = from.descriptors.ncols();
+        for (name, s, k) in [("from", from, self.k_from), ("to", to, self.k_to)] {
+            if k > s.basis.k() || s.descriptors.nrows() != s.basis.n() {
+                return Err(FmapError::InvalidArgument(format!(
+                    "with_descriptors: {name} has {} descriptor rows and {} eigenpairs for k = {k}",
+                    s.descriptors.nrows(),
+                    s.basis.k()
+                )));
+            }
+        }
+        if p != to.descriptors.ncols() || p < self.n_op || p == 0 {
+            return Err(FmapError::InvalidArgument(format!(
+                "with_descriptors: {p} and {} columns, the operators need the first {}",
+                to.descriptors.ncols(),
+                self.n_op
+            )));
+        }
+        let a = from.basis.truncated(self.k_from).project(from.descriptors);
+        let b = to.basis.truncated(self.k_to).project(to.descriptors);
+        for (name, new, old) in [("from", &a, &self.a), ("to", &b, &self.b)] {
+            let (mut diff, mut size) = (0.0f64, 0.0f64);
+            for j in 0..self.n_op {
+                for i in 0..new.nrows() {
+                    diff = diff.max((new[(i, j)] - old[(i, j)]).abs());
+                    size = size.max(old[(i, j)].abs());
+                }
+            }
+            if diff > 1e-10 * size.max(f64::MIN_POSITIVE) {
+                return Err(FmapError::InvalidArgument(format!(
+                    "with_descriptors: the first {} {name} columns are not the operators' descriptors (coefficients differ by {diff:.3e})",
+                    self.n_op
+                )));
+            }
+        }
+        let mu = if self.normalize_weights {
+            let taus = canonical_taus(&a, &b, &self.dcomm, &self.orient, &self.mask);
+            [
+                self.w_unit[0] / taus[0],
+                self.w_unit[1] / taus[1],
+                self.w_unit[2] / taus[2],
+                self.w_unit[3] / taus[3],
+            ]
+        } else {
+            self.w_raw
+        };
+        let aat = mat_mul(a.as_ref(), a.as_ref().transpose());
+        Ok(FmapProblem {
+            a,
+            b,
+            aat,
+            mu,
+            ..self.clone()
         })
     }
 
     /// `(k_to, k_from)`.
     pub fn shape(&self) -> (usize, usize) {
         (self.k_to, self.k_from)
+    }
+
+    /// The number of leading descriptor columns the commutativity and orientation operators
+    /// were built from ([`FmapOptions::operator_descriptors`], clamped to the columns given).
+    pub fn operator_descriptors(&self) -> usize {
+        self.n_op
     }
 
     /// The same energy with the `from` shape's descriptor columns `cols` negated, without

@@ -51,8 +51,9 @@ struct TileScan<'a> {
     two_e: &'a [f64],
     /// Running screened minimum per query.
     best: &'a mut [f32],
-    /// Candidates `(data row, screened score)` per query, in index order.
-    cand: &'a mut [Vec<(u32, f32)>],
+    /// Candidates `(query, data row, screened score)`, appended query by query, each query's
+    /// rows in index order.
+    cand: &'a mut Vec<(u32, u32, f32)>,
 }
 
 impl pulp::WithSimd for TileScan<'_> {
@@ -113,7 +114,7 @@ impl pulp::WithSimd for TileScan<'_> {
             // pass 2: every row within twice the bound of the running minimum
             let thr = f32_up(best[r] as f64 + two_e[r]);
             let tv = simd.splat_f32s(thr);
-            let out = &mut cand[r];
+            let out = &mut *cand;
             let col: &[f32] = col;
             let (gh, _) = S::as_simd_f32s(col);
             for (ci, gv) in gh.iter().enumerate() {
@@ -122,7 +123,7 @@ impl pulp::WithSimd for TileScan<'_> {
                     let start = ci * lanes;
                     for (l, &v) in col[start..start + lanes].iter().enumerate() {
                         if v <= thr {
-                            out.push(((offset + start + l) as u32, v));
+                            out.push((r as u32, (offset + start + l) as u32, v));
                         }
                     }
                 }
@@ -130,7 +131,7 @@ impl pulp::WithSimd for TileScan<'_> {
             let start = gh.len() * lanes;
             for (l, &v) in col[start..].iter().enumerate() {
                 if v <= thr {
-                    out.push(((offset + start + l) as u32, v));
+                    out.push((r as u32, (offset + start + l) as u32, v));
                 }
             }
         }
@@ -173,9 +174,10 @@ pub(crate) fn screened(query: MatRef<'_, f64>, data: MatRef<'_, f64>) -> Vec<u32
     let out: Vec<Vec<u32>> = (0..nq.div_ceil(QUERY_BLOCK))
         .into_par_iter()
         .map_init(
-            // score tile, reused by the blocks of one worker (overwritten by each GEMM)
-            || Mat::<f32>::zeros(tile, QUERY_BLOCK),
-            |g, b| {
+            // score tile and candidate buffer, reused by the blocks of one worker (the tile is
+            // overwritten by each GEMM, the buffer cleared per block)
+            || (Mat::<f32>::zeros(tile, QUERY_BLOCK.min(nq)), Vec::new()),
+            |(g, cand), b| {
                 let start = b * QUERY_BLOCK;
                 let len = QUERY_BLOCK.min(nq - start);
                 // the block's queries as columns (d × len): the GEMM's right factor column-major
@@ -192,7 +194,7 @@ pub(crate) fn screened(query: MatRef<'_, f64>, data: MatRef<'_, f64>) -> Vec<u32
                     })
                     .collect();
                 let mut best = vec![f32::INFINITY; len];
-                let mut cand: Vec<Vec<(u32, f32)>> = vec![Vec::new(); len];
+                cand.clear();
                 let mut t0 = 0;
                 while t0 < nd {
                     let tl = tile.min(nd - t0);
@@ -213,17 +215,27 @@ pub(crate) fn screened(query: MatRef<'_, f64>, data: MatRef<'_, f64>) -> Vec<u32
                         offset: t0,
                         two_e: &two_e,
                         best: &mut best,
-                        cand: &mut cand,
+                        cand: &mut *cand,
                     });
                     t0 += tl;
                 }
+                // one tile: already grouped by query; several: grouped by tile, then query
+                // (the stable sort keeps each query's rows in index order)
+                if nd > tile {
+                    cand.sort_by_key(|e| e.0);
+                }
+                let mut next = 0;
                 (0..len)
                     .map(|r| {
                         let qrow = query.row(start + r);
                         let thr = f32_up(best[r] as f64 + two_e[r]);
                         let mut bj = usize::MAX;
                         let mut bd = f64::INFINITY;
-                        for &(j, v) in &cand[r] {
+                        let first = next;
+                        while next < cand.len() && cand[next].0 as usize == r {
+                            next += 1;
+                        }
+                        for &(_, j, v) in &cand[first..next] {
                             if v <= thr {
                                 let s = exact_dist(qrow, data_t.as_ref(), j as usize);
                                 if s < bd {

@@ -117,7 +117,7 @@ impl PreparedShape {
         ))
     }
 
-    fn data(&self) -> ShapeData<'_> {
+    pub(crate) fn data(&self) -> ShapeData<'_> {
         ShapeData {
             basis: &self.basis,
             mesh: &self.mesh,

@@ -172,6 +172,15 @@ fn dense_direct_solve_equals_cg_solve() {
     }
 }
 
+/// The energy's view of a prepared shape with descriptors `d`.
+fn data<'a>(s: &'a PreparedShape, d: &'a Mat<f64>) -> ShapeData<'a> {
+    ShapeData {
+        basis: &s.basis,
+        mesh: &s.mesh,
+        descriptors: d.as_ref(),
+    }
+}
+
 #[test]
 fn negating_added_descriptor_columns_equals_assembling_the_negated_problem() {
     // the lifted starts of the search: one assembly, one solve per negated added column
@@ -193,13 +202,6 @@ fn negating_added_descriptor_columns_equals_assembling_the_negated_problem() {
         ..FmapOptions::default()
     };
     let (ab, bb) = (aug(&a, &[]), aug(&b, &[]));
-    fn data<'a>(s: &'a PreparedShape, d: &'a Mat<f64>) -> ShapeData<'a> {
-        ShapeData {
-            basis: &s.basis,
-            mesh: &s.mesh,
-            descriptors: d.as_ref(),
-        }
-    }
     let base = FmapProblem::new(&data(&a, &ab), &data(&b, &bb), 12, 12, &fm).unwrap();
     let flips = [q, q + 2];
     let an = aug(&a, &flips);
@@ -224,6 +226,96 @@ fn negating_added_descriptor_columns_equals_assembling_the_negated_problem() {
     // an operator descriptor's sign is part of the operators: refused
     assert!(base.with_from_columns_negated(&[0]).is_err());
     assert!(base.with_from_columns_negated(&[q + 3]).is_err());
+}
+
+#[test]
+fn appending_descriptor_columns_equals_assembling_the_longer_problem() {
+    // the lifted starts of the search reuse the plain solve's operators
+    let (a, b) = stretched_pair();
+    let q = a.descriptors.ncols();
+    let aug = |s: &PreparedShape| -> Mat<f64> {
+        Mat::from_fn(s.descriptors.nrows(), q + 3, |i, j| {
+            if j < q {
+                s.descriptors[(i, j)]
+            } else {
+                3.0 * s.basis.vectors[(i, j - q + 1)]
+            }
+        })
+    };
+    for normalize_weights in [true, false] {
+        let fm = FmapOptions {
+            normalize_weights,
+            ..FmapOptions::default()
+        };
+        let plain = FmapProblem::new(
+            &data(&a, &a.descriptors),
+            &data(&b, &b.descriptors),
+            12,
+            10,
+            &fm,
+        )
+        .unwrap();
+        assert_eq!(plain.operator_descriptors(), q);
+        let (aa, ba) = (aug(&a), aug(&b));
+        let fresh = FmapProblem::new(
+            &data(&a, &aa),
+            &data(&b, &ba),
+            12,
+            10,
+            &FmapOptions {
+                operator_descriptors: Some(q),
+                ..fm.clone()
+            },
+        )
+        .unwrap();
+        let reused = plain
+            .with_descriptors(&data(&a, &aa), &data(&b, &ba))
+            .unwrap();
+        for t in 0..4 {
+            let rel = (fresh.mu[t] - reused.mu[t]).abs() / fresh.mu[t].abs();
+            assert!(rel < 1e-12, "mu[{t}]: {} vs {}", fresh.mu[t], reused.mu[t]);
+        }
+        let (xf, _) = fresh.solve().unwrap();
+        let (xr, _) = reused.solve().unwrap();
+        let (x0, _) = plain.solve().unwrap();
+        let (mut diff, mut moved) = (0.0f64, 0.0f64);
+        for j in 0..12 {
+            for i in 0..10 {
+                diff = diff.max((xf[(i, j)] - xr[(i, j)]).abs());
+                moved = moved.max((xf[(i, j)] - x0[(i, j)]).abs());
+            }
+        }
+        assert!(diff < 1e-10, "reused and fresh solutions differ by {diff}");
+        assert!(
+            moved > 1e-6,
+            "the added columns must change the solution ({moved})"
+        );
+    }
+    // descriptors other than the operators' are refused
+    let fm = FmapOptions::default();
+    let plain = FmapProblem::new(
+        &data(&a, &a.descriptors),
+        &data(&b, &b.descriptors),
+        12,
+        10,
+        &fm,
+    )
+    .unwrap();
+    let mut other = a.descriptors.clone();
+    other[(0, 0)] += 1.0;
+    other[(5, 3)] -= 2.0;
+    assert!(
+        plain
+            .with_descriptors(&data(&a, &other), &data(&b, &b.descriptors))
+            .is_err()
+    );
+    let short = a.descriptors.as_ref().subcols(0, q - 1).to_owned();
+    let short_b = b.descriptors.as_ref().subcols(0, q - 1).to_owned();
+    assert!(
+        plain
+            .with_descriptors(&data(&a, &short), &data(&b, &short_b))
+            .is_err()
+    );
 }
 
 #[test]

@@ -43,10 +43,10 @@ use serde::{Deserialize, Serialize};
 pub use sampled::{farthest_points, farthest_points_with_owner};
 pub use score::{Scores, spectral_scores};
 
-use crate::energy::{FmapOptions, Orientation, SolveStats};
+use crate::energy::{FmapOptions, FmapProblem, Orientation, SolveStats};
 use crate::error::{FmapError, Result};
 use crate::map::FunctionalMap;
-use crate::pipeline::{PreparedShape, solve_fmap};
+use crate::pipeline::PreparedShape;
 use sampled::{Pinv, RunMemo, Sampled, inverse_sample_map, sampled_zoomout};
 
 /// Options of [`search`].
@@ -345,12 +345,19 @@ pub fn search(
 
     let mut starts: Vec<(CandidateKind, String, Mat<f64>)> = Vec::new();
     let mut solve = None;
+    // the orientation-preserving problem, whose operators the lifted starts reuse
+    let mut preserving = None;
     for &o in &opts.descriptor_orientations {
         let fo = FmapOptions {
             orientation: o,
             ..fm.clone()
         };
-        let (c, stats) = solve_fmap(src, tgt, k0, &fo)?;
+        let problem = FmapProblem::new(&tgt.data(), &src.data(), k0, k0, &fo)?;
+        let (x, stats) = problem.solve()?;
+        let c = FunctionalMap::from_pull_back(x.as_ref());
+        if o == Orientation::Preserving {
+            preserving = Some(problem);
+        }
         solve.get_or_insert(stats);
         let kind = CandidateKind::Descriptors(o);
         let label = kind.label(opts.sign_k);
@@ -416,7 +423,7 @@ pub fn search(
     }
     let lifted = opts.lift_k >= 2 && margin.is_none_or(|m| m < opts.lift_margin);
     if lifted {
-        let starts = lifted_starts(src, tgt, fm, k0, opts)?;
+        let starts = lifted_starts(src, tgt, fm, k0, opts, preserving.as_ref())?;
         // the descriptors already shaped these starts: the plain refinement only, by default
         let steering = if opts.lift_steered {
             &opts.steering[..]
@@ -652,8 +659,9 @@ fn lifted_starts(
     fm: &FmapOptions,
     k0: usize,
     opts: &SearchOptions,
+    plain: Option<&FmapProblem>,
 ) -> Result<Vec<(CandidateKind, String, Mat<f64>)>> {
-    use crate::energy::{FmapProblem, ShapeData};
+    use crate::energy::ShapeData;
     let q = src.descriptors.ncols();
     let l = opts.lift_k.min(k0).min(src.basis.k()).min(tgt.basis.k());
     if l < 2 {
@@ -703,7 +711,17 @@ fn lifted_starts(
     // so the map of any pattern is that of no flip plus the change each of its flips makes
     // alone: l solves instead of 2^(l−1), of one assembled problem (a flip changes only its
     // right-hand side).
-    let problem = FmapProblem::new(&tgt_data, &src_data, k0, k0, &fo)?;
+    // the plain descriptor solve's operators are these (same descriptors, orientation and
+    // size): only its descriptor term is rebuilt
+    let problem = match plain {
+        Some(p)
+            if p.shape() == (k0, k0)
+                && Some(p.operator_descriptors()) == fo.operator_descriptors =>
+        {
+            p.with_descriptors(&tgt_data, &src_data)?
+        }
+        _ => FmapProblem::new(&tgt_data, &src_data, k0, k0, &fo)?,
+    };
     let solve = |p: &FmapProblem| -> Result<Mat<f64>> {
         let (x, _) = p.solve()?;
         Ok(FunctionalMap::from_pull_back(x.as_ref()).c)

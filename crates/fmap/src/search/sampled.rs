@@ -329,7 +329,14 @@ pub(crate) fn sample_map(
     if w.descr <= 0.0 && w.chiral <= 0.0 {
         return nearest_neighbors(src.phi.as_ref().subcols(0, ks), emb.as_ref());
     }
-    let (q, p) = (src.descr.ncols(), src.chiral.ncols());
+    // a block whose weight is zero adds nothing to any distance: it is left out (the exact
+    // distances, hence the map, are the same; the search is cheaper)
+    let q = if w.descr != 0.0 { src.descr.ncols() } else { 0 };
+    let p = if w.chiral != 0.0 {
+        src.chiral.ncols()
+    } else {
+        0
+    };
     let row = |phi: &dyn Fn(usize, usize) -> f64, set: &Sampled, i: usize, j: usize| -> f64 {
         if j < ks {
             phi(i, j)
