@@ -6,8 +6,8 @@
 B=target/release/spatialmaps
 T=$(mktemp -d)
 OUT=${1:-$T/times.txt}
-pairs() { head -n "$2" "../shared/data/$1/test_pairs.txt" | while read -r a b; do echo "$1 $a $b"; done; }
-{ pairs TOSCA_r 8; pairs FAUST_r 8; echo "FAUST_r tr_reg_007 tr_reg_008"; echo "FAUST_r tr_reg_016 tr_reg_020"; } > "$T/list"
+. "$(dirname "$0")/timing_pairs.sh"
+timing_pairs > "$T/list"
 while read -r set a b; do
   D=../shared/data/$set/off
   for mode in on off; do

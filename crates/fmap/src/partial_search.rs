@@ -61,11 +61,6 @@ pub struct PartialSearchOptions {
     /// Include the full-shape search's candidates (default true; its options are the
     /// pipeline's [`PipelineOptions::search`], or [`SearchOptions::default`](crate::search::SearchOptions::default) when off).
     pub full_candidates: bool,
-    /// [`SearchOptions::lift_margin`](crate::search::SearchOptions::lift_margin) of that
-    /// full-shape search, whose lifted starts are then refined both ways (default 0.05: the
-    /// full search's setting before its threshold became 0.3; with 0.3 a part of the demo
-    /// creature got a region covering the whole shape, see docs/RESULTS.md).
-    pub full_lift_margin: f64,
     /// Whole size of the slanted sign-flip candidates (default 10: 2^(r−1) candidates, r the
     /// partial rank at that size, 16–128 on the generated parts; 0 or 1 disables them).
     pub sign_k: usize,
@@ -92,7 +87,6 @@ impl Default for PartialSearchOptions {
             part_samples: 150,
             whole_samples: 1000,
             full_candidates: true,
-            full_lift_margin: 0.05,
             sign_k: 10,
             k_start: 10,
             k_end: 40,
@@ -392,9 +386,7 @@ pub fn partial_search_with(
     let mut starts: Vec<(String, Mat<f64>)> = Vec::new();
     let mut full_winner = None;
     if opts.full_candidates {
-        let mut so = pipeline.search.clone().unwrap_or_default();
-        so.lift_margin = opts.full_lift_margin;
-        so.lift_steered = true;
+        let so = pipeline.search.clone().unwrap_or_default();
         let (k0, fm) = InitialSolve::ZoomOutStart.size_and_energy(pipeline);
         let r = crate::search::search(pp, pw, fm, k0, &so)?;
         full_winner = Some(r.report.winner);

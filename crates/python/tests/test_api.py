@@ -213,10 +213,11 @@ def _largest_piece(v, f, keep_face):
 def test_partial_match_runs_the_partial_pipeline():
     # 642 vertices per shape: PFM's k = 50 and ZoomOut's 100 eigenpairs need more than 162
     v1, f1, v2, f2, truth = sm.demo_pair(3)
-    # the part: the source on one side of a plane through its centroid (largest piece)
-    side = v1[:, 0] - v1[:, 0].mean() <= 0.3 * np.ptp(v1[:, 0])
+    # the part: the source on one side of a plane through its centroid (largest piece), about
+    # half of it, so that a region covering the whole shape is wrong
+    side = v1[:, 0] - v1[:, 0].mean() <= 0.0
     vp, fp, kept = _largest_piece(v1, f1, side[f1].all(axis=1))
-    assert 0.3 * len(v1) < len(vp) < len(v1)
+    assert 0.3 * len(v1) < len(vp) < 0.7 * len(v1)
     seen = {}
     for method in ("pfm", "zoomout-partial", "spatial"):
         r = sm.match(vp, fp, v2, f2, method=method, partial=True)

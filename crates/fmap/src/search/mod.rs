@@ -118,7 +118,8 @@ pub struct SearchOptions {
     /// (default 1).
     pub lift_weight: f64,
     /// The lifted starts are refined with every [`SearchOptions::steering`] (default false:
-    /// with the first, the plain sampled ZoomOut, only; the descriptors already shaped them,
+    /// with the plain sampled ZoomOut only, [`Steering::default`], whether or not `steering`
+    /// lists it; the descriptors already shaped them,
     /// and the chiral steering won on 3 of the 51 pairs where the lift changed the map, for
     /// twice the runs).
     pub lift_steered: bool,
@@ -425,10 +426,11 @@ pub fn search(
     if lifted {
         let starts = lifted_starts(src, tgt, fm, k0, opts, preserving.as_ref())?;
         // the descriptors already shaped these starts: the plain refinement only, by default
+        let plain = [Steering::default()];
         let steering = if opts.lift_steered {
             &opts.steering[..]
         } else {
-            &opts.steering[..opts.steering.len().min(1)]
+            &plain[..]
         };
         batch(&starts, steering, &mut runs)?;
         (winner, margin) = runs.winner(&st);
