@@ -79,6 +79,11 @@ struct MethodResult {
     mean: f64,
     median: f64,
     iou: f64,
+    /// IoU of the closed image of the method's vertex map (two rings, not trimmed: the
+    /// default region of partial ZoomOut and the spatial map), for every method, so that
+    /// another region rule can be compared with it in one run.
+    #[serde(default)]
+    iou_closed_image: f64,
     region_share: f64,
     rank: usize,
     seconds: BTreeMap<String, f64>,
@@ -275,6 +280,10 @@ fn run_one(
                         mean: s.mean,
                         median: s.median,
                         iou: iou(&run.region, &region_truth),
+                        iou_closed_image: iou(
+                            &fmap::partial::region_from_map(&pair.whole.mesh, &run.vertex_map, 2),
+                            &region_truth,
+                        ),
                         region_share: run.region.iter().filter(|&&x| x).count() as f64
                             / run.region.len() as f64,
                         rank: run.rank,

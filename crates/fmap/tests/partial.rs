@@ -6,7 +6,7 @@ mod common;
 
 use fmap::partial::{
     PartialPair, PartialZoomOutOptions, PfmOptions, partial_fmap, partial_rank, partial_zoomout,
-    region_from_map,
+    region_from_map, trim_region_to_area,
 };
 use meshio::primitives::Creature;
 use meshio::{SurfaceLocator, SurfacePoint, TriMesh, vec3};
@@ -173,6 +173,36 @@ fn region_closing_fills_gaps_and_keeps_the_rest() {
     // a map hitting everything gives everything
     let all: Vec<u32> = (0..m.n_vertices() as u32).collect();
     assert!(region_from_map(&m, &all, 2).iter().all(|&x| x));
+}
+
+#[test]
+fn trimming_to_the_area_erodes_an_overgrown_region_from_its_boundary() {
+    let m = meshio::primitives::icosphere(4);
+    let va = m.vertex_areas();
+    let area = |r: &[bool]| -> f64 { (0..r.len()).filter(|&v| r[v]).map(|v| va[v]).sum() };
+    // the cap z > 0.2, and a region grown beyond it (z > -0.2): trimmed to the cap's area it
+    // is the cap again, up to the last ring
+    let truth: Vec<bool> = m.positions().iter().map(|p| p[2] > 0.2).collect();
+    let grown: Vec<bool> = m.positions().iter().map(|p| p[2] > -0.2).collect();
+    let t = trim_region_to_area(&m, &grown, area(&truth));
+    assert!(
+        area(&t) <= area(&truth) + 1e-15,
+        "{} > {}",
+        area(&t),
+        area(&truth)
+    );
+    let (before, after) = (iou(&grown, &truth), iou(&t, &truth));
+    assert!(
+        after > 0.95 && after > before + 0.2,
+        "IoU {before} -> {after}"
+    );
+    // only region vertices are kept, and trimming again changes nothing
+    assert!((0..t.len()).all(|v| !t[v] || grown[v]));
+    assert_eq!(trim_region_to_area(&m, &t, area(&truth)), t);
+    // no smaller than the area, or no vertex outside: unchanged
+    assert_eq!(trim_region_to_area(&m, &grown, 10.0), grown);
+    let all = vec![true; m.n_vertices()];
+    assert_eq!(trim_region_to_area(&m, &all, 0.1), all);
 }
 
 /// The partial-aware search on the cut creature: its winner is globally right (the true map

@@ -103,8 +103,8 @@ pub struct PartialRun {
     /// Soft indicator of the covered region on the whole, in [0, 1] (PFM's `u`, the closed
     /// image of ZoomOut's map, the spatial map's row masses clamped to [0, 1]).
     pub indicator: Vec<f64>,
-    /// The covered region (`indicator ≥ ½`; for the spatial map the closed image of its
-    /// vertex map, see [`spatial_partial`]).
+    /// The covered region (PFM: `indicator ≥ ½`; partial ZoomOut and the spatial map: the
+    /// closed image of the vertex map, [`fmap::partial::covered_region`]).
     pub region: Vec<bool>,
     /// The spatial map ([`PartialMethod::Spatial`]).
     pub spatial: Option<SpatialMap>,
@@ -213,8 +213,7 @@ pub fn run_partial(
                         };
                         let init = continued.as_ref().unwrap_or(init);
                         let t = Instant::now();
-                        let run =
-                            spatial_partial(pair, init, &opts.spatial, opts.zoomout.region_rings)?;
+                        let run = spatial_partial(pair, init, &opts.spatial, &opts.zoomout)?;
                         s.insert("spatial".to_string(), t.elapsed().as_secs_f64());
                         Ok(PartialRun { seconds: s, ..run })
                     })
@@ -256,9 +255,10 @@ fn continue_partial_zoomout(
 /// The partial spatial map from an initial partial map (PFM or partial ZoomOut): the coupling
 /// with [`Constraints::Partial`] (every part vertex sends mass 1, every whole vertex receives
 /// at most 1 through the squared hinge) on the pair's bases and common descriptors. Region:
-/// the image of its vertex map closed by `rings` rings ([`fmap::partial::region_from_map`],
-/// the rule of partial ZoomOut, `PartialZoomOutOptions::region_rings`); the soft indicator is
-/// the row masses clamped to [0, 1]. (The row masses ≥ ½ as the region: mean IoU 0.72 against
+/// the rule of partial ZoomOut, [`fmap::partial::covered_region`] of its vertex map with
+/// `region` (the image closed by `region_rings` rings; trimmed to the part's area with
+/// `trim_to_area`); the soft
+/// indicator is the row masses clamped to [0, 1]. (The row masses ≥ ½ as the region: mean IoU 0.72 against
 /// 0.76 for the closed image on the generated benchmark, docs/RESULTS.md.)
 ///
 /// # Errors
@@ -267,7 +267,7 @@ pub fn spatial_partial(
     pair: &PartialPair,
     init: &PartialMap,
     opts: &SpatialMapOptions,
-    rings: usize,
+    region: &PartialZoomOutOptions,
 ) -> Result<PartialRun> {
     let opts = SpatialMapOptions {
         constraints: Constraints::Partial,
@@ -290,7 +290,7 @@ pub fn spatial_partial(
         points: sm.sub_vertex_map.clone(),
         fmap: init.fmap.clone(),
         rank: init.rank,
-        region: fmap::partial::region_from_map(&pair.whole.mesh, &sm.vertex_map, rings),
+        region: fmap::partial::covered_region(pair, &sm.vertex_map, region),
         indicator,
         spatial: Some(sm),
         seconds: BTreeMap::new(),

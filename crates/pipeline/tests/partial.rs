@@ -104,8 +104,9 @@ fn the_spatial_start_is_partial_zoomout_continued() {
     assert!(!sp0.seconds.contains_key("zoomout_continued"));
 }
 
-/// The partial spatial map's covered region is the closed image of its vertex map (the rule of
-/// partial ZoomOut): it holds every image and is closed, and the soft indicator stays the row
+/// The partial spatial map's covered region follows the rule of partial ZoomOut: the closed
+/// image of its vertex map (holding every image); trimmed to the part's area when asked
+/// (`trim_to_area`), a subset of it no larger than the part. The soft indicator stays the row
 /// masses.
 #[test]
 fn the_spatial_region_is_the_closed_image_of_its_map() {
@@ -119,6 +120,22 @@ fn the_spatial_region_is_the_closed_image_of_its_map() {
         fmap::partial::region_from_map(&p.whole.mesh, &sp.vertex_map, opts.zoomout.region_rings);
     assert_eq!(sp.region, closed);
     assert!(sp.vertex_map.iter().all(|&v| sp.region[v as usize]));
+    let trimmed = fmap::partial::covered_region(
+        &p,
+        &sp.vertex_map,
+        &fmap::partial::PartialZoomOutOptions {
+            trim_to_area: true,
+            ..opts.zoomout.clone()
+        },
+    );
+    let va = p.whole.mesh.vertex_areas();
+    let area = |r: &[bool]| -> f64 { (0..r.len()).filter(|&v| r[v]).map(|v| va[v]).sum() };
+    let part_area = p.part.mesh.total_area();
+    assert!(area(&trimmed) <= part_area.max(area(&closed)) + 1e-12);
+    assert!((0..closed.len()).all(|v| !trimmed[v] || closed[v]));
+    if area(&closed) > part_area {
+        assert!(area(&trimmed) <= part_area + 1e-12 && trimmed != closed);
+    }
     let masses = sp.spatial.as_ref().unwrap().row_masses();
     assert_eq!(sp.indicator.len(), masses.len());
     for (x, m) in sp.indicator.iter().zip(&masses) {

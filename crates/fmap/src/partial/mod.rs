@@ -45,7 +45,9 @@ use crate::pipeline::{PipelineOptions, PreparedShape};
 mod region;
 mod zoomout;
 use region::{RegionProblem, minimize_region};
-pub use zoomout::{PartialZoomOutOptions, partial_zoomout, region_from_map};
+pub use zoomout::{
+    PartialZoomOutOptions, covered_region, partial_zoomout, region_from_map, trim_region_to_area,
+};
 
 /// A part and a whole prepared for partial matching (see the module doc).
 #[derive(Clone, Debug)]

@@ -20,6 +20,10 @@ pub struct PartialZoomOutOptions {
     pub step: usize,
     /// Closing radius (rings) of [`region_from_map`] for the covered region. Default 2.
     pub region_rings: usize,
+    /// The closed image is then trimmed to the part's area ([`trim_region_to_area`]; default
+    /// false: on the generated benchmark it raised the partial spatial map's mean IoU on the
+    /// pairs whose map is right and lowered it more on the others, docs/RESULTS.md).
+    pub trim_to_area: bool,
 }
 
 impl Default for PartialZoomOutOptions {
@@ -28,6 +32,7 @@ impl Default for PartialZoomOutOptions {
             k_final: 100,
             step: 5,
             region_rings: 2,
+            trim_to_area: false,
         }
     }
 }
@@ -36,7 +41,7 @@ impl Default for PartialZoomOutOptions {
 /// size `k_W0` is `start_k`), repeat "functional map `k_W × r(k_W)` of the point map
 /// (`r` = [`partial_rank`]) → point map" with `k_W` growing by `step` up to `k_final`. The point
 /// map is unrestricted (every whole vertex is a candidate); the region is
-/// [`region_from_map`] of the final map. Cost Σ O(n m k).
+/// [`covered_region`] of the final map. Cost Σ O(n m k).
 ///
 /// # Errors
 /// [`FmapError::InvalidArgument`] for `step = 0`, `k_final` beyond the whole's basis, a
@@ -74,7 +79,7 @@ pub fn partial_zoomout(
             break;
         }
     }
-    let region = region_from_map(&pair.whole.mesh, &map, opts.region_rings);
+    let region = covered_region(pair, &map, opts);
     Ok(PartialMap {
         fmap: fm.expect("at least one step"),
         rank,
@@ -84,6 +89,18 @@ pub fn partial_zoomout(
         energies: Vec::new(),
         search: None,
     })
+}
+
+/// The region of the pair's whole covered by the vertex map `map` (part → whole), by the rule
+/// of `opts`: [`region_from_map`] with `region_rings`, then, with `trim_to_area`,
+/// [`trim_region_to_area`] to the part's area. O(E log n).
+pub fn covered_region(pair: &PartialPair, map: &[u32], opts: &PartialZoomOutOptions) -> Vec<bool> {
+    let closed = region_from_map(&pair.whole.mesh, map, opts.region_rings);
+    if opts.trim_to_area {
+        trim_region_to_area(&pair.whole.mesh, &closed, pair.part.mesh.total_area())
+    } else {
+        closed
+    }
 }
 
 /// The region of `whole` covered by a vertex map into it: the vertices hit, closed
@@ -115,4 +132,73 @@ pub fn region_from_map(whole: &TriMesh, map: &[u32], rings: usize) -> Vec<bool> 
         }
     }
     r
+}
+
+/// `region` (a set of vertices of `whole`) eroded along the surface to at most the area
+/// `area` (in the units of `whole`; the pair's whole has unit area, so the part's area ratio):
+/// its vertices are ranked by their distance along edges (Euclidean edge lengths, Dijkstra) to
+/// the nearest vertex outside it, and kept deepest first as long as their vertex areas (a third
+/// of the adjacent faces') add up to at most `area`. Ties: the smaller index first. A region no larger than `area`, or with no vertex outside
+/// it, is returned as it is. Meant for the closed image of a map ([`region_from_map`]), which
+/// the scatter of the boundary's images makes larger than the part; applying it twice gives the
+/// result of applying it once. O(E log n).
+pub fn trim_region_to_area(whole: &TriMesh, region: &[bool], area: f64) -> Vec<bool> {
+    use std::cmp::Reverse;
+    use std::collections::BinaryHeap;
+    let n = whole.n_vertices();
+    let va = whole.vertex_areas();
+    let inside = |v: usize| region.get(v).copied().unwrap_or(false);
+    let total: f64 = (0..n).filter(|&v| inside(v)).map(|v| va[v]).sum();
+    if total <= area || (0..n).all(inside) {
+        return region.to_vec();
+    }
+    // depth of every region vertex: its distance to the complement
+    #[derive(PartialEq)]
+    struct D(f64);
+    impl Eq for D {}
+    impl PartialOrd for D {
+        fn partial_cmp(&self, o: &Self) -> Option<std::cmp::Ordering> {
+            Some(self.cmp(o))
+        }
+    }
+    impl Ord for D {
+        fn cmp(&self, o: &Self) -> std::cmp::Ordering {
+            self.0.total_cmp(&o.0)
+        }
+    }
+    let topo = whole.topology();
+    let pos = whole.positions();
+    let mut depth = vec![f64::INFINITY; n];
+    let mut heap = BinaryHeap::new();
+    for (v, d) in depth.iter_mut().enumerate() {
+        if !inside(v) {
+            *d = 0.0;
+            heap.push(Reverse((D(0.0), v)));
+        }
+    }
+    while let Some(Reverse((D(d), v))) = heap.pop() {
+        if d > depth[v] {
+            continue;
+        }
+        for &w in topo.neighbors(v) {
+            let w = w as usize;
+            let nd = d + meshio::vec3::dist(pos[v], pos[w]);
+            if nd < depth[w] {
+                depth[w] = nd;
+                heap.push(Reverse((D(nd), w)));
+            }
+        }
+    }
+    let mut order: Vec<usize> = (0..n).filter(|&v| inside(v)).collect();
+    order.sort_by(|&a, &b| depth[b].total_cmp(&depth[a]).then(a.cmp(&b)));
+    let mut out = vec![false; n];
+    let mut kept = 0.0;
+    for v in order {
+        if kept + va[v] > area {
+            break;
+        }
+        out[v] = true;
+        kept += va[v];
+    }
+    out
 }
