@@ -61,6 +61,10 @@ pub struct Args {
     /// JSON file of PFM options (`fmap::partial::PfmOptions`).
     #[arg(long)]
     pfm_options: Option<PathBuf>,
+    /// JSON file of partial ZoomOut options (`fmap::partial::PartialZoomOutOptions`, also the
+    /// spatial map's region rule), e.g. `{"trim_to_area": true}`.
+    #[arg(long)]
+    zoomout_options: Option<PathBuf>,
     /// Output folder.
     #[arg(long, default_value = "results/partial")]
     out: PathBuf,
@@ -79,8 +83,8 @@ struct MethodResult {
     mean: f64,
     median: f64,
     iou: f64,
-    /// IoU of the closed image of the method's vertex map (two rings, not trimmed: the
-    /// default region of partial ZoomOut and the spatial map), for every method, so that
+    /// IoU of the closed image of the method's vertex map (`region_rings` rings, not trimmed:
+    /// the default region of partial ZoomOut and the spatial map), for every method, so that
     /// another region rule can be compared with it in one run.
     #[serde(default)]
     iou_closed_image: f64,
@@ -281,7 +285,11 @@ fn run_one(
                         median: s.median,
                         iou: iou(&run.region, &region_truth),
                         iou_closed_image: iou(
-                            &fmap::partial::region_from_map(&pair.whole.mesh, &run.vertex_map, 2),
+                            &fmap::partial::region_from_map(
+                                &pair.whole.mesh,
+                                &run.vertex_map,
+                                opts.zoomout.region_rings,
+                            ),
                             &region_truth,
                         ),
                         region_share: run.region.iter().filter(|&&x| x).count() as f64
@@ -448,6 +456,11 @@ pub fn run(a: Args) -> Result<()> {
         let text = std::fs::read_to_string(p).with_context(|| p.display().to_string())?;
         opts.pfm = serde_json::from_str(&text)
             .with_context(|| format!("{}: not a PfmOptions object", p.display()))?;
+    }
+    if let Some(p) = &a.zoomout_options {
+        let text = std::fs::read_to_string(p).with_context(|| p.display().to_string())?;
+        opts.zoomout = serde_json::from_str(&text)
+            .with_context(|| format!("{}: not a PartialZoomOutOptions object", p.display()))?;
     }
     std::fs::create_dir_all(&a.out)?;
     let jsonl = a.out.join("pairs.jsonl");

@@ -271,21 +271,19 @@ fn appending_descriptor_columns_equals_assembling_the_longer_problem() {
         let reused = plain
             .with_descriptors(&data(&a, &aa), &data(&b, &ba))
             .unwrap();
-        for t in 0..4 {
-            let rel = (fresh.mu[t] - reused.mu[t]).abs() / fresh.mu[t].abs();
-            assert!(rel < 1e-12, "mu[{t}]: {} vs {}", fresh.mu[t], reused.mu[t]);
-        }
+        // built by the same code from the same numbers: equal, not only close
+        assert_eq!(fresh.mu, reused.mu);
+        assert_eq!(fresh.coefficients(), reused.coefficients());
         let (xf, _) = fresh.solve().unwrap();
         let (xr, _) = reused.solve().unwrap();
         let (x0, _) = plain.solve().unwrap();
-        let (mut diff, mut moved) = (0.0f64, 0.0f64);
+        assert_eq!(xf, xr, "reused and fresh solutions differ");
+        let mut moved = 0.0f64;
         for j in 0..12 {
             for i in 0..10 {
-                diff = diff.max((xf[(i, j)] - xr[(i, j)]).abs());
                 moved = moved.max((xf[(i, j)] - x0[(i, j)]).abs());
             }
         }
-        assert!(diff < 1e-10, "reused and fresh solutions differ by {diff}");
         assert!(
             moved > 1e-6,
             "the added columns must change the solution ({moved})"

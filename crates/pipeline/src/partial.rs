@@ -100,11 +100,12 @@ pub struct PartialRun {
     pub fmap: FunctionalMap,
     /// Rank `r` of the functional map.
     pub rank: usize,
-    /// Soft indicator of the covered region on the whole, in [0, 1] (PFM's `u`, the closed
-    /// image of ZoomOut's map, the spatial map's row masses clamped to [0, 1]).
+    /// Soft indicator of the covered region on the whole, in [0, 1] (PFM's `u`, partial
+    /// ZoomOut's region as 0/1, the spatial map's row masses clamped to [0, 1]).
     pub indicator: Vec<f64>,
     /// The covered region (PFM: `indicator ≥ ½`; partial ZoomOut and the spatial map: the
-    /// closed image of the vertex map, [`fmap::partial::covered_region`]).
+    /// closed image of the vertex map, trimmed to the part's area with
+    /// `PartialZoomOutOptions::trim_to_area`, [`fmap::partial::covered_region`]).
     pub region: Vec<bool>,
     /// The spatial map ([`PartialMethod::Spatial`]).
     pub spatial: Option<SpatialMap>,

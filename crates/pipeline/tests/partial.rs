@@ -120,21 +120,31 @@ fn the_spatial_region_is_the_closed_image_of_its_map() {
         fmap::partial::region_from_map(&p.whole.mesh, &sp.vertex_map, opts.zoomout.region_rings);
     assert_eq!(sp.region, closed);
     assert!(sp.vertex_map.iter().all(|&v| sp.region[v as usize]));
-    let trimmed = fmap::partial::covered_region(
-        &p,
-        &sp.vertex_map,
-        &fmap::partial::PartialZoomOutOptions {
-            trim_to_area: true,
-            ..opts.zoomout.clone()
-        },
-    );
+    // with the trim, both partial ZoomOut and the spatial map take the closed image trimmed to
+    // the part's area
+    let mut trim = opts.clone();
+    trim.zoomout.trim_to_area = true;
+    let part_area = p.part.mesh.total_area();
     let va = p.whole.mesh.vertex_areas();
     let area = |r: &[bool]| -> f64 { (0..r.len()).filter(|&v| r[v]).map(|v| va[v]).sum() };
-    let part_area = p.part.mesh.total_area();
-    assert!(area(&trimmed) <= part_area.max(area(&closed)) + 1e-12);
-    assert!((0..closed.len()).all(|v| !trimmed[v] || closed[v]));
-    if area(&closed) > part_area {
-        assert!(area(&trimmed) <= part_area + 1e-12 && trimmed != closed);
+    for (m, run) in run_partial(
+        &p,
+        &[PartialMethod::ZoomOutPartial, PartialMethod::Spatial],
+        &trim,
+    ) {
+        let run = run.unwrap();
+        let closed = fmap::partial::region_from_map(
+            &p.whole.mesh,
+            &run.vertex_map,
+            trim.zoomout.region_rings,
+        );
+        let want = fmap::partial::trim_region_to_area(&p.whole.mesh, &closed, part_area);
+        assert_eq!(run.region, want, "{m:?}");
+        assert!(area(&run.region) <= part_area * (1.0 + 1e-12), "{m:?}");
+        assert!(
+            (0..closed.len()).all(|v| !run.region[v] || closed[v]),
+            "{m:?}"
+        );
     }
     let masses = sp.spatial.as_ref().unwrap().row_masses();
     assert_eq!(sp.indicator.len(), masses.len());

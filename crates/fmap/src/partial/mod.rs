@@ -28,7 +28,9 @@
 //!   in the embedding `Ψ C[:, :r]` vs `Φ[:, :r]`.
 //! * [`partial_zoomout`]: ZoomOut (Melzi et al. 2019) with a rectangular `k_W × r(k_W)` map,
 //!   `k_W` growing by `step` and the part's size following the same rank rule.
-//! * [`region_from_map`]: the covered region of a vertex map (images closed by a few rings).
+//! * [`region_from_map`]: the covered region of a vertex map (images closed by a few rings);
+//!   [`trim_region_to_area`]: a region eroded from its boundary to a given area;
+//!   [`covered_region`]: partial ZoomOut's rule, the first and optionally the second.
 //!
 //! Everything is deterministic; costs are O(m k q) per `u`-step gradient and O(k⁴) per `C`-step.
 

@@ -138,10 +138,12 @@ pub fn region_from_map(whole: &TriMesh, map: &[u32], rings: usize) -> Vec<bool> 
 /// `area` (in the units of `whole`; the pair's whole has unit area, so the part's area ratio):
 /// its vertices are ranked by their distance along edges (Euclidean edge lengths, Dijkstra) to
 /// the nearest vertex outside it, and kept deepest first as long as their vertex areas (a third
-/// of the adjacent faces') add up to at most `area`. Ties: the smaller index first. A region no larger than `area`, or with no vertex outside
-/// it, is returned as it is. Meant for the closed image of a map ([`region_from_map`]), which
-/// the scatter of the boundary's images makes larger than the part; applying it twice gives the
-/// result of applying it once. O(E log n).
+/// of the adjacent faces') add up to at most `area`. Ties: the smaller index first. A region
+/// no larger than `area` (to a relative 1e-12), or with no vertex outside it, is returned as it
+/// is, so applying the trim twice gives the result of applying it once. The result has one
+/// entry per vertex of `whole` (entries of `region` beyond them are ignored, missing ones count
+/// as outside). Meant for the closed image of a map ([`region_from_map`]), which the scatter of
+/// the boundary's images makes larger than the part. O(E log n).
 pub fn trim_region_to_area(whole: &TriMesh, region: &[bool], area: f64) -> Vec<bool> {
     use std::cmp::Reverse;
     use std::collections::BinaryHeap;
@@ -149,8 +151,9 @@ pub fn trim_region_to_area(whole: &TriMesh, region: &[bool], area: f64) -> Vec<b
     let va = whole.vertex_areas();
     let inside = |v: usize| region.get(v).copied().unwrap_or(false);
     let total: f64 = (0..n).filter(|&v| inside(v)).map(|v| va[v]).sum();
-    if total <= area || (0..n).all(inside) {
-        return region.to_vec();
+    // (the relative slack: a trimmed region, summed in another order, stays at most `area`)
+    if total <= area * (1.0 + 1e-12) || (0..n).all(inside) {
+        return (0..n).map(inside).collect();
     }
     // depth of every region vertex: its distance to the complement
     #[derive(PartialEq)]

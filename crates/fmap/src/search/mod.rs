@@ -715,14 +715,15 @@ fn lifted_starts(
     // right-hand side).
     // the plain descriptor solve's operators are these (same descriptors, orientation and
     // size): only its descriptor term is rebuilt
-    let problem = match plain {
-        Some(p)
-            if p.shape() == (k0, k0)
-                && Some(p.operator_descriptors()) == fo.operator_descriptors =>
-        {
-            p.with_descriptors(&tgt_data, &src_data)?
-        }
-        _ => FmapProblem::new(&tgt_data, &src_data, k0, k0, &fo)?,
+    // (should the reuse refuse, the problem is assembled anew: the same energy)
+    let reused = plain
+        .filter(|p| {
+            p.shape() == (k0, k0) && Some(p.operator_descriptors()) == fo.operator_descriptors
+        })
+        .and_then(|p| p.with_descriptors(&tgt_data, &src_data).ok());
+    let problem = match reused {
+        Some(p) => p,
+        None => FmapProblem::new(&tgt_data, &src_data, k0, k0, &fo)?,
     };
     let solve = |p: &FmapProblem| -> Result<Mat<f64>> {
         let (x, _) = p.solve()?;
