@@ -242,19 +242,22 @@ fn appending_descriptor_columns_equals_assembling_the_longer_problem() {
             }
         })
     };
+    let plain_of = |fm: &FmapOptions| {
+        FmapProblem::new(
+            &data(&a, &a.descriptors),
+            &data(&b, &b.descriptors),
+            12,
+            10,
+            fm,
+        )
+        .unwrap()
+    };
     for normalize_weights in [true, false] {
         let fm = FmapOptions {
             normalize_weights,
             ..FmapOptions::default()
         };
-        let plain = FmapProblem::new(
-            &data(&a, &a.descriptors),
-            &data(&b, &b.descriptors),
-            12,
-            10,
-            &fm,
-        )
-        .unwrap();
+        let plain = plain_of(&fm);
         assert_eq!(plain.operator_descriptors(), q);
         let (aa, ba) = (aug(&a), aug(&b));
         let fresh = FmapProblem::new(
@@ -290,15 +293,7 @@ fn appending_descriptor_columns_equals_assembling_the_longer_problem() {
         );
     }
     // descriptors other than the operators' are refused
-    let fm = FmapOptions::default();
-    let plain = FmapProblem::new(
-        &data(&a, &a.descriptors),
-        &data(&b, &b.descriptors),
-        12,
-        10,
-        &fm,
-    )
-    .unwrap();
+    let plain = plain_of(&FmapOptions::default());
     let mut other = a.descriptors.clone();
     other[(0, 0)] += 1.0;
     other[(5, 3)] -= 2.0;
