@@ -246,8 +246,6 @@ pub struct FmapProblem {
     /// [`FmapProblem::with_descriptors`].
     w_unit: [f64; 4],
     normalize_weights: bool,
-    /// The options' weights (μ when not normalized).
-    w_raw: [f64; 4],
 }
 
 impl FmapProblem {
@@ -332,17 +330,10 @@ impl FmapProblem {
         } else {
             Vec::new()
         };
-        let w_raw = w;
         let total: f64 = w.iter().sum();
         let w = w.map(|x| x / total);
         let mu = if opts.normalize_weights {
-            let taus = canonical_taus(&a, &b, &dcomm, &orient, &mask);
-            [
-                w[0] / taus[0],
-                w[1] / taus[1],
-                w[2] / taus[2],
-                w[3] / taus[3],
-            ]
+            normalized_mu(&w, &canonical_taus(&a, &b, &dcomm, &orient, &mask))
         } else {
             [opts.w_descr, opts.w_lap, opts.w_dcomm, opts.w_orient]
         };
@@ -406,7 +397,6 @@ impl FmapProblem {
             n_op,
             w_unit: w,
             normalize_weights: opts.normalize_weights,
-            w_raw,
         })
     }
 
@@ -459,16 +449,14 @@ impl FmapProblem {
                 )));
             }
         }
+        // not normalized, μ is the options' weights, which do not depend on the descriptors
         let mu = if self.normalize_weights {
-            let taus = canonical_taus(&a, &b, &self.dcomm, &self.orient, &self.mask);
-            [
-                self.w_unit[0] / taus[0],
-                self.w_unit[1] / taus[1],
-                self.w_unit[2] / taus[2],
-                self.w_unit[3] / taus[3],
-            ]
+            normalized_mu(
+                &self.w_unit,
+                &canonical_taus(&a, &b, &self.dcomm, &self.orient, &self.mask),
+            )
         } else {
-            self.w_raw
+            self.mu
         };
         let aat = mat_mul(a.as_ref(), a.as_ref().transpose());
         Ok(FmapProblem {
@@ -974,6 +962,11 @@ fn effective_p(f: &Mat<f64>) -> f64 {
 }
 
 /// pyFM's `canonical_taus` (descr, lap, dcomm, orient).
+/// μ of the normalized weights: each unit weight divided by its term's canonical scale.
+fn normalized_mu(w_unit: &[f64; 4], taus: &[f64; 4]) -> [f64; 4] {
+    std::array::from_fn(|t| w_unit[t] / taus[t])
+}
+
 fn canonical_taus(
     a: &Mat<f64>,
     b: &Mat<f64>,
