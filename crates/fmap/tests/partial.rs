@@ -273,3 +273,42 @@ fn partial_search_finds_the_right_start_and_scores_the_mirror_worse() {
     assert!(r.report.margin.is_none_or(|m| m >= 0.0));
     assert_eq!(r.map.len(), c.part.n_vertices());
 }
+
+/// The anchor-triplet candidates alone (no spectral candidate) find a globally right start on
+/// the cut creature; with every family off the search says so.
+#[test]
+fn anchor_triplets_alone_find_a_right_start() {
+    use fmap::partial_search::{PartialSearchOptions, partial_search};
+    let c = case();
+    let o = opts();
+    let pair = PartialPair::new(&c.part, &c.whole, &o).unwrap();
+    let so = PartialSearchOptions {
+        k_end: 30,
+        full_candidates: false,
+        sign_k: 0,
+        ..PartialSearchOptions::default()
+    };
+    let r = partial_search(&pair, &o, &so).unwrap();
+    let n = r.report.candidates.len();
+    assert!((1..=so.anchor_keep).contains(&n), "{n} candidates");
+    assert!(
+        r.report
+            .candidates
+            .iter()
+            .all(|c| c.label.starts_with("anchors:"))
+    );
+    // the kept maps are distinct: no two sample maps agree
+    for i in 0..n {
+        for j in 0..i {
+            assert_ne!(r.sample_maps[i], r.sample_maps[j]);
+        }
+    }
+    let e = error(&c, &r.map);
+    assert!(e < 0.1, "the anchors' winner is globally wrong: error {e}");
+    let off = PartialSearchOptions {
+        anchor_part: 2,
+        ..so
+    };
+    let msg = partial_search(&pair, &o, &off).unwrap_err().to_string();
+    assert!(msg.contains("no candidates"), "{msg}");
+}

@@ -11,7 +11,11 @@
 //!   its map cut to the partial rank;
 //! * the sign flips on the **slanted** diagonal of a small partial map (whole size
 //!   [`PartialSearchOptions::sign_k`], part size the rank `r` of [`crate::partial::partial_rank`]:
-//!   `C[round(i k / r), i] = ±1`).
+//!   `C[round(i k / r), i] = ±1`);
+//! * **anchor triplets** (module `anchors`): three part samples away from the boundary matched
+//!   by descriptors to coarse whole samples, kept when their geodesic distances agree, each
+//!   extended to all part samples by trilateration; the best [`PartialSearchOptions::anchor_keep`]
+//!   distinct ones by the total score below.
 //!
 //! Each is refined by a sampled partial ZoomOut (whole size from
 //! [`PartialSearchOptions::k_start`] to [`PartialSearchOptions::k_end`], the part's size
@@ -50,6 +54,8 @@ use crate::pipeline::{InitialSolve, PipelineOptions, PreparedShape};
 use crate::search::farthest_points;
 use crate::search::sampled::orientation_probes;
 
+mod anchors;
+
 /// Options of [`partial_search`].
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
@@ -80,6 +86,16 @@ pub struct PartialSearchOptions {
     pub w_orientation: f64,
     /// Weight of [`PartialScores::descriptor`] (default 0.3).
     pub w_descriptor: f64,
+    /// Part anchors of the anchor-triplet candidates: the first this many part samples (in
+    /// farthest-point order) at least a tenth of the mean part distance from the part's
+    /// boundary (default 8; below 3 disables the family).
+    pub anchor_part: usize,
+    /// Whole anchors are chosen among the first this many whole samples (default 150).
+    pub anchor_pool: usize,
+    /// Whole candidates per part anchor, nearest by descriptor (default 6).
+    pub anchor_matches: usize,
+    /// Anchor-triplet candidates kept (distinct maps, best total first; default 8).
+    pub anchor_keep: usize,
 }
 
 impl Default for PartialSearchOptions {
@@ -96,6 +112,10 @@ impl Default for PartialSearchOptions {
             w_violation: 0.0,
             w_orientation: 0.25,
             w_descriptor: 0.3,
+            anchor_part: 8,
+            anchor_pool: 150,
+            anchor_matches: 6,
+            anchor_keep: 8,
         }
     }
 }
@@ -123,7 +143,8 @@ pub struct PartialScores {
 /// One candidate of [`partial_search`].
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PartialCandidate {
-    /// `full:<label of the full search>` or `slanted-signs+-…`.
+    /// `full:<label of the full search>`, `slanted-signs+-…` or `anchors:a,b,c>A,B,C` (sample
+    /// positions of the part's and the whole's anchors).
     pub label: String,
     /// Its scores after the sampled partial ZoomOut.
     pub scores: PartialScores,
@@ -417,11 +438,6 @@ pub fn partial_search_with(
             starts.push((label, c));
         }
     }
-    if starts.is_empty() {
-        return Err(FmapError::InvalidArgument(
-            "partial search: no candidates (full_candidates off and sign_k < 2)".into(),
-        ));
-    }
     let mut candidates = Vec::with_capacity(starts.len());
     let mut maps = Vec::with_capacity(starts.len());
     let mut fmaps = Vec::with_capacity(starts.len());
@@ -429,6 +445,55 @@ pub fn partial_search_with(
     let mut runs: Vec<(String, Vec<u32>, bool)> = Vec::new();
     for (label, c0) in &starts {
         runs.push((label.clone(), sample_map(c0.as_ref(), &part, &whole)?, true));
+    }
+    let total_of = |sc: &PartialScores| {
+        sc.distortion
+            + opts.w_mean_distortion * sc.mean_distortion
+            + opts.w_violation * sc.violation
+            + opts.w_orientation * sc.orientation
+            + opts.w_descriptor * sc.descriptor
+    };
+    let differs = |a: &[u32], b: &[u32]| -> bool {
+        let d: f64 = a
+            .iter()
+            .zip(b)
+            .map(|(&x, &y)| whole.geo[(x as usize, y as usize)])
+            .sum::<f64>()
+            / a.len() as f64;
+        d > 0.1 * whole.mean
+    };
+    if opts.anchor_part >= 3 && opts.anchor_keep > 0 {
+        let boundary = anchors::boundary_distances(&pp.mesh, &part.ids)?;
+        let mut scored: Vec<(f64, String, Vec<u32>)> =
+            anchors::triplets(&part, &whole, &boundary, opts)
+                .iter()
+                .map(|t| {
+                    let m = anchors::trilaterate(t, &part, &whole);
+                    let label = format!(
+                        "anchors:{},{},{}>{},{},{}",
+                        t.part[0], t.part[1], t.part[2], t.whole[0], t.whole[1], t.whole[2]
+                    );
+                    (total_of(&scores(&m, &part, &whole, &probes)), label, m)
+                })
+                .collect();
+        scored.sort_by(|a, b| a.0.total_cmp(&b.0).then_with(|| a.1.cmp(&b.1)));
+        let mut kept: Vec<(String, Vec<u32>)> = Vec::new();
+        for (_, label, m) in scored {
+            if kept.len() >= opts.anchor_keep {
+                break;
+            }
+            if kept.iter().all(|(_, k)| differs(k, &m)) {
+                kept.push((label, m));
+            }
+        }
+        runs.extend(kept.into_iter().map(|(l, m)| (l, m, true)));
+    }
+    let n_compete = runs.len();
+    if n_compete == 0 {
+        return Err(FmapError::InvalidArgument(
+            "partial search: no candidates (full_candidates off, sign_k < 2, no anchor triplet)"
+                .into(),
+        ));
     }
     let wp = pw.mesh.positions();
     for e in extra {
@@ -472,11 +537,7 @@ pub fn partial_search_with(
             kw = (kw + opts.step).min(opts.k_end);
         }
         let sc = scores(&map, &part, &whole, &probes);
-        let total = sc.distortion
-            + opts.w_mean_distortion * sc.mean_distortion
-            + opts.w_violation * sc.violation
-            + opts.w_orientation * sc.orientation
-            + opts.w_descriptor * sc.descriptor;
+        let total = total_of(&sc);
         candidates.push(PartialCandidate {
             label,
             scores: sc,
@@ -485,7 +546,6 @@ pub fn partial_search_with(
         maps.push(map);
         fmaps.push(c);
     }
-    let n_compete = starts.len();
     let eligible: Vec<usize> = (0..candidates.len())
         .filter(|&i| i < n_compete || extra[i - n_compete].compete)
         .collect();
@@ -494,15 +554,6 @@ pub fn partial_search_with(
         .copied()
         .min_by(|&a, &b| candidates[a].total.total_cmp(&candidates[b].total))
         .expect("non-empty");
-    let differs = |a: &[u32], b: &[u32]| -> bool {
-        let d: f64 = a
-            .iter()
-            .zip(b)
-            .map(|(&x, &y)| whole.geo[(x as usize, y as usize)])
-            .sum::<f64>()
-            / a.len() as f64;
-        d > 0.1 * whole.mean
-    };
     let margin = eligible
         .iter()
         .copied()
