@@ -65,6 +65,10 @@ pub struct Args {
     /// spatial map's region rule), e.g. `{"trim_to_area": true}`.
     #[arg(long)]
     zoomout_options: Option<PathBuf>,
+    /// The spatial map's region: the closed image trimmed to the part's area (`true`, the
+    /// default, `PartialOptions::spatial_trim_to_area`) or the closed image (`false`).
+    #[arg(long, default_value_t = true, action = clap::ArgAction::Set)]
+    spatial_trim_to_area: bool,
     /// Output folder.
     #[arg(long, default_value = "results/partial")]
     out: PathBuf,
@@ -84,8 +88,8 @@ struct MethodResult {
     median: f64,
     iou: f64,
     /// IoU of the closed image of the method's vertex map (`region_rings` rings, not trimmed:
-    /// the default region of partial ZoomOut and the spatial map), for every method, so that
-    /// another region rule can be compared with it in one run.
+    /// the default region of partial ZoomOut, the spatial map's before its trim), for every
+    /// method, so that another region rule can be compared with it in one run.
     #[serde(default)]
     iou_closed_image: f64,
     region_share: f64,
@@ -103,6 +107,10 @@ struct PairResult {
     vertices: (usize, usize),
     area_ratio: f64,
     true_region_share: f64,
+    /// IoU with the true region of the closed image of the **true** map (its nearest
+    /// vertices, `region_rings` rings): what the closed-image rule gives an exact map.
+    #[serde(default)]
+    iou_truth_closed_image: f64,
     prepare_seconds: f64,
     methods: BTreeMap<String, std::result::Result<MethodResult, String>>,
 }
@@ -200,7 +208,16 @@ fn true_region(
         }
         return Ok(r);
     }
-    let near: Vec<u32> = gt_points
+    Ok(fmap::partial::region_from_map(
+        whole,
+        &nearest_vertices(whole, gt_points),
+        2,
+    ))
+}
+
+/// The vertex of largest barycentric weight of each point.
+fn nearest_vertices(whole: &TriMesh, points: &[SurfacePoint]) -> Vec<u32> {
+    points
         .iter()
         .map(|p| match p {
             SurfacePoint::Vertex(v) => *v,
@@ -212,8 +229,7 @@ fn true_region(
                 f[k]
             }
         })
-        .collect();
-    Ok(fmap::partial::region_from_map(whole, &near, 2))
+        .collect()
 }
 
 fn iou(a: &[bool], b: &[bool]) -> f64 {
@@ -312,6 +328,14 @@ fn run_one(
         area_ratio: pair.area_ratio,
         true_region_share: region_truth.iter().filter(|&&x| x).count() as f64
             / region_truth.len() as f64,
+        iou_truth_closed_image: iou(
+            &fmap::partial::region_from_map(
+                &whole,
+                &nearest_vertices(&whole, &truth),
+                opts.zoomout.region_rings,
+            ),
+            &region_truth,
+        ),
         prepare_seconds: prepare,
         methods: out,
     })
@@ -363,6 +387,19 @@ fn summary(results: &[PairResult], command: &str, wall: f64) -> String {
                 t / pfm_time.max(f64::MIN_POSITIVE)
             ));
         }
+    }
+    let ceiling: Vec<f64> = results
+        .iter()
+        .map(|r| r.iou_truth_closed_image)
+        .filter(|x| x.is_finite() && *x > 0.0)
+        .collect();
+    if !ceiling.is_empty() {
+        s.push_str(&format!(
+            "\nThe closed image of the **true** map (the region rule applied to an exact map): \
+             mean IoU {:.3} over {} pairs.\n",
+            ceiling.iter().sum::<f64>() / ceiling.len() as f64,
+            ceiling.len()
+        ));
     }
     s.push_str("\nPairs on which the row method's mean error is below the column method's:\n\n");
     for kind in &kinds {
@@ -445,6 +482,7 @@ pub fn run(a: Args) -> Result<()> {
     };
     let mut opts = PartialOptions {
         spatial_init,
+        spatial_trim_to_area: a.spatial_trim_to_area,
         ..PartialOptions::default()
     };
     if let Some(p) = &a.spatial_options {
@@ -498,6 +536,7 @@ pub fn run(a: Args) -> Result<()> {
                     vertices: (0, 0),
                     area_ratio: f64::NAN,
                     true_region_share: f64::NAN,
+                    iou_truth_closed_image: f64::NAN,
                     prepare_seconds: 0.0,
                     methods: methods
                         .iter()
@@ -541,6 +580,7 @@ pub fn run(a: Args) -> Result<()> {
             "command": command,
             "layout": format!("{:?}", a.layout),
             "spatial_init": a.spatial_init,
+            "spatial_trim_to_area": opts.spatial_trim_to_area,
             "pfm": opts.pfm,
             "zoomout": opts.zoomout,
             "spatial": opts.spatial,

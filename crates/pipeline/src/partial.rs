@@ -72,6 +72,13 @@ pub struct PartialOptions {
     /// within the 128 eigenpairs (the partial pipeline's eigenpairs also shape its WKS, so they
     /// are not raised). `0`: no continuation.
     pub spatial_zoomout_k: usize,
+    /// The spatial map's covered region is the closed image of its vertex map (`zoomout`'s
+    /// `region_rings`) **trimmed to the part's area** ([`fmap::partial::trim_region_to_area`];
+    /// default true: the hinge lets every whole vertex receive at most its share, so the
+    /// covered area is the part's; with the anchor-triplet start it raised the mean IoU on
+    /// both halves of the generated benchmark, docs/RESULTS.md). `false`: the closed image.
+    /// Partial ZoomOut's own region follows `zoomout.trim_to_area` (default false).
+    pub spatial_trim_to_area: bool,
 }
 
 impl Default for PartialOptions {
@@ -83,6 +90,7 @@ impl Default for PartialOptions {
             spatial: SpatialMapOptions::default(),
             spatial_init: PartialMethod::ZoomOutPartial,
             spatial_zoomout_k: 125,
+            spatial_trim_to_area: true,
         }
     }
 }
@@ -103,9 +111,10 @@ pub struct PartialRun {
     /// Soft indicator of the covered region on the whole, in [0, 1] (PFM's `u`, partial
     /// ZoomOut's region as 0/1, the spatial map's row masses clamped to [0, 1]).
     pub indicator: Vec<f64>,
-    /// The covered region (PFM: `indicator ≥ ½`; partial ZoomOut and the spatial map: the
-    /// closed image of the vertex map, trimmed to the part's area with
-    /// `PartialZoomOutOptions::trim_to_area`, [`fmap::partial::covered_region`]).
+    /// The covered region (PFM: `indicator ≥ ½`; partial ZoomOut: the closed image of the
+    /// vertex map, trimmed to the part's area with `PartialZoomOutOptions::trim_to_area`; the
+    /// spatial map: the same with [`PartialOptions::spatial_trim_to_area`], by default
+    /// trimmed; [`fmap::partial::covered_region`]).
     pub region: Vec<bool>,
     /// The spatial map ([`PartialMethod::Spatial`]).
     pub spatial: Option<SpatialMap>,
@@ -214,7 +223,11 @@ pub fn run_partial(
                         };
                         let init = continued.as_ref().unwrap_or(init);
                         let t = Instant::now();
-                        let run = spatial_partial(pair, init, &opts.spatial, &opts.zoomout)?;
+                        let region = PartialZoomOutOptions {
+                            trim_to_area: opts.spatial_trim_to_area,
+                            ..opts.zoomout.clone()
+                        };
+                        let run = spatial_partial(pair, init, &opts.spatial, &region)?;
                         s.insert("spatial".to_string(), t.elapsed().as_secs_f64());
                         Ok(PartialRun { seconds: s, ..run })
                     })
@@ -256,9 +269,9 @@ fn continue_partial_zoomout(
 /// The partial spatial map from an initial partial map (PFM or partial ZoomOut): the coupling
 /// with [`Constraints::Partial`] (every part vertex sends mass 1, every whole vertex receives
 /// at most 1 through the squared hinge) on the pair's bases and common descriptors. Region:
-/// the rule of partial ZoomOut, [`fmap::partial::covered_region`] of its vertex map with
-/// `region` (the image closed by `region_rings` rings; trimmed to the part's area with
-/// `trim_to_area`); the soft
+/// [`fmap::partial::covered_region`] of its vertex map with `region` (the image closed by
+/// `region_rings` rings; trimmed to the part's area with `trim_to_area`, which
+/// [`run_partial`] sets from [`PartialOptions::spatial_trim_to_area`]); the soft
 /// indicator is the row masses clamped to [0, 1]. (The row masses ≥ ½ as the region: mean IoU 0.72 against
 /// 0.76 for the closed image on the generated benchmark, docs/RESULTS.md.)
 ///
@@ -349,6 +362,8 @@ pub struct PartialReportOptions {
     pub spatial: Option<SpatialMapOptions>,
     /// [`PartialOptions::spatial_zoomout_k`] ([`PartialMethod::Spatial`] only).
     pub spatial_zoomout_k: Option<usize>,
+    /// [`PartialOptions::spatial_trim_to_area`] ([`PartialMethod::Spatial`] only).
+    pub spatial_trim_to_area: Option<bool>,
 }
 
 /// [`PartialReport::timings_s`].
@@ -394,6 +409,8 @@ impl PartialReport {
                 spatial: (run.method == PartialMethod::Spatial).then(|| opts.spatial.clone()),
                 spatial_zoomout_k: (run.method == PartialMethod::Spatial)
                     .then_some(opts.spatial_zoomout_k),
+                spatial_trim_to_area: (run.method == PartialMethod::Spatial)
+                    .then_some(opts.spatial_trim_to_area),
             },
             timings_s: PartialTimings {
                 eigen: pair.eigen_seconds,

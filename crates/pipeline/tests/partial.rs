@@ -104,48 +104,57 @@ fn the_spatial_start_is_partial_zoomout_continued() {
     assert!(!sp0.seconds.contains_key("zoomout_continued"));
 }
 
-/// The partial spatial map's covered region follows the rule of partial ZoomOut: the closed
-/// image of its vertex map (holding every image); trimmed to the part's area when asked
-/// (`trim_to_area`), a subset of it no larger than the part. The soft indicator stays the row
-/// masses.
+/// The covered regions: partial ZoomOut's is the closed image of its vertex map (holding every
+/// image), the partial spatial map's the closed image trimmed to the part's area (a subset of
+/// it no larger than the part); each rule switched by its own option. The soft indicator stays
+/// the row masses.
 #[test]
-fn the_spatial_region_is_the_closed_image_of_its_map() {
+fn the_spatial_region_is_the_closed_image_of_its_map_trimmed_to_the_area() {
     let mut opts = small_opts();
     opts.spatial_zoomout_k = 0;
     opts.spatial.fista.max_iter = 10;
     let p = pair(&opts);
-    let runs = run_partial(&p, &[PartialMethod::Spatial], &opts);
-    let sp = runs[0].1.as_ref().unwrap();
-    let closed =
-        fmap::partial::region_from_map(&p.whole.mesh, &sp.vertex_map, opts.zoomout.region_rings);
-    assert_eq!(sp.region, closed);
-    assert!(sp.vertex_map.iter().all(|&v| sp.region[v as usize]));
-    // with the trim, both partial ZoomOut and the spatial map take the closed image trimmed to
-    // the part's area
-    let mut trim = opts.clone();
-    trim.zoomout.trim_to_area = true;
     let part_area = p.part.mesh.total_area();
     let va = p.whole.mesh.vertex_areas();
     let area = |r: &[bool]| -> f64 { (0..r.len()).filter(|&v| r[v]).map(|v| va[v]).sum() };
-    for (m, run) in run_partial(
-        &p,
-        &[PartialMethod::ZoomOutPartial, PartialMethod::Spatial],
-        &trim,
-    ) {
-        let run = run.unwrap();
-        let closed = fmap::partial::region_from_map(
-            &p.whole.mesh,
-            &run.vertex_map,
-            trim.zoomout.region_rings,
-        );
+    let rings = opts.zoomout.region_rings;
+    let closed_of = |m: &[u32]| fmap::partial::region_from_map(&p.whole.mesh, m, rings);
+    let check_trimmed = |run: &pipeline::partial::PartialRun, what: &str| {
+        let closed = closed_of(&run.vertex_map);
         let want = fmap::partial::trim_region_to_area(&p.whole.mesh, &closed, part_area);
-        assert_eq!(run.region, want, "{m:?}");
-        assert!(area(&run.region) <= part_area * (1.0 + 1e-12), "{m:?}");
+        assert_eq!(run.region, want, "{what}");
+        assert!(area(&run.region) <= part_area * (1.0 + 1e-12), "{what}");
         assert!(
             (0..closed.len()).all(|v| !run.region[v] || closed[v]),
-            "{m:?}"
+            "{what}"
         );
-    }
+        assert!(area(&run.region) < area(&closed), "{what}: nothing trimmed");
+    };
+    // defaults: partial ZoomOut the closed image, the spatial map trimmed
+    let runs = run_partial(
+        &p,
+        &[PartialMethod::ZoomOutPartial, PartialMethod::Spatial],
+        &opts,
+    );
+    let zo = runs[0].1.as_ref().unwrap();
+    assert_eq!(zo.region, closed_of(&zo.vertex_map));
+    assert!(zo.vertex_map.iter().all(|&v| zo.region[v as usize]));
+    let sp = runs[1].1.as_ref().unwrap();
+    check_trimmed(sp, "spatial, default");
+    // each switched: partial ZoomOut trimmed, the spatial map the closed image
+    let mut other = opts.clone();
+    other.zoomout.trim_to_area = true;
+    other.spatial_trim_to_area = false;
+    let runs = run_partial(
+        &p,
+        &[PartialMethod::ZoomOutPartial, PartialMethod::Spatial],
+        &other,
+    );
+    check_trimmed(runs[0].1.as_ref().unwrap(), "zoomout, trimmed");
+    let sp2 = runs[1].1.as_ref().unwrap();
+    assert_eq!(sp2.vertex_map, sp.vertex_map);
+    assert_eq!(sp2.region, closed_of(&sp2.vertex_map));
+    assert!(sp2.vertex_map.iter().all(|&v| sp2.region[v as usize]));
     let masses = sp.spatial.as_ref().unwrap().row_masses();
     assert_eq!(sp.indicator.len(), masses.len());
     for (x, m) in sp.indicator.iter().zip(&masses) {
