@@ -12,11 +12,10 @@
 //! between the same points (a part is a subset of the whole's surface), equal away from cuts
 //! and holes, which is what the triplet test and the trilateration rely on.
 
-use faer::MatRef;
 use geodesics::FastMarching;
 use meshio::SurfacePoint;
 
-use super::{PartialSearchOptions, Samples};
+use super::{PartialSearchOptions, Samples, sq_dist};
 use crate::error::{FmapError, Result};
 
 /// A triplet of part samples and their matched whole samples (positions in the sample lists).
@@ -51,12 +50,6 @@ pub(super) fn boundary_distances(mesh: &meshio::TriMesh, ids: &[u32]) -> Result<
     Ok(ids.iter().map(|&v| d[v as usize]).collect())
 }
 
-fn descriptor_distance(a: MatRef<'_, f64>, i: usize, b: MatRef<'_, f64>, j: usize) -> f64 {
-    (0..a.ncols())
-        .map(|c| (a[(i, c)] - b[(j, c)]).powi(2))
-        .sum()
-}
-
 /// The triplets, best (lowest cost) first, at most `4 · opts.anchor_keep` of them.
 ///
 /// Part anchors: the first `opts.anchor_part` part samples (farthest-point order: the
@@ -79,9 +72,7 @@ pub(super) fn triplets(
     let matches: Vec<Vec<usize>> = anchors
         .iter()
         .map(|&a| {
-            let mut c: Vec<(f64, usize)> = (0..pool)
-                .map(|j| (descriptor_distance(dp, a, dw, j), j))
-                .collect();
+            let mut c: Vec<(f64, usize)> = (0..pool).map(|j| (sq_dist(dp, a, dw, j), j)).collect();
             c.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
             c.into_iter()
                 .take(opts.anchor_matches)

@@ -278,7 +278,14 @@ fn fit(map: &[u32], part: &Samples, whole: &Samples, kw: usize, r: usize) -> Res
     Ok(x.transpose().to_owned())
 }
 
-fn scores(map: &[u32], part: &Samples, whole: &Samples, probes: &[[u32; 3]]) -> PartialScores {
+/// The scores of a sample map; `random` is [`random_mismatch`] of the two sample sets.
+fn scores(
+    map: &[u32],
+    part: &Samples,
+    whole: &Samples,
+    probes: &[[u32; 3]],
+    random: f64,
+) -> PartialScores {
     let s = map.len();
     let mut diffs = Vec::with_capacity(s * (s - 1) / 2);
     let (mut viol, mut sum) = (0.0, 0.0);
@@ -328,25 +335,37 @@ fn scores(map: &[u32], part: &Samples, whole: &Samples, probes: &[[u32; 3]]) -> 
         } else {
             rev as f64 / cnt as f64
         },
-        descriptor: mismatch(map, part.descr.as_ref(), whole.descr.as_ref()),
+        descriptor: mismatch(map, part.descr.as_ref(), whole.descr.as_ref(), random),
         coverage: hit.iter().filter(|&&h| h).count() as f64 / hit.len() as f64,
     }
 }
 
-fn mismatch(map: &[u32], a: MatRef<'_, f64>, b: MatRef<'_, f64>) -> f64 {
-    let q = a.ncols();
-    if q == 0 {
-        return 0.0;
-    }
-    let sq = |i: usize, j: usize| -> f64 { (0..q).map(|c| (a[(i, c)] - b[(j, c)]).powi(2)).sum() };
-    let matched = (0..map.len()).map(|i| sq(i, map[i] as usize)).sum::<f64>() / map.len() as f64;
+fn sq_dist(a: MatRef<'_, f64>, i: usize, b: MatRef<'_, f64>, j: usize) -> f64 {
+    (0..a.ncols())
+        .map(|c| (a[(i, c)] - b[(j, c)]).powi(2))
+        .sum()
+}
+
+/// Mean squared descriptor distance over the pairs (every part sample, every fourth whole
+/// sample): what a random map scores. The same for every candidate, so computed once.
+fn random_mismatch(a: MatRef<'_, f64>, b: MatRef<'_, f64>) -> f64 {
     let mut random = 0.0;
     for i in 0..a.nrows() {
         for j in (0..b.nrows()).step_by(4) {
-            random += sq(i, j);
+            random += sq_dist(a, i, b, j);
         }
     }
-    random /= (a.nrows() * b.nrows().div_ceil(4)) as f64;
+    random / (a.nrows() * b.nrows().div_ceil(4)).max(1) as f64
+}
+
+fn mismatch(map: &[u32], a: MatRef<'_, f64>, b: MatRef<'_, f64>, random: f64) -> f64 {
+    if a.ncols() == 0 {
+        return 0.0;
+    }
+    let matched = (0..map.len())
+        .map(|i| sq_dist(a, i, b, map[i] as usize))
+        .sum::<f64>()
+        / map.len() as f64;
     matched / random.max(f64::MIN_POSITIVE)
 }
 
@@ -404,6 +423,7 @@ pub fn partial_search_with(
     let part = Samples::new(pp, opts.part_samples)?;
     let whole = Samples::new(pw, opts.whole_samples)?;
     let probes = orientation_probes(&part.pos, &part.normals);
+    let random = random_mismatch(part.descr.as_ref(), whole.descr.as_ref());
     let rank = |kw: usize| partial_rank(&pp.basis, &pw.basis, kw);
     let mut starts: Vec<(String, Mat<f64>)> = Vec::new();
     let mut full_winner = None;
@@ -473,7 +493,11 @@ pub fn partial_search_with(
                         "anchors:{},{},{}>{},{},{}",
                         t.part[0], t.part[1], t.part[2], t.whole[0], t.whole[1], t.whole[2]
                     );
-                    (total_of(&scores(&m, &part, &whole, &probes)), label, m)
+                    (
+                        total_of(&scores(&m, &part, &whole, &probes, random)),
+                        label,
+                        m,
+                    )
                 })
                 .collect();
         scored.sort_by(|a, b| a.0.total_cmp(&b.0).then_with(|| a.1.cmp(&b.1)));
@@ -536,7 +560,7 @@ pub fn partial_search_with(
             }
             kw = (kw + opts.step).min(opts.k_end);
         }
-        let sc = scores(&map, &part, &whole, &probes);
+        let sc = scores(&map, &part, &whole, &probes, random);
         let total = total_of(&sc);
         candidates.push(PartialCandidate {
             label,
