@@ -61,8 +61,9 @@ pub struct Args {
     /// JSON file of PFM options (`fmap::partial::PfmOptions`).
     #[arg(long)]
     pfm_options: Option<PathBuf>,
-    /// JSON file of partial ZoomOut options (`fmap::partial::PartialZoomOutOptions`, also the
-    /// spatial map's region rule), e.g. `{"trim_to_area": true}`.
+    /// JSON file of partial ZoomOut options (`fmap::partial::PartialZoomOutOptions`; its
+    /// `region_rings` is also the spatial map's, its `trim_to_area` only partial ZoomOut's:
+    /// see `--spatial-trim-to-area`), e.g. `{"trim_to_area": true}`.
     #[arg(long)]
     zoomout_options: Option<PathBuf>,
     /// The spatial map's region: the closed image trimmed to the part's area (`true`, the
@@ -108,9 +109,10 @@ struct PairResult {
     area_ratio: f64,
     true_region_share: f64,
     /// IoU with the true region of the closed image of the **true** map (its nearest
-    /// vertices, `region_rings` rings): what the closed-image rule gives an exact map.
+    /// vertices, `region_rings` rings): what the closed-image rule gives an exact map. Only
+    /// when the true region comes from a `.region` file (otherwise it is that closed image).
     #[serde(default)]
-    iou_truth_closed_image: f64,
+    iou_truth_closed_image: Option<f64>,
     prepare_seconds: f64,
     methods: BTreeMap<String, std::result::Result<MethodResult, String>>,
 }
@@ -188,12 +190,13 @@ fn list_parts(data: &Path, kinds: &[String], limit: Option<usize>) -> Result<Vec
     Ok(merged)
 }
 
+/// The true covered region of the whole and whether it was read from a `.region` file.
 fn true_region(
     layout: Layout,
     part_path: &Path,
     whole: &TriMesh,
     gt_points: &[SurfacePoint],
-) -> Result<Vec<bool>> {
+) -> Result<(Vec<bool>, bool)> {
     let file = part_path.with_extension("region");
     if layout == Layout::Generated && file.exists() {
         let text = std::fs::read_to_string(&file)?;
@@ -206,13 +209,10 @@ fn true_region(
                 whole.n_vertices()
             );
         }
-        return Ok(r);
+        return Ok((r, true));
     }
-    Ok(fmap::partial::region_from_map(
-        whole,
-        &nearest_vertices(whole, gt_points),
-        2,
-    ))
+    let closed = fmap::partial::region_from_map(whole, &nearest_vertices(whole, gt_points), 2);
+    Ok((closed, false))
 }
 
 /// The vertex of largest barycentric weight of each point.
@@ -266,7 +266,7 @@ fn run_one(
             part.n_vertices()
         );
     }
-    let region_truth = true_region(layout, &p.path, &whole, &truth)?;
+    let (region_truth, region_file) = true_region(layout, &p.path, &whole, &truth)?;
     let t = Instant::now();
     let pair = fmap::partial::PartialPair::new(&part, &whole, &opts.fmap)?;
     let prepare = t.elapsed().as_secs_f64();
@@ -328,14 +328,16 @@ fn run_one(
         area_ratio: pair.area_ratio,
         true_region_share: region_truth.iter().filter(|&&x| x).count() as f64
             / region_truth.len() as f64,
-        iou_truth_closed_image: iou(
-            &fmap::partial::region_from_map(
-                &whole,
-                &nearest_vertices(&whole, &truth),
-                opts.zoomout.region_rings,
-            ),
-            &region_truth,
-        ),
+        iou_truth_closed_image: region_file.then(|| {
+            iou(
+                &fmap::partial::region_from_map(
+                    &whole,
+                    &nearest_vertices(&whole, &truth),
+                    opts.zoomout.region_rings,
+                ),
+                &region_truth,
+            )
+        }),
         prepare_seconds: prepare,
         methods: out,
     })
@@ -390,8 +392,7 @@ fn summary(results: &[PairResult], command: &str, wall: f64) -> String {
     }
     let ceiling: Vec<f64> = results
         .iter()
-        .map(|r| r.iou_truth_closed_image)
-        .filter(|x| x.is_finite() && *x > 0.0)
+        .filter_map(|r| r.iou_truth_closed_image)
         .collect();
     if !ceiling.is_empty() {
         s.push_str(&format!(
@@ -536,7 +537,7 @@ pub fn run(a: Args) -> Result<()> {
                     vertices: (0, 0),
                     area_ratio: f64::NAN,
                     true_region_share: f64::NAN,
-                    iou_truth_closed_image: f64::NAN,
+                    iou_truth_closed_image: None,
                     prepare_seconds: 0.0,
                     methods: methods
                         .iter()

@@ -98,7 +98,9 @@ pub struct Args {
     pub(crate) auto_landmarks: bool,
     /// The source is a part of the target, in the same units (paper §4.1): with --method
     /// spatial (default) the partial spatial map (eq. 21–23) from partial ZoomOut, or pfm /
-    /// zoomout-partial. Also writes region.txt (the covered region of the target).
+    /// zoomout-partial. Also writes region.txt (the covered region of the target: PFM's
+    /// indicator ≥ ½; partial ZoomOut's closed image of its map; the spatial map's closed
+    /// image trimmed to the part's area).
     #[arg(long)]
     pub(crate) partial: bool,
     /// Also write source.ply and target.ply coloured to show the map (the source by position, the

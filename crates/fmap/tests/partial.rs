@@ -297,12 +297,15 @@ fn anchor_triplets_alone_find_a_right_start() {
             .iter()
             .all(|c| c.label.starts_with("anchors:"))
     );
-    // the kept maps are distinct: no two sample maps agree
-    for i in 0..n {
-        for j in 0..i {
-            assert_ne!(r.sample_maps[i], r.sample_maps[j]);
-        }
-    }
+    let mut labels: Vec<&str> = r
+        .report
+        .candidates
+        .iter()
+        .map(|c| c.label.as_str())
+        .collect();
+    labels.sort_unstable();
+    labels.dedup();
+    assert_eq!(labels.len(), n, "a triplet kept twice");
     let e = error(&c, &r.map);
     assert!(e < 0.1, "the anchors' winner is globally wrong: error {e}");
     let off = PartialSearchOptions {

@@ -246,9 +246,10 @@ pub struct PfmOptions {
     /// `C_map` and region. Default true; false is the published start (`u = A_P/A_W`).
     pub init_search: bool,
     /// With [`PfmOptions::init_search`]: the partial-aware search
-    /// ([`crate::partial_search::partial_search`]: the full search's candidates and slanted
-    /// sign flips, refined by a sampled partial ZoomOut and scored by geodesic distortion,
-    /// orientation and descriptors valid for parts) instead of the full search's own choice.
+    /// ([`crate::partial_search::partial_search`]: the full search's candidates, slanted sign
+    /// flips and anchor triplets, refined by a sampled partial ZoomOut and scored by geodesic
+    /// distortion, orientation and descriptors valid for parts) instead of the full search's
+    /// own choice (`anchor_part: 0` in its options: the search before the anchors).
     /// Default `Some(default)`; `None` is the full-shape search alone.
     pub partial_search: Option<crate::partial_search::PartialSearchOptions>,
 }

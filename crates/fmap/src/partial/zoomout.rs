@@ -21,8 +21,9 @@ pub struct PartialZoomOutOptions {
     /// Closing radius (rings) of [`region_from_map`] for the covered region. Default 2.
     pub region_rings: usize,
     /// The closed image is then trimmed to the part's area ([`trim_region_to_area`]; default
-    /// false: on the generated benchmark it raised the partial spatial map's mean IoU on the
-    /// pairs whose map is right and lowered it more on the others, docs/RESULTS.md).
+    /// false: on the generated benchmark it lowered partial ZoomOut's mean IoU on both halves,
+    /// docs/RESULTS.md). The partial spatial map's region has its own switch,
+    /// `pipeline::partial::PartialOptions::spatial_trim_to_area` (default true).
     pub trim_to_area: bool,
 }
 

@@ -28,7 +28,8 @@ pub(super) struct Triplet {
 }
 
 /// Geodesic distance (mesh units) from each part sample to the part's boundary;
-/// `f64::INFINITY` for a closed part.
+/// `f64::INFINITY` for a closed part and for samples on a component without boundary.
+/// O(n log n) (one fast march from every boundary vertex).
 pub(super) fn boundary_distances(mesh: &meshio::TriMesh, ids: &[u32]) -> Result<Vec<f64>> {
     let topo = mesh.topology();
     let mut on = vec![false; mesh.n_vertices()];
@@ -50,7 +51,10 @@ pub(super) fn boundary_distances(mesh: &meshio::TriMesh, ids: &[u32]) -> Result<
     Ok(ids.iter().map(|&v| d[v as usize]).collect())
 }
 
-/// The triplets, best (lowest cost) first, at most `4 · opts.anchor_keep` of them.
+/// The triplets, best (lowest cost) first, at most `4 · opts.anchor_keep` of them (ties: by
+/// the part's, then the whole's sample positions). Time O(C(a, 3) · m³) for `a` =
+/// `anchor_part`, `m` = `anchor_matches` (triples failing a pair test are cut early), memory
+/// O(anchor_keep): the list is pruned to the best while it is built.
 ///
 /// Part anchors: the first `opts.anchor_part` part samples (farthest-point order: the
 /// extremities first) at least a tenth of the mean part distance from the boundary. Whole
@@ -82,7 +86,14 @@ pub(super) fn triplets(
         .collect();
     let scale = part.mean.max(f64::MIN_POSITIVE);
     let tol = 0.25;
-    let mut out = Vec::new();
+    let cap = 4 * opts.anchor_keep;
+    let order = |a: &Triplet, b: &Triplet| {
+        a.cost
+            .total_cmp(&b.cost)
+            .then(a.part.cmp(&b.part))
+            .then(a.whole.cmp(&b.whole))
+    };
+    let mut out: Vec<Triplet> = Vec::new();
     let n = anchors.len();
     for x in 0..n {
         for y in x + 1..n {
@@ -112,19 +123,18 @@ pub(super) fn triplets(
                                 whole: [ax, ay, az],
                                 cost: exy + exz + eyz,
                             });
+                            if out.len() >= 2 * cap.max(1) {
+                                out.sort_by(order);
+                                out.truncate(cap);
+                            }
                         }
                     }
                 }
             }
         }
     }
-    out.sort_by(|a, b| {
-        a.cost
-            .total_cmp(&b.cost)
-            .then(a.part.cmp(&b.part))
-            .then(a.whole.cmp(&b.whole))
-    });
-    out.truncate(4 * opts.anchor_keep);
+    out.sort_by(order);
+    out.truncate(cap);
     out
 }
 

@@ -14,8 +14,9 @@
 //!   `C[round(i k / r), i] = ±1`);
 //! * **anchor triplets** (module `anchors`): three part samples away from the boundary matched
 //!   by descriptors to coarse whole samples, kept when their geodesic distances agree, each
-//!   extended to all part samples by trilateration; the best [`PartialSearchOptions::anchor_keep`]
-//!   distinct ones by the total score below.
+//!   extended to all part samples by trilateration: of the `4 · anchor_keep` triplets whose
+//!   distances agree best, the best [`PartialSearchOptions::anchor_keep`] distinct maps by the
+//!   total score below.
 //!
 //! Each is refined by a sampled partial ZoomOut (whole size from
 //! [`PartialSearchOptions::k_start`] to [`PartialSearchOptions::k_end`], the part's size
@@ -88,13 +89,16 @@ pub struct PartialSearchOptions {
     pub w_descriptor: f64,
     /// Part anchors of the anchor-triplet candidates: the first this many part samples (in
     /// farthest-point order) at least a tenth of the mean part distance from the part's
-    /// boundary (default 8; below 3 disables the family).
+    /// boundary (default 8; below 3, or [`PartialSearchOptions::anchor_keep`] = 0, disables
+    /// the family). The triplet test costs O(C(anchor_part, 3) · anchor_matches³).
     pub anchor_part: usize,
     /// Whole anchors are chosen among the first this many whole samples (default 150).
     pub anchor_pool: usize,
     /// Whole candidates per part anchor, nearest by descriptor (default 6).
     pub anchor_matches: usize,
-    /// Anchor-triplet candidates kept (distinct maps, best total first; default 8).
+    /// Anchor-triplet candidates kept (distinct maps, best total first; default 8): of the
+    /// `4 · anchor_keep` triplets whose distances agree best, each trilaterated (O(s_P s_W))
+    /// and scored; the kept ones are refined like the other candidates.
     pub anchor_keep: usize,
 }
 
@@ -371,8 +375,10 @@ fn mismatch(map: &[u32], a: MatRef<'_, f64>, b: MatRef<'_, f64>, random: f64) ->
 
 /// Runs the partial-aware search (module doc) on `pair`; `pipeline` gives the full-shape
 /// search's options and descriptor energy. Cost: the full-shape search, two sets of geodesic
-/// distances (O(s n log n)), and per candidate a sampled ZoomOut (O(s_P s_W k) per step) and
-/// its scores (O(s_P²)).
+/// distances (O(s n log n)) and one from the part's boundary (O(n log n)), the anchor
+/// triplets (O(C(anchor_part, 3) · anchor_matches³) tests, `4 · anchor_keep` trilaterations of
+/// O(s_P s_W)), and per candidate a sampled ZoomOut (O(s_P s_W k) per step) and its scores
+/// (O(s_P²)).
 ///
 /// # Errors
 /// [`FmapError::InvalidArgument`] for `k_end` beyond a basis, `step = 0`, too few samples or

@@ -157,8 +157,9 @@ class Result:
     #: optimization report, the meshes' problems (without the file names).
     report: dict = field(repr=False)
     #: ``(n_target,)`` bool: with ``partial=True``, the region of the target (the whole) the
-    #: source (the part) covers (``region.txt`` of ``spatialmaps match --partial``); ``None``
-    #: otherwise.
+    #: source (the part) covers (``region.txt`` of ``spatialmaps match --partial``: PFM's
+    #: indicator ≥ ½, partial ZoomOut's closed image of its map, the spatial map's closed image
+    #: trimmed to the part's area); ``None`` otherwise.
     region: Optional[np.ndarray] = None
 
     @property
