@@ -45,7 +45,6 @@ use faer::linalg::solvers::Solve;
 use faer::{MatRef, Side};
 use geodesics::FastMarching;
 use meshio::SurfacePoint;
-use meshio::vec3::{cross, dot, sub};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{FmapError, Result};
@@ -53,7 +52,7 @@ use crate::map::{FunctionalMap, mat_mul, nearest_neighbors};
 use crate::partial::{PartialPair, partial_point_map, partial_rank};
 use crate::pipeline::{InitialSolve, PipelineOptions, PreparedShape};
 use crate::search::farthest_points;
-use crate::search::sampled::orientation_probes;
+use crate::search::sampled::{orientation_probes, reversed_share};
 
 mod anchors;
 
@@ -310,22 +309,6 @@ fn scores(
     } else {
         *diffs.select_nth_unstable_by(mid, f64::total_cmp).1
     };
-    let (mut rev, mut cnt) = (0usize, 0usize);
-    for &[a, b, c] in probes {
-        let (ta, tb, tc) = (map[a as usize], map[b as usize], map[c as usize]);
-        if ta == tb || tb == tc || ta == tc {
-            continue;
-        }
-        let (pa, pb, pc) = (
-            whole.pos[ta as usize],
-            whole.pos[tb as usize],
-            whole.pos[tc as usize],
-        );
-        cnt += 1;
-        if dot(cross(sub(pb, pa), sub(pc, pa)), whole.normals[ta as usize]) < 0.0 {
-            rev += 1;
-        }
-    }
     let mut hit = vec![false; whole.ids.len()];
     for &a in map {
         hit[a as usize] = true;
@@ -334,11 +317,7 @@ fn scores(
         distortion: median / scale,
         violation: viol / np / scale,
         mean_distortion: sum / np / scale,
-        orientation: if cnt == 0 {
-            0.5
-        } else {
-            rev as f64 / cnt as f64
-        },
+        orientation: reversed_share(map, probes, &whole.pos, &whole.normals),
         descriptor: mismatch(map, part.descr.as_ref(), whole.descr.as_ref(), random),
         coverage: hit.iter().filter(|&&h| h).count() as f64 / hit.len() as f64,
     }

@@ -279,6 +279,35 @@ pub(crate) fn orientation_probes(pos: &[[f64; 3]], normals: &[[f64; 3]]) -> Vec<
     out
 }
 
+/// Share of the probe triangles ([`orientation_probes`] of the source samples) whose image
+/// under `map` (source sample → target sample) is reversed against the target's normals
+/// (`pos`, `normals` of the target samples): ≈ 1 for a mirror flip. Probes with two equal
+/// images are skipped; 0.5 when none is left. O(#probes).
+pub(crate) fn reversed_share(
+    map: &[u32],
+    probes: &[[u32; 3]],
+    pos: &[[f64; 3]],
+    normals: &[[f64; 3]],
+) -> f64 {
+    let (mut reversed, mut counted) = (0usize, 0usize);
+    for &[a, b, c] in probes {
+        let (ta, tb, tc) = (map[a as usize], map[b as usize], map[c as usize]);
+        if ta == tb || tb == tc || ta == tc {
+            continue;
+        }
+        let (pa, pb, pc) = (pos[ta as usize], pos[tb as usize], pos[tc as usize]);
+        counted += 1;
+        if dot(cross(sub(pb, pa), sub(pc, pa)), normals[ta as usize]) < 0.0 {
+            reversed += 1;
+        }
+    }
+    if counted == 0 {
+        0.5
+    } else {
+        reversed as f64 / counted as f64
+    }
+}
+
 /// Least-squares pseudo-inverses of the source sample basis, one per size, shared by every
 /// candidate of a pair.
 pub(crate) struct Pinv {

@@ -3,8 +3,6 @@
 
 use serde::{Deserialize, Serialize};
 
-use meshio::vec3::{cross, dot, sub};
-
 use super::sampled::Sampled;
 
 /// The measures of one candidate map between the samples of two shapes.
@@ -67,28 +65,7 @@ fn distortion(map: &[u32], src: &Sampled, tgt: &Sampled) -> f64 {
 }
 
 fn orientation(map: &[u32], src: &Sampled, tgt: &Sampled) -> f64 {
-    let (mut reversed, mut counted) = (0usize, 0usize);
-    for &[a, b, c] in &src.probes {
-        let (ta, tb, tc) = (map[a as usize], map[b as usize], map[c as usize]);
-        if ta == tb || tb == tc || ta == tc {
-            continue;
-        }
-        let (pa, pb, pc) = (
-            tgt.pos[ta as usize],
-            tgt.pos[tb as usize],
-            tgt.pos[tc as usize],
-        );
-        let side = dot(cross(sub(pb, pa), sub(pc, pa)), tgt.normals[ta as usize]);
-        counted += 1;
-        if side < 0.0 {
-            reversed += 1;
-        }
-    }
-    if counted == 0 {
-        0.5
-    } else {
-        reversed as f64 / counted as f64
-    }
+    super::sampled::reversed_share(map, &src.probes, &tgt.pos, &tgt.normals)
 }
 
 fn mismatch(map: &[u32], a: faer::MatRef<'_, f64>, b: faer::MatRef<'_, f64>) -> f64 {
