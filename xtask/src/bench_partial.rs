@@ -216,7 +216,7 @@ fn true_region(
 }
 
 /// The vertex of largest barycentric weight of each point.
-fn nearest_vertices(whole: &TriMesh, points: &[SurfacePoint]) -> Vec<u32> {
+pub(crate) fn nearest_vertices(whole: &TriMesh, points: &[SurfacePoint]) -> Vec<u32> {
     points
         .iter()
         .map(|p| match p {

@@ -42,19 +42,7 @@ pub fn dump(
     opts: &pipeline::partial::PartialOptions,
 ) -> Result<f64> {
     let so = opts.pfm.partial_search.clone().unwrap_or_default();
-    let near: Vec<u32> = truth
-        .iter()
-        .map(|p| match p {
-            SurfacePoint::Vertex(v) => *v,
-            SurfacePoint::Face { face, bary } => {
-                let f = pair.whole.mesh.faces()[*face as usize];
-                let k = (0..3)
-                    .max_by(|&a, &b| bary[a].total_cmp(&bary[b]))
-                    .unwrap_or(0);
-                f[k]
-            }
-        })
-        .collect();
+    let near = crate::bench_partial::nearest_vertices(&pair.whole.mesh, truth);
     let extra = [true, false].map(|refine| fmap::partial_search::ExtraStart {
         label: if refine { "oracle" } else { "oracle-raw" }.into(),
         map: near.clone(),

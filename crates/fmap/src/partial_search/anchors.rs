@@ -20,11 +20,11 @@ use crate::error::{FmapError, Result};
 
 /// A triplet of part samples and their matched whole samples (positions in the sample lists).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub(super) struct Triplet {
-    pub part: [usize; 3],
-    pub whole: [usize; 3],
+struct Triplet {
+    part: [usize; 3],
+    whole: [usize; 3],
     /// Sum over the three pairs of `|d_P − d_W|`, over the mean part distance.
-    pub cost: f64,
+    cost: f64,
 }
 
 /// Geodesic distance (mesh units) from each part sample to the part's boundary;
@@ -61,7 +61,7 @@ pub(super) fn boundary_distances(mesh: &meshio::TriMesh, ids: &[u32]) -> Result<
 /// candidates of each: its `opts.anchor_matches` nearest (descriptor distance) among the first
 /// `opts.anchor_pool` whole samples. A triple of distinct whole samples is kept when each of its
 /// three distances is within `0.25` of the mean part distance of the part's.
-pub(super) fn triplets(
+fn triplets(
     part: &Samples,
     whole: &Samples,
     boundary: &[f64],
@@ -140,7 +140,7 @@ pub(super) fn triplets(
 
 /// The sample map of a triplet: each part sample to the whole sample whose distances to the
 /// three whole anchors are nearest (Euclidean, in distance space) to its own. O(s_P s_W).
-pub(super) fn trilaterate(t: &Triplet, part: &Samples, whole: &Samples) -> Vec<u32> {
+fn trilaterate(t: &Triplet, part: &Samples, whole: &Samples) -> Vec<u32> {
     let s_w = whole.ids.len();
     (0..part.ids.len())
         .map(|i| {
@@ -157,4 +157,41 @@ pub(super) fn trilaterate(t: &Triplet, part: &Samples, whole: &Samples) -> Vec<u
             best.1 as u32
         })
         .collect()
+}
+
+/// The anchor-triplet candidates: every triplet of [`triplets`] trilaterated and scored by
+/// `score` (lower is better; ties by label), then, best first, kept unless `differs` says it is
+/// the same map as one kept already, up to `opts.anchor_keep`. Returns (label, sample map)
+/// pairs, labels `anchors:a,b,c>A,B,C` (sample positions of the part's and the whole's
+/// anchors). O(4 · anchor_keep · (s_P s_W + score)) after [`triplets`].
+pub(super) fn candidates(
+    part: &Samples,
+    whole: &Samples,
+    boundary: &[f64],
+    opts: &PartialSearchOptions,
+    score: impl Fn(&[u32]) -> f64,
+    differs: impl Fn(&[u32], &[u32]) -> bool,
+) -> Vec<(String, Vec<u32>)> {
+    let mut scored: Vec<(f64, String, Vec<u32>)> = triplets(part, whole, boundary, opts)
+        .iter()
+        .map(|t| {
+            let m = trilaterate(t, part, whole);
+            let label = format!(
+                "anchors:{},{},{}>{},{},{}",
+                t.part[0], t.part[1], t.part[2], t.whole[0], t.whole[1], t.whole[2]
+            );
+            (score(&m), label, m)
+        })
+        .collect();
+    scored.sort_by(|a, b| a.0.total_cmp(&b.0).then_with(|| a.1.cmp(&b.1)));
+    let mut kept: Vec<(String, Vec<u32>)> = Vec::new();
+    for (_, label, m) in scored {
+        if kept.len() >= opts.anchor_keep {
+            break;
+        }
+        if kept.iter().all(|(_, k)| differs(k, &m)) {
+            kept.push((label, m));
+        }
+    }
+    kept
 }

@@ -405,6 +405,15 @@ pub fn partial_search_with(
             opts.k_end
         )));
     }
+    let n_whole = pw.mesh.n_vertices();
+    if let Some(e) = extra.iter().find(|e| {
+        e.map.len() != pp.mesh.n_vertices() || e.map.iter().any(|&v| v as usize >= n_whole)
+    }) {
+        return Err(FmapError::InvalidArgument(format!(
+            "partial search: the extra start '{}' does not fit the meshes",
+            e.label
+        )));
+    }
     let part = Samples::new(pp, opts.part_samples)?;
     let whole = Samples::new(pw, opts.whole_samples)?;
     let probes = orientation_probes(&part.pos, &part.normals);
@@ -446,7 +455,6 @@ pub fn partial_search_with(
     let mut candidates = Vec::with_capacity(starts.len());
     let mut maps = Vec::with_capacity(starts.len());
     let mut fmaps = Vec::with_capacity(starts.len());
-    let n_whole = pw.mesh.n_vertices();
     let mut runs: Vec<(String, Vec<u32>, bool)> = Vec::new();
     for (label, c0) in &starts {
         runs.push((label.clone(), sample_map(c0.as_ref(), &part, &whole)?, true));
@@ -469,32 +477,8 @@ pub fn partial_search_with(
     };
     if opts.anchor_part >= 3 && opts.anchor_keep > 0 {
         let boundary = anchors::boundary_distances(&pp.mesh, &part.ids)?;
-        let mut scored: Vec<(f64, String, Vec<u32>)> =
-            anchors::triplets(&part, &whole, &boundary, opts)
-                .iter()
-                .map(|t| {
-                    let m = anchors::trilaterate(t, &part, &whole);
-                    let label = format!(
-                        "anchors:{},{},{}>{},{},{}",
-                        t.part[0], t.part[1], t.part[2], t.whole[0], t.whole[1], t.whole[2]
-                    );
-                    (
-                        total_of(&scores(&m, &part, &whole, &probes, random)),
-                        label,
-                        m,
-                    )
-                })
-                .collect();
-        scored.sort_by(|a, b| a.0.total_cmp(&b.0).then_with(|| a.1.cmp(&b.1)));
-        let mut kept: Vec<(String, Vec<u32>)> = Vec::new();
-        for (_, label, m) in scored {
-            if kept.len() >= opts.anchor_keep {
-                break;
-            }
-            if kept.iter().all(|(_, k)| differs(k, &m)) {
-                kept.push((label, m));
-            }
-        }
+        let score = |m: &[u32]| total_of(&scores(m, &part, &whole, &probes, random));
+        let kept = anchors::candidates(&part, &whole, &boundary, opts, score, differs);
         runs.extend(kept.into_iter().map(|(l, m)| (l, m, true)));
     }
     let n_compete = runs.len();
@@ -506,12 +490,6 @@ pub fn partial_search_with(
     }
     let wp = pw.mesh.positions();
     for e in extra {
-        if e.map.len() != pp.mesh.n_vertices() || e.map.iter().any(|&v| v as usize >= n_whole) {
-            return Err(FmapError::InvalidArgument(format!(
-                "partial search: the extra start '{}' does not fit the meshes",
-                e.label
-            )));
-        }
         let m = part
             .ids
             .iter()
