@@ -82,21 +82,39 @@ pub struct Args {
     dump_start: Option<PathBuf>,
 }
 
+/// A number of `pairs.jsonl` read back: JSON has no NaN, serde_json writes it as `null` (a
+/// failed pair's fields, an undefined ratio), which is read back as NaN.
+fn nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> std::result::Result<f64, D::Error> {
+    Ok(<Option<f64> as serde::Deserialize>::deserialize(d)?.unwrap_or(f64::NAN))
+}
+
+/// [`nan_if_null`] for every entry of a list.
+fn nans_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Vec<f64>, D::Error> {
+    let v = <Vec<Option<f64>> as serde::Deserialize>::deserialize(d)?;
+    Ok(v.into_iter().map(|x| x.unwrap_or(f64::NAN)).collect())
+}
+
 /// One method on one pair.
 #[derive(Clone, Debug, Serialize, serde::Deserialize)]
 struct MethodResult {
+    #[serde(deserialize_with = "nan_if_null")]
     mean: f64,
+    #[serde(deserialize_with = "nan_if_null")]
     median: f64,
+    #[serde(deserialize_with = "nan_if_null")]
     iou: f64,
     /// IoU of the closed image of the method's vertex map (`region_rings` rings, not trimmed:
     /// the default region of partial ZoomOut, the spatial map's before its trim), for every
     /// method, so that another region rule can be compared with it in one run.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "nan_if_null")]
     iou_closed_image: f64,
+    #[serde(deserialize_with = "nan_if_null")]
     region_share: f64,
     rank: usize,
     seconds: BTreeMap<String, f64>,
+    #[serde(deserialize_with = "nan_if_null")]
     total_seconds: f64,
+    #[serde(deserialize_with = "nans_if_null")]
     curve: Vec<f64>,
 }
 
@@ -106,13 +124,16 @@ struct PairResult {
     whole: String,
     kind: String,
     vertices: (usize, usize),
+    #[serde(deserialize_with = "nan_if_null")]
     area_ratio: f64,
+    #[serde(deserialize_with = "nan_if_null")]
     true_region_share: f64,
     /// IoU with the true region of the closed image of the **true** map (its nearest
     /// vertices, `region_rings` rings): what the closed-image rule gives an exact map. Only
     /// when the true region comes from a `.region` file (otherwise it is that closed image).
     #[serde(default)]
     iou_truth_closed_image: Option<f64>,
+    #[serde(deserialize_with = "nan_if_null")]
     prepare_seconds: f64,
     methods: BTreeMap<String, std::result::Result<MethodResult, String>>,
 }
@@ -694,4 +715,54 @@ fn debug_pair(
         (num / den).sqrt()
     );
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A failed pair (NaN fields, written as `null`) and a method with NaN entries read back
+    /// from `pairs.jsonl` as NaN, the rest unchanged.
+    #[test]
+    fn a_failed_pair_is_read_back_with_nan_fields() {
+        let ok = MethodResult {
+            mean: 0.05,
+            median: f64::NAN,
+            iou: 0.9,
+            iou_closed_image: f64::NAN,
+            region_share: 0.4,
+            rank: 7,
+            seconds: BTreeMap::from([("solve".to_string(), 1.5)]),
+            total_seconds: 2.0,
+            curve: vec![0.1, f64::NAN, 1.0],
+        };
+        let pair = PairResult {
+            part: "cuts/x".into(),
+            whole: "x".into(),
+            kind: "cuts".into(),
+            vertices: (0, 0),
+            area_ratio: f64::NAN,
+            true_region_share: f64::NAN,
+            iou_truth_closed_image: None,
+            prepare_seconds: 0.0,
+            methods: BTreeMap::from([
+                ("pfm".to_string(), Err("failed".to_string())),
+                ("spatial".to_string(), Ok(ok)),
+            ]),
+        };
+        let line = serde_json::to_string(&pair).unwrap();
+        assert!(line.contains("\"area_ratio\":null"), "{line}");
+        let back: PairResult = serde_json::from_str(&line).unwrap();
+        assert!(back.area_ratio.is_nan() && back.true_region_share.is_nan());
+        assert!(matches!(&back.methods["pfm"], Err(e) if e == "failed"));
+        let m = back.methods["spatial"].as_ref().unwrap();
+        assert_eq!(
+            (m.mean, m.iou, m.rank, m.total_seconds),
+            (0.05, 0.9, 7, 2.0)
+        );
+        assert!(m.median.is_nan() && m.iou_closed_image.is_nan());
+        assert_eq!(m.curve[0], 0.1);
+        assert!(m.curve[1].is_nan());
+        assert_eq!(m.seconds["solve"], 1.5);
+    }
 }

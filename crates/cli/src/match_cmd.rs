@@ -85,7 +85,8 @@ pub struct Args {
     /// size the spatial map's ZoomOut start is continued to, default 150, for which the spatial
     /// map computes 150 eigenpairs unless n_eigen is given; 0: none); and `search`, an object of
     /// the initialization search's options (`fmap::search::SearchOptions`, e.g.
-    /// `{"search": {"lift_margin": 0, "extend_margin": 0}}` for the first 66 runs only; keys not
+    /// `{"search": {"lift_margin": 0, "extend_margin": 0, "anchor_margin": 0}}` for the first
+    /// 66 runs only; keys not
     /// given keep their defaults; `--init-search` still applies on top).
     #[arg(long)]
     pub(crate) config: Option<PathBuf>,
@@ -112,8 +113,9 @@ pub struct Args {
     /// beside the descriptor-based starts), more = slower and more robust; `off` starts from
     /// the single descriptor-based map, as published. Default 6, extended to the signs of 8 when
     /// the winner's margin is below 0.15 (`init_search.extended` in report.json; K ≥ 8: no
-    /// extension), then, below 0.3, the 32 lifted sign starts (`init_search.lifted`). Landmarks
-    /// bypass the search.
+    /// extension), then, below 0.3, the 32 lifted sign starts (`init_search.lifted`), then,
+    /// below 0.3, up to 8 anchor-triplet starts (`init_search.anchored`). Landmarks bypass the
+    /// search.
     #[arg(long, value_name = "K|off")]
     pub(crate) init_search: Option<InitSearch>,
     /// The spectral method the spatial map starts from (`--method spatial` only; default

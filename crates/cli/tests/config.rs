@@ -34,9 +34,9 @@ fn search_report(cfg: &str, name: &str) -> serde_json::Value {
 
 #[test]
 fn search_options_in_the_config_reach_the_search() {
-    // no extension and no lift: the 33 starts of the first batch, each refined two ways
+    // no extension, no lift, no anchors: the 33 starts of the first batch, each refined two ways
     let first = search_report(
-        r#"{"search": {"extend_margin": 0, "lift_margin": 0}}"#,
+        r#"{"search": {"extend_margin": 0, "lift_margin": 0, "anchor_margin": 0}}"#,
         "cfg_first",
     );
     assert_eq!(first["extended"], false);
@@ -44,7 +44,7 @@ fn search_options_in_the_config_reach_the_search() {
     assert_eq!(first["candidates"].as_array().unwrap().len(), 2 * 33);
     // the lift forced: 32 lifted starts more, each refined once
     let lifted = search_report(
-        r#"{"search": {"extend_margin": 0, "lift_margin": 1e9}}"#,
+        r#"{"search": {"extend_margin": 0, "lift_margin": 1e9, "anchor_margin": 0}}"#,
         "cfg_lifted",
     );
     assert_eq!(lifted["lifted"], true);

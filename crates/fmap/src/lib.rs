@@ -38,6 +38,7 @@
 //! (0-based). All computations use the area-normalized meshes (`TriMesh::normalized`). Results
 //! are deterministic (rayon parallelism only over independent blocks).
 
+mod anchors;
 mod energy;
 mod error;
 mod map;

@@ -162,11 +162,13 @@ fn a_small_margin_extends_the_search_with_more_sign_flips() {
     let never = SearchOptions {
         extend_margin: 0.0,
         lift_k: 0,
+        anchor_count: 0,
         ..Default::default()
     };
     let always = SearchOptions {
         extend_margin: f64::INFINITY,
         lift_k: 0,
+        anchor_count: 0,
         ..Default::default()
     };
     let a = search(&c.src, &c.tgt, &o.fm_full, o.k_zoomout_start, &never).unwrap();
@@ -201,6 +203,7 @@ fn an_uncertain_winner_adds_the_lifted_sign_starts() {
     let so = SearchOptions {
         extend_margin: 0.0,
         lift_margin: f64::INFINITY,
+        anchor_margin: 0.0,
         ..Default::default()
     };
     let r = search(&c.src, &c.tgt, &o.fm_full, o.k_zoomout_start, &so).unwrap();
@@ -226,4 +229,63 @@ fn an_uncertain_winner_adds_the_lifted_sign_starts() {
         .map(|cand| (cand.scores.distortion * 1e6) as u64)
         .collect();
     assert!(distinct.len() > 2, "{distinct:?}");
+}
+
+/// The anchor-triplet starts alone (no spectral start) reach the direct map and not its mirror:
+/// a triplet fixes the orientation, so the mirrored triplets give mirrored maps, which the
+/// orientation score rejects. With every family off the search says so.
+#[test]
+fn anchor_triplets_alone_find_the_direct_map() {
+    let c = case();
+    let o = opts();
+    let so = SearchOptions {
+        sign_k: 0,
+        descriptor_orientations: vec![],
+        extend_sign_k: 0,
+        lift_k: 0,
+        anchor_count: 8,
+        anchor_margin: f64::INFINITY,
+        ..Default::default()
+    };
+    let r = search(&c.src, &c.tgt, &o.fm_full, o.k_zoomout_start, &so).unwrap();
+    assert!(r.report.anchored);
+    let n = r.report.candidates.len();
+    // every kept triplet, once per steering
+    assert!(n >= 2 && n <= so.anchor_keep * so.steering.len(), "{n}");
+    assert!(
+        r.report
+            .candidates
+            .iter()
+            .all(|cand| cand.label.starts_with("anchors:"))
+    );
+    let mut labels: Vec<&str> = r
+        .report
+        .candidates
+        .iter()
+        .map(|cand| cand.label.as_str())
+        .collect();
+    labels.sort_unstable();
+    labels.dedup();
+    assert_eq!(labels.len(), n, "a start refined twice the same way");
+    // a mirrored triplet is among them (the choice is not trivial) ...
+    assert!(
+        r.report
+            .candidates
+            .iter()
+            .any(|cand| cand.scores.orientation > 0.7),
+        "no mirror candidate"
+    );
+    // ... and the direct one wins
+    let winner = &r.report.candidates[r.report.winner];
+    assert!(winner.scores.orientation < 0.3, "{winner:?}");
+    let (_, map) = zoomout(&r.fmap, &c.src.basis, &c.tgt.basis, &o.zoomout).unwrap();
+    assert!(agreement(&map, &c.truth) > 0.9);
+    let off = SearchOptions {
+        anchor_count: 2,
+        ..so
+    };
+    let msg = search(&c.src, &c.tgt, &o.fm_full, o.k_zoomout_start, &off)
+        .unwrap_err()
+        .to_string();
+    assert!(msg.contains("no candidates"), "{msg}");
 }

@@ -47,6 +47,7 @@ use geodesics::FastMarching;
 use meshio::SurfacePoint;
 use serde::{Deserialize, Serialize};
 
+use crate::anchors::sq_dist;
 use crate::error::{FmapError, Result};
 use crate::map::{FunctionalMap, mat_mul, nearest_neighbors};
 use crate::partial::{PartialPair, partial_point_map, partial_rank};
@@ -66,7 +67,9 @@ pub struct PartialSearchOptions {
     /// true map's sample distortion was dominated by the snapping to samples).
     pub whole_samples: usize,
     /// Include the full-shape search's candidates (default true; its options are the
-    /// pipeline's [`PipelineOptions::search`], or [`SearchOptions::default`](crate::search::SearchOptions::default) when off).
+    /// pipeline's [`PipelineOptions::search`], or [`SearchOptions::default`](crate::search::SearchOptions::default) when off,
+    /// always without its anchor triplets, whose biharmonic distances a cut changes: this
+    /// search makes its own from geodesic distances).
     pub full_candidates: bool,
     /// Whole size of the slanted sign-flip candidates (default 10: 2^(r−1) candidates, r the
     /// partial rank at that size, 16–128 on the generated parts; 0 or 1 disables them).
@@ -323,12 +326,6 @@ fn scores(
     }
 }
 
-fn sq_dist(a: MatRef<'_, f64>, i: usize, b: MatRef<'_, f64>, j: usize) -> f64 {
-    (0..a.ncols())
-        .map(|c| (a[(i, c)] - b[(j, c)]).powi(2))
-        .sum()
-}
-
 /// Mean squared descriptor distance over the pairs (every part sample, every fourth whole
 /// sample): what a random map scores. The same for every candidate, so computed once.
 fn random_mismatch(a: MatRef<'_, f64>, b: MatRef<'_, f64>) -> f64 {
@@ -422,7 +419,12 @@ pub fn partial_search_with(
     let mut starts: Vec<(String, Mat<f64>)> = Vec::new();
     let mut full_winner = None;
     if opts.full_candidates {
-        let so = pipeline.search.clone().unwrap_or_default();
+        // without the full search's anchor triplets: their biharmonic distances are not the
+        // part's (a cut changes them everywhere); this search has its own, geodesic ones
+        let so = crate::search::SearchOptions {
+            anchor_count: 0,
+            ..pipeline.search.clone().unwrap_or_default()
+        };
         let (k0, fm) = InitialSolve::ZoomOutStart.size_and_energy(pipeline);
         let r = crate::search::search(pp, pw, fm, k0, &so)?;
         full_winner = Some(r.report.winner);

@@ -14,6 +14,11 @@
 //! * unless the margin is large, the descriptor-based solve once per sign pattern, the
 //!   pattern held by the first eigenfunctions added as descriptors
 //!   ([`SearchOptions::lift_k`]): a start of size `k0` whose low block is the pattern;
+//! * unless the margin is still large, **anchor triplets** ([`SearchOptions::anchor_count`]):
+//!   source extremities matched by descriptor to target samples, triples whose biharmonic
+//!   distances agree, each extended to every sample by trilateration and fitted by a small
+//!   functional map — starts that do not rely on the low eigenfunctions agreeing (where every
+//!   start above is partly wrong, a limb or the head mismatched, one of these can be right);
 //!
 //! refines each by ZoomOut on [`SearchOptions::n_samples`] farthest points up to
 //! [`SearchOptions::k_coarse`] — once plainly and (all but the lifted starts) once with the
@@ -123,6 +128,30 @@ pub struct SearchOptions {
     /// and the chiral steering won on 3 of the 51 pairs where the lift changed the map, for
     /// twice the runs).
     pub lift_steered: bool,
+    /// Anchor-triplet starts ([`CandidateKind::Anchors`]): when the margin (after the lifted
+    /// stage) is below `anchor_margin`, the first this many source samples (farthest-point
+    /// order: the extremities first) are matched by descriptor to target samples, triples of
+    /// matches whose biharmonic distances agree with the source's are extended to every sample
+    /// by trilateration, and the best [`SearchOptions::anchor_keep`] distinct maps start the
+    /// sampled ZoomOut with every [`SearchOptions::steering`] (default 8; below 3: never). These
+    /// starts do not depend on the low eigenfunctions agreeing, which every other start does;
+    /// the search costs about 7 % more when they are always made (docs/RESULTS.md) ...
+    pub anchor_count: usize,
+    /// ... target anchors among the first this many target samples (default 150) ...
+    pub anchor_pool: usize,
+    /// ... this many target candidates per source anchor, nearest by descriptor (default 6) ...
+    pub anchor_matches: usize,
+    /// ... this many distinct starts kept (by the total of [`Scores`] of the trilaterated map
+    /// and its fitted functional map; `4 · anchor_keep` triplets are trilaterated; default 8;
+    /// 0: never) ...
+    pub anchor_keep: usize,
+    /// ... each start the `anchor_k × anchor_k` functional map fitting its sample map (default
+    /// 8) ...
+    pub anchor_k: usize,
+    /// ... and this margin (default 0.3, as [`SearchOptions::lift_margin`]: on the odd lines of
+    /// the four benchmarks' pair lists every threshold from 0.15 up gave the same maps as always
+    /// making them; docs/RESULTS.md).
+    pub anchor_margin: f64,
 }
 
 impl Default for SearchOptions {
@@ -157,6 +186,12 @@ impl Default for SearchOptions {
             lift_margin: 0.3,
             lift_weight: 1.0,
             lift_steered: false,
+            anchor_count: 8,
+            anchor_pool: 150,
+            anchor_matches: 6,
+            anchor_keep: 8,
+            anchor_k: 8,
+            anchor_margin: 0.3,
         }
     }
 }
@@ -223,6 +258,8 @@ pub enum CandidateKind {
     /// The descriptor-based solve with the signs `bits` (as [`CandidateKind::Signs`]) held by
     /// added descriptors ([`SearchOptions::lift_k`]).
     Lifted(u32),
+    /// The `i`-th kept anchor-triplet start ([`SearchOptions::anchor_count`]).
+    Anchors(u32),
 }
 
 impl CandidateKind {
@@ -233,6 +270,7 @@ impl CandidateKind {
             CandidateKind::Descriptors(Orientation::Reversing) => "descriptors-reversed".into(),
             CandidateKind::Signs(bits) => format!("signs{}", sign_string(*bits, sign_k)),
             CandidateKind::Lifted(bits) => format!("lifted{}", sign_string(*bits, sign_k)),
+            CandidateKind::Anchors(i) => format!("anchors{i}"),
         }
     }
 }
@@ -273,6 +311,10 @@ pub struct SearchReport {
     /// ([`SearchOptions::lift_k`]).
     #[serde(default)]
     pub lifted: bool,
+    /// Whether the margin was then still small enough for the anchor-triplet starts
+    /// ([`SearchOptions::anchor_count`]).
+    #[serde(default)]
+    pub anchored: bool,
     /// Wall-clock seconds of the whole search.
     pub seconds: f64,
     /// Seconds of its parts: sampling both shapes (farthest points, biharmonic distances),
@@ -373,9 +415,11 @@ pub fn search(
             starts.push((kind, label, sign_matrix(opts.sign_k, bits)));
         }
     }
-    if starts.is_empty() {
+    let anchors_on = opts.anchor_count >= 3 && opts.anchor_keep > 0;
+    if starts.is_empty() && !anchors_on {
         return Err(FmapError::InvalidArgument(
-            "robust initialization: no candidates (give descriptor orientations or sign_k ≥ 2)"
+            "robust initialization: no candidates (give descriptor orientations, sign_k ≥ 2 or \
+             anchor_count ≥ 3)"
                 .into(),
         ));
     }
@@ -435,6 +479,19 @@ pub fn search(
         batch(&starts, steering, &mut runs)?;
         (winner, margin) = runs.winner(&st);
     }
+    let anchored = anchors_on && margin.is_none_or(|m| m < opts.anchor_margin);
+    if anchored {
+        let starts = anchor_starts(&ss, &st, opts, &evaluate)?;
+        batch(&starts, &opts.steering, &mut runs)?;
+        (winner, margin) = runs.winner(&st);
+    }
+    if runs.candidates.is_empty() {
+        return Err(FmapError::InvalidArgument(
+            "robust initialization: no candidates (no start, and no anchor triplet whose \
+             distances agree)"
+                .into(),
+        ));
+    }
     let reused_runs = memo.hits;
     part.candidates = t.elapsed().as_secs_f64();
     let Runs {
@@ -451,12 +508,53 @@ pub fn search(
             margin,
             extended: extend,
             lifted,
+            anchored,
             seconds: t0.elapsed().as_secs_f64(),
             part_seconds: part,
             reused_runs,
         },
         solve: solve.unwrap_or_default(),
     })
+}
+
+/// The anchor-triplet starts of [`SearchOptions::anchor_count`]: (kind, label, `anchor_k ×
+/// anchor_k` start). O(C(a, 3) · m³ + 4 · keep · (s² + score)) for `a` anchors, `m` matches.
+fn anchor_starts(
+    ss: &Sampled,
+    st: &Sampled,
+    opts: &SearchOptions,
+    evaluate: &Evaluate<'_>,
+) -> Result<Vec<(CandidateKind, String, Mat<f64>)>> {
+    use crate::anchors::{AnchorParams, AnchorSamples, candidates};
+    let k = opts.anchor_k.clamp(2, ss.phi.ncols().min(st.phi.ncols()));
+    let pinv = std::cell::RefCell::new(Pinv::new());
+    let fitted = |m: &[u32]| sampled::fit(m, ss, st, &mut pinv.borrow_mut(), k);
+    fn side(s: &Sampled) -> AnchorSamples<'_> {
+        AnchorSamples {
+            dist: s.dist.as_ref(),
+            descr: s.descr.as_ref(),
+            mean: s.mean_dist,
+        }
+    }
+    let (src, tgt) = (side(ss), side(st));
+    let anchors: Vec<usize> = (0..opts.anchor_count.min(ss.len())).collect();
+    let params = AnchorParams {
+        pool: opts.anchor_pool,
+        matches: opts.anchor_matches,
+        keep: opts.anchor_keep,
+    };
+    // a map whose fit fails scores worst (it is then not kept)
+    let score = |m: &[u32]| {
+        fitted(m)
+            .and_then(|c| evaluate(&FunctionalMap::new(c), m))
+            .map_or(f64::INFINITY, |(_, total)| total)
+    };
+    let differs = |a: &[u32], b: &[u32]| different(a, b, st);
+    let kept = candidates(&src, &tgt, &anchors, params, score, differs);
+    kept.into_iter()
+        .enumerate()
+        .map(|(i, (label, m))| Ok((CandidateKind::Anchors(i as u32), label, fitted(&m)?)))
+        .collect()
 }
 
 /// Scores a candidate's map and sample map: its [`Scores`] and weighted total.
