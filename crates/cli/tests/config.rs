@@ -41,6 +41,7 @@ fn search_options_in_the_config_reach_the_search() {
     );
     assert_eq!(first["extended"], false);
     assert_eq!(first["lifted"], false);
+    assert_eq!(first["anchored"], false);
     assert_eq!(first["candidates"].as_array().unwrap().len(), 2 * 33);
     // the lift forced: 32 lifted starts more, each refined once
     let lifted = search_report(

@@ -54,7 +54,8 @@ pub(crate) fn sq_dist(a: MatRef<'_, f64>, i: usize, b: MatRef<'_, f64>, j: usize
 /// `4 · p.keep` of them (ties: by the source's, then the target's sample positions). Target
 /// candidates of each anchor: its `p.matches` nearest (descriptor distance) among the first
 /// `p.pool` target samples. A triple of distinct target samples is kept when each of its three
-/// distances is within `0.25` of the source's mean distance of the source's. Time
+/// distances differs from the source's by at most `0.25` times the source's mean distance (a
+/// NaN distance fails the test). Time
 /// O(C(a, 3) · m³) for `a` anchors and `m` matches (triples failing a pair test are cut early),
 /// memory O(keep): the list is pruned to the best while it is built.
 fn triplets(
@@ -96,7 +97,7 @@ fn triplets(
                             continue;
                         }
                         let exy = (d(0, 1) - tgt.dist[(ax, ay)]).abs() / scale;
-                        if exy > tol {
+                        if exy.is_nan() || exy > tol {
                             continue;
                         }
                         for &az in &matches[z] {
@@ -105,7 +106,7 @@ fn triplets(
                             }
                             let exz = (d(0, 2) - tgt.dist[(ax, az)]).abs() / scale;
                             let eyz = (d(1, 2) - tgt.dist[(ay, az)]).abs() / scale;
-                            if exz > tol || eyz > tol {
+                            if exz.is_nan() || eyz.is_nan() || exz > tol || eyz > tol {
                                 continue;
                             }
                             out.push(Triplet {
@@ -150,7 +151,8 @@ fn trilaterate(t: &Triplet, src: &AnchorSamples, tgt: &AnchorSamples) -> Vec<u32
 }
 
 /// The anchor-triplet candidates: every triplet of `anchors` trilaterated and scored by `score`
-/// (lower is better; ties by label), then, best first, kept unless `differs` says it is the
+/// (lower is better; ties by label; a NaN score counts as `+∞`, and a map scored `+∞` is never
+/// kept), then, best first, kept unless `differs` says it is the
 /// same map as one kept already, up to `p.keep`. Returns (label, sample map) pairs, labels
 /// `anchors:a,b,c>A,B,C` (sample positions of the source's and the target's anchors).
 /// O(C(a, 3) · m³ + 4 · keep · (s_S s_T + score)).
@@ -170,8 +172,10 @@ pub(crate) fn candidates(
                 "anchors:{},{},{}>{},{},{}",
                 t.src[0], t.src[1], t.src[2], t.tgt[0], t.tgt[1], t.tgt[2]
             );
-            (score(&m), label, m)
+            let sc = score(&m);
+            (if sc.is_nan() { f64::INFINITY } else { sc }, label, m)
         })
+        .filter(|(sc, _, _)| *sc < f64::INFINITY)
         .collect();
     scored.sort_by(|a, b| a.0.total_cmp(&b.0).then_with(|| a.1.cmp(&b.1)));
     let mut kept: Vec<(String, Vec<u32>)> = Vec::new();

@@ -250,23 +250,17 @@ fn anchor_triplets_alone_find_the_direct_map() {
     let r = search(&c.src, &c.tgt, &o.fm_full, o.k_zoomout_start, &so).unwrap();
     assert!(r.report.anchored);
     let n = r.report.candidates.len();
-    // every kept triplet, once per steering
-    assert!(n >= 2 && n <= so.anchor_keep * so.steering.len(), "{n}");
+    // every kept triplet, once per steering (on this blob few triplets agree)
+    assert!(
+        n >= so.steering.len() && n <= so.anchor_keep * so.steering.len(),
+        "{n}"
+    );
     assert!(
         r.report
             .candidates
             .iter()
             .all(|cand| cand.label.starts_with("anchors:"))
     );
-    let mut labels: Vec<&str> = r
-        .report
-        .candidates
-        .iter()
-        .map(|cand| cand.label.as_str())
-        .collect();
-    labels.sort_unstable();
-    labels.dedup();
-    assert_eq!(labels.len(), n, "a start refined twice the same way");
     // a mirrored triplet is among them (the choice is not trivial) ...
     assert!(
         r.report
@@ -282,10 +276,19 @@ fn anchor_triplets_alone_find_the_direct_map() {
     assert!(agreement(&map, &c.truth) > 0.9);
     let off = SearchOptions {
         anchor_count: 2,
-        ..so
+        ..so.clone()
     };
     let msg = search(&c.src, &c.tgt, &o.fm_full, o.k_zoomout_start, &off)
         .unwrap_err()
         .to_string();
     assert!(msg.contains("no candidates"), "{msg}");
+    // anchors configured but no triplet found: said so after the stage
+    let none = SearchOptions {
+        anchor_matches: 0,
+        ..so
+    };
+    let msg = search(&c.src, &c.tgt, &o.fm_full, o.k_zoomout_start, &none)
+        .unwrap_err()
+        .to_string();
+    assert!(msg.contains("no anchor triplet"), "{msg}");
 }

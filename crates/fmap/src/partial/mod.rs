@@ -242,7 +242,7 @@ pub struct PfmOptions {
     pub mu_prox: f64,
     /// Start from the robust initialization search of the full pipeline ([`crate::search`],
     /// run on the part and the whole as if both were complete: sign flips, orientation and
-    /// chirality scores) instead of the uniform indicator: its point map gives the first
+    /// chirality scores; without its anchor triplets) instead of the uniform indicator: its point map gives the first
     /// `C_map` and region. Default true; false is the published start (`u = A_P/A_W`).
     pub init_search: bool,
     /// With [`PfmOptions::init_search`]: the partial-aware search
@@ -429,12 +429,18 @@ pub fn partial_fmap(
         map = Some(r.map);
         search = Some(r.report);
     } else if opts.init_search {
+        // the full search without its anchor triplets: a cut changes the biharmonic distances
+        // they compare (as in the partial-aware search)
+        let mut full = pipeline.clone();
+        if let Some(so) = full.search.as_mut() {
+            so.anchor_count = 0;
+        }
         let (fm0, _, _) = crate::pipeline::initial_fmap_searched(
             part,
             whole,
             crate::pipeline::InitialSolve::ZoomOutStart,
             &[],
-            pipeline,
+            &full,
         )?;
         let m0 = crate::map::point_map(&fm0, &part.basis, &whole.basis, crate::P2pRule::PyFm)?;
         u = region_from_map(&whole.mesh, &m0, 2)

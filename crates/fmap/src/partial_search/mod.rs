@@ -7,8 +7,9 @@
 //! * every candidate of the full-shape search ([`crate::search::search`] run on the part and
 //!   the whole, with the pipeline's search options: the descriptor solve and the sign flips
 //!   `diag(1, ±1, …)` of the first eigenfunctions, each after its sampled ZoomOut, plain and
-//!   chirally steered, and the extension's and lifted starts when its margin asks for them),
-//!   its map cut to the partial rank;
+//!   chirally steered, and the extension's and lifted starts when its margin asks for them;
+//!   not its anchor-triplet starts, whose biharmonic distances a cut changes), its map cut to
+//!   the partial rank;
 //! * the sign flips on the **slanted** diagonal of a small partial map (whole size
 //!   [`PartialSearchOptions::sign_k`], part size the rank `r` of [`crate::partial::partial_rank`]:
 //!   `C[round(i k / r), i] = ±1`);

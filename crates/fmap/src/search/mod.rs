@@ -137,7 +137,8 @@ pub struct SearchOptions {
     /// starts do not depend on the low eigenfunctions agreeing, which every other start does;
     /// the search costs about 7 % more when they are always made (docs/RESULTS.md) ...
     pub anchor_count: usize,
-    /// ... target anchors among the first this many target samples (default 150) ...
+    /// ... target anchors among the first this many target samples in farthest-point order
+    /// (default 150) ...
     pub anchor_pool: usize,
     /// ... this many target candidates per source anchor, nearest by descriptor (default 6) ...
     pub anchor_matches: usize,
@@ -146,7 +147,7 @@ pub struct SearchOptions {
     /// 0: never) ...
     pub anchor_keep: usize,
     /// ... each start the `anchor_k × anchor_k` functional map fitting its sample map (default
-    /// 8) ...
+    /// 8; capped by `k_coarse`, the sample counts and the eigenpairs) ...
     pub anchor_k: usize,
     /// ... and this margin (default 0.3, as [`SearchOptions::lift_margin`]: on the odd lines of
     /// the four benchmarks' pair lists every threshold from 0.15 up gave the same maps as always
@@ -263,7 +264,9 @@ pub enum CandidateKind {
 }
 
 impl CandidateKind {
-    /// A short label (`descriptors`, `descriptors-reversed`, `signs-+-++`).
+    /// A short label (`descriptors`, `descriptors-reversed`, `signs-+-++`, `lifted-+-++`,
+    /// `anchors3`; the candidates of anchor starts carry the longer label of
+    /// [`Candidate::label`]).
     pub fn label(&self, sign_k: usize) -> String {
         match self {
             CandidateKind::Descriptors(Orientation::Preserving) => "descriptors".into(),
@@ -282,7 +285,9 @@ pub struct Candidate {
     pub kind: CandidateKind,
     /// How it was refined.
     pub steering: Steering,
-    /// [`CandidateKind::label`].
+    /// [`CandidateKind::label`] (anchor starts: `anchors:a,b,c>A,B,C`, the source's and the
+    /// target's anchors as sample positions), with `@dXcY` appended when refined with a
+    /// steering other than the plain one.
     pub label: String,
     /// Its scores after the sampled ZoomOut.
     pub scores: Scores,
@@ -357,11 +362,15 @@ pub struct SearchResult {
 /// size (the pipeline passes `fm_full` and `k_zoomout_start`).
 ///
 /// Cost: two sample sets (O(n s)), one or two functional-map solves, and per candidate a
-/// sampled ZoomOut (O(s² k) per step) and the scores (O(s²)).
+/// sampled ZoomOut (O(s² k) per step) and the scores (O(s²)); the anchor-triplet stage adds
+/// O(C(a, 3) · m³) triplet tests and `4 · anchor_keep` trilaterations (O(s²) each) before its
+/// runs.
 ///
 /// # Errors
 /// [`FmapError::InvalidArgument`] when the bases are smaller than `k_coarse` or `k0`, or a mesh
-/// has fewer than 8 vertices; solver and linear-algebra failures.
+/// has fewer than 8 vertices; when no start is configured (no descriptor orientation,
+/// `sign_k` < 2 and `anchor_count` < 3); when only anchor starts are configured and no
+/// triplet's distances agree; solver and linear-algebra failures.
 pub fn search(
     src: &PreparedShape,
     tgt: &PreparedShape,
@@ -517,8 +526,9 @@ pub fn search(
     })
 }
 
-/// The anchor-triplet starts of [`SearchOptions::anchor_count`]: (kind, label, `anchor_k ×
-/// anchor_k` start). O(C(a, 3) · m³ + 4 · keep · (s² + score)) for `a` anchors, `m` matches.
+/// The anchor-triplet starts of [`SearchOptions::anchor_count`]: (kind, label, `k × k` start,
+/// `k` = `anchor_k` capped by `k_coarse`, the sample counts and the eigenpairs; none when that
+/// is below 2). O(C(a, 3) · m³ + 4 · keep · (s² + score)) for `a` anchors, `m` matches.
 fn anchor_starts(
     ss: &Sampled,
     st: &Sampled,
@@ -526,7 +536,14 @@ fn anchor_starts(
     evaluate: &Evaluate<'_>,
 ) -> Result<Vec<(CandidateKind, String, Mat<f64>)>> {
     use crate::anchors::{AnchorParams, AnchorSamples, candidates};
-    let k = opts.anchor_k.clamp(2, ss.phi.ncols().min(st.phi.ncols()));
+    let k = opts
+        .anchor_k
+        .min(opts.k_coarse)
+        .min(ss.len().min(st.len()))
+        .min(ss.phi.ncols().min(st.phi.ncols()));
+    if k < 2 {
+        return Ok(Vec::new());
+    }
     let pinv = std::cell::RefCell::new(Pinv::new());
     let fitted = |m: &[u32]| sampled::fit(m, ss, st, &mut pinv.borrow_mut(), k);
     fn side(s: &Sampled) -> AnchorSamples<'_> {
@@ -543,7 +560,7 @@ fn anchor_starts(
         matches: opts.anchor_matches,
         keep: opts.anchor_keep,
     };
-    // a map whose fit fails scores worst (it is then not kept)
+    // a map whose fit fails scores +∞, and is then not kept
     let score = |m: &[u32]| {
         fitted(m)
             .and_then(|c| evaluate(&FunctionalMap::new(c), m))
