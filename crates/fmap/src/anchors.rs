@@ -19,8 +19,6 @@ pub(crate) struct AnchorSamples<'a> {
     pub dist: MatRef<'a, f64>,
     /// Descriptor rows of the samples (s × q).
     pub descr: MatRef<'a, f64>,
-    /// Mean off-diagonal distance (the scale of the triplet test); used on the source side.
-    pub mean: f64,
 }
 
 /// How many anchors, matches and candidates.
@@ -32,6 +30,8 @@ pub(crate) struct AnchorParams {
     pub matches: usize,
     /// Distinct candidates returned; `4 · keep` triplets are trilaterated.
     pub keep: usize,
+    /// The distance unit of the triplet test: the source's mean sample distance.
+    pub unit: f64,
 }
 
 /// A triplet of source samples and their matched target samples (positions in the sample lists).
@@ -75,7 +75,7 @@ fn triplets(
             c.into_iter().take(p.matches).map(|(_, j)| j).collect()
         })
         .collect();
-    let scale = src.mean.max(f64::MIN_POSITIVE);
+    let scale = p.unit.max(f64::MIN_POSITIVE);
     let tol = 0.25;
     let cap = 4 * p.keep;
     let order = |a: &Triplet, b: &Triplet| {

@@ -355,6 +355,19 @@ pub fn partial_point_map(
     Ok(nn.into_iter().map(|j| idx[j as usize] as u32).collect())
 }
 
+/// The options of the full-shape search ([`crate::search`]) when it runs between a part and a
+/// whole (PFM's start, the partial-aware search's full candidates): `so` without its
+/// anchor-triplet starts, whose biharmonic distances a cut changes everywhere (the partial-aware
+/// search makes its own from geodesic distances).
+pub(crate) fn full_search_options(
+    so: &crate::search::SearchOptions,
+) -> crate::search::SearchOptions {
+    crate::search::SearchOptions {
+        anchor_count: 0,
+        ..so.clone()
+    }
+}
+
 /// Partial functional maps (see the module doc): alternates the exact `C`-step and the
 /// projected-gradient `u`-step `opts.outer_iterations` times from `u = A_P / A_W` everywhere.
 /// Returns the `k × r` map, its point map (restricted to the region), the indicator and region.
@@ -429,12 +442,8 @@ pub fn partial_fmap(
         map = Some(r.map);
         search = Some(r.report);
     } else if opts.init_search {
-        // the full search without its anchor triplets: a cut changes the biharmonic distances
-        // they compare (as in the partial-aware search)
         let mut full = pipeline.clone();
-        if let Some(so) = full.search.as_mut() {
-            so.anchor_count = 0;
-        }
+        full.search = full.search.as_ref().map(full_search_options);
         let (fm0, _, _) = crate::pipeline::initial_fmap_searched(
             part,
             whole,

@@ -56,17 +56,16 @@ pub(super) fn candidates(
     let src = AnchorSamples {
         dist: part.geo.as_ref(),
         descr: part.descr.as_ref(),
-        mean: part.mean,
     };
     let tgt = AnchorSamples {
         dist: whole.geo.as_ref(),
         descr: whole.descr.as_ref(),
-        mean: whole.mean,
     };
     let p = AnchorParams {
         pool: opts.anchor_pool,
         matches: opts.anchor_matches,
         keep: opts.anchor_keep,
+        unit: part.mean,
     };
     crate::anchors::candidates(&src, &tgt, &anchors, p, score, differs)
 }

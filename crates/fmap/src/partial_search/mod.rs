@@ -420,12 +420,7 @@ pub fn partial_search_with(
     let mut starts: Vec<(String, Mat<f64>)> = Vec::new();
     let mut full_winner = None;
     if opts.full_candidates {
-        // without the full search's anchor triplets: their biharmonic distances are not the
-        // part's (a cut changes them everywhere); this search has its own, geodesic ones
-        let so = crate::search::SearchOptions {
-            anchor_count: 0,
-            ..pipeline.search.clone().unwrap_or_default()
-        };
+        let so = crate::partial::full_search_options(&pipeline.search.clone().unwrap_or_default());
         let (k0, fm) = InitialSolve::ZoomOutStart.size_and_energy(pipeline);
         let r = crate::search::search(pp, pw, fm, k0, &so)?;
         full_winner = Some(r.report.winner);
@@ -469,15 +464,8 @@ pub fn partial_search_with(
             + opts.w_orientation * sc.orientation
             + opts.w_descriptor * sc.descriptor
     };
-    let differs = |a: &[u32], b: &[u32]| -> bool {
-        let d: f64 = a
-            .iter()
-            .zip(b)
-            .map(|(&x, &y)| whole.geo[(x as usize, y as usize)])
-            .sum::<f64>()
-            / a.len() as f64;
-        d > 0.1 * whole.mean
-    };
+    let differs =
+        |a: &[u32], b: &[u32]| crate::search::maps_differ(a, b, whole.geo.as_ref(), whole.mean);
     if opts.anchor_part >= 3 && opts.anchor_keep > 0 {
         let boundary = anchors::boundary_distances(&pp.mesh, &part.ids)?;
         let score = |m: &[u32]| total_of(&scores(m, &part, &whole, &probes, random));

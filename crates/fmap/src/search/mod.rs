@@ -550,7 +550,6 @@ fn anchor_starts(
         AnchorSamples {
             dist: s.dist.as_ref(),
             descr: s.descr.as_ref(),
-            mean: s.mean_dist,
         }
     }
     let (src, tgt) = (side(ss), side(st));
@@ -559,6 +558,7 @@ fn anchor_starts(
         pool: opts.anchor_pool,
         matches: opts.anchor_matches,
         keep: opts.anchor_keep,
+        unit: ss.mean_dist,
     };
     // a map whose fit fails scores +∞, and is then not kept
     let score = |m: &[u32]| {
@@ -903,11 +903,18 @@ fn chiral_pairs(q: usize, count: usize) -> Vec<(usize, usize)> {
 /// Two sample maps are different solutions when their images are, on average, more than a
 /// tenth of the mean target distance apart.
 fn different(a: &[u32], b: &[u32], tgt: &Sampled) -> bool {
+    maps_differ(a, b, tgt.dist.as_ref(), tgt.mean_dist)
+}
+
+/// Whether two sample maps `a`, `b` (into the same target samples) are different solutions:
+/// the mean of `dist` (target sample distances) between their images is above a tenth of
+/// `mean` (the mean target sample distance). The rule of the full and the partial search. O(s).
+pub(crate) fn maps_differ(a: &[u32], b: &[u32], dist: faer::MatRef<'_, f64>, mean: f64) -> bool {
     let d: f64 = a
         .iter()
         .zip(b)
-        .map(|(&x, &y)| tgt.dist[(x as usize, y as usize)])
+        .map(|(&x, &y)| dist[(x as usize, y as usize)])
         .sum::<f64>()
         / a.len() as f64;
-    d > 0.1 * tgt.mean_dist
+    d > 0.1 * mean
 }
