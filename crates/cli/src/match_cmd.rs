@@ -86,7 +86,8 @@ pub struct Args {
     /// map computes 150 eigenpairs unless n_eigen is given; 0: none); and `search`, an object of
     /// the initialization search's options (`fmap::search::SearchOptions`, e.g.
     /// `{"search": {"lift_margin": 0, "extend_margin": 0, "anchor_margin": 0}}` for the first
-    /// 66 runs only; keys not
+    /// 66 runs only, or `{"search": {"reverse_margin": 0.1}}` to add the reverse search when the
+    /// margin is below 0.1 (off by default: `init_search.reverse` in report.json); keys not
     /// given keep their defaults; `--init-search` still applies on top).
     #[arg(long)]
     pub(crate) config: Option<PathBuf>,

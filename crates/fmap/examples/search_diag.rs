@@ -76,6 +76,7 @@ fn main() -> anyhow::Result<()> {
         };
         let r = search(&ps, &pt, &opts.fm_full, opts.k_zoomout_start, &sopts)?;
         let mut cands = Vec::new();
+        let mut cand_maps: Vec<Vec<u32>> = Vec::new();
         // CAND_ERR=0: the candidates' errors are skipped (NaN), except the winner's (each
         // costs a full-resolution point map)
         let cand_err = std::env::var("CAND_ERR").as_deref() != Ok("0");
@@ -86,7 +87,8 @@ fn main() -> anyhow::Result<()> {
             .zip(&r.candidate_maps)
             .enumerate()
         {
-            if !cand_err && i != r.report.winner {
+            let fwd = r.report.reverse.as_ref().map(|v| v.forward_winner);
+            if !cand_err && i != r.report.winner && Some(i) != fwd {
                 cands.push(serde_json::json!({
                     "label": c.label, "scores": c.scores, "total": c.total, "err": f64::NAN, "err_sym": f64::NAN,
                 }));
@@ -98,10 +100,46 @@ fn main() -> anyhow::Result<()> {
                 meshio::gt::write_vertex_map(p, &map)?;
             }
             cands.push(serde_json::json!({
-                "label": c.label, "scores": c.scores, "total": c.total, "err": err(&map), "err_sym": err_sym(&map),
+                "label": c.label, "scores": c.scores, "total": c.total, "err": err(&map), "err_sym": err_sym(&map), "finalist": c.finalist,
             }));
+            cand_maps.push(map);
         }
+        // PAIRWISE=1 (with the candidates' errors): the mean distance on the area-normalized
+        // target between every two candidates' vertex maps
+        let pairwise: Vec<Vec<f64>> = if cand_err && std::env::var("PAIRWISE").as_deref() == Ok("1")
+        {
+            let p = pt.mesh.positions();
+            (0..cand_maps.len())
+                .map(|i| {
+                    (0..cand_maps.len())
+                        .map(|j| {
+                            let d: f64 = cand_maps[i]
+                                .iter()
+                                .zip(&cand_maps[j])
+                                .map(|(&a, &b)| dist(p[a as usize], p[b as usize]))
+                                .sum();
+                            (d / cand_maps[i].len() as f64 * 1e4).round() / 1e4
+                        })
+                        .collect()
+                })
+                .collect()
+        } else {
+            Vec::new()
+        };
         let (_, zmap) = zoomout(&r.fmap, &ps.basis, &pt.basis, &opts.zoomout)?;
+        // the forward winner's final error when the reverse search chose another candidate
+        let final_err_forward = match &r.report.reverse {
+            Some(v) if v.forward_winner != r.report.winner => {
+                let (_, m) = zoomout(
+                    &r.candidate_maps[v.forward_winner],
+                    &ps.basis,
+                    &pt.basis,
+                    &opts.zoomout,
+                )?;
+                err(&m)
+            }
+            _ => err(&zmap),
+        };
         // the ground truth as a vertex map (each source vertex takes the truth of the nearest
         // ground-truth sample), scored like a candidate
         let sp = ps.mesh.positions();
@@ -199,7 +237,8 @@ fn main() -> anyhow::Result<()> {
             "finalists": finalists,
             "source": s, "target": t, "winner": r.report.winner, "margin": r.report.margin,
             "search_seconds": r.report.seconds, "part_seconds": r.report.part_seconds, "reused_runs": r.report.reused_runs, "final_err": err(&zmap), "candidates": cands,
-            "truth": {"label": "truth", "scores": truth_scores, "err": err(&truth)},
+            "truth": {"label": "truth", "scores": truth_scores, "err": err(&truth)}, "pairwise": pairwise,
+            "reverse": r.report.reverse, "final_err_forward": final_err_forward,
         });
         writeln!(out, "{line}")?;
         eprintln!(

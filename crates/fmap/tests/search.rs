@@ -292,3 +292,60 @@ fn anchor_triplets_alone_find_the_direct_map() {
         .to_string();
     assert!(msg.contains("no anchor triplet"), "{msg}");
 }
+
+/// The reverse search (made here whatever the margin): the direct map and its inverse undo
+/// each other (a small cycle error), so the joint choice keeps the direct map, and the chosen
+/// pair's joint score is no higher than the forward winner's.
+#[test]
+fn the_reverse_search_pairs_the_direct_map_with_its_inverse() {
+    let c = case();
+    let o = opts();
+    let base = SearchOptions {
+        reverse_margin: 0.0,
+        ..Default::default()
+    };
+    let plain = search(&c.src, &c.tgt, &o.fm_full, o.k_zoomout_start, &base).unwrap();
+    assert!(plain.report.reverse.is_none());
+    let so = SearchOptions {
+        reverse_margin: f64::INFINITY,
+        ..Default::default()
+    };
+    let r = search(&c.src, &c.tgt, &o.fm_full, o.k_zoomout_start, &so).unwrap();
+    let rev = r.report.reverse.as_ref().expect("the reverse search ran");
+    // the forward search is the plain one; the joint choice is at least as good as pairing its
+    // winner, and here it is the same map
+    assert_eq!(rev.forward_winner, plain.report.winner);
+    assert!(rev.joint <= rev.forward_joint, "{rev:?}");
+    let winner = &r.report.candidates[r.report.winner];
+    assert!(winner.scores.orientation < 0.3, "{winner:?}");
+    let (_, map) = zoomout(&r.fmap, &c.src.basis, &c.tgt.basis, &o.zoomout).unwrap();
+    assert!(agreement(&map, &c.truth) > 0.9);
+    // the direct map and the reverse's direct map undo each other: a cycle error of a tenth of
+    // the mean sample distance or less (the rounding of images to samples)
+    assert!(rev.cycle < 0.1, "{rev:?}");
+    // the reverse's own winner is direct too (paired with the direct forward map)
+    assert!(!rev.paired.is_empty() && !rev.winner.is_empty(), "{rev:?}");
+    // deterministic (but for the seconds)
+    let again = search(&c.src, &c.tgt, &o.fm_full, o.k_zoomout_start, &so).unwrap();
+    assert_eq!(again.report.candidates, r.report.candidates);
+    assert_eq!(again.report.winner, r.report.winner);
+    let timeless = |v: &fmap::search::ReverseReport| fmap::search::ReverseReport {
+        seconds: 0.0,
+        ..v.clone()
+    };
+    assert_eq!(
+        timeless(again.report.reverse.as_ref().unwrap()),
+        timeless(rev)
+    );
+}
+
+/// Options written before the reverse stage existed read back with its defaults.
+#[test]
+fn search_options_without_the_reverse_fields_take_the_defaults() {
+    let mut v = serde_json::to_value(SearchOptions::default()).unwrap();
+    let m = v.as_object_mut().unwrap();
+    m.remove("reverse_margin");
+    m.remove("w_cycle");
+    let back: SearchOptions = serde_json::from_value(v).unwrap();
+    assert_eq!(back, SearchOptions::default());
+}

@@ -358,12 +358,14 @@ pub fn partial_point_map(
 /// The options of the full-shape search ([`crate::search`]) when it runs between a part and a
 /// whole (PFM's start, the partial-aware search's full candidates): `so` without its
 /// anchor-triplet starts, whose biharmonic distances a cut changes everywhere (the partial-aware
-/// search makes its own from geodesic distances).
+/// search makes its own from geodesic distances), and without the reverse search (a whole does
+/// not map into a part).
 pub(crate) fn full_search_options(
     so: &crate::search::SearchOptions,
 ) -> crate::search::SearchOptions {
     crate::search::SearchOptions {
         anchor_count: 0,
+        reverse_margin: 0.0,
         ..so.clone()
     }
 }

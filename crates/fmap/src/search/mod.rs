@@ -28,7 +28,13 @@
 //! ([`Scores`]): metric distortion of biharmonic distances, orientation of small sample
 //! triangles, descriptor and chirality mismatch, Laplacian commutativity of the map. The
 //! winner's map (`k_coarse × k_coarse`) is returned with every candidate's scores and the margin
-//! of the winner ([`SearchReport`]).
+//! of the winner ([`SearchReport`]). Optionally (not by default), when that margin is still
+//! small, the **reverse search** ([`SearchOptions::reverse_margin`]) runs all of the above from
+//! the target to the source and the winner becomes the forward candidate that, with some
+//! reverse candidate, has the lowest sum of the two totals plus their cycle error: the two
+//! directions are independent evidence, and on the humans of SHREC'19 the direction that fails
+//! is often matched by one that does not (but a confident wrong reverse can also overrule a
+//! right forward choice).
 //!
 //! Why these scores: a mirror flip is an isometry (no distortion, same intrinsic descriptors),
 //! only orientation and chirality see it; an arm or leg swap distorts distances; a front–back
@@ -52,7 +58,9 @@ use crate::energy::{FmapOptions, FmapProblem, Orientation, SolveStats};
 use crate::error::{FmapError, Result};
 use crate::map::FunctionalMap;
 use crate::pipeline::PreparedShape;
-use sampled::{Pinv, RunMemo, Sampled, inverse_sample_map, sampled_zoomout};
+use sampled::{
+    MapWeights, Pinv, RunMemo, Sampled, inverse_sample_map, sample_map, sampled_zoomout,
+};
 
 /// Options of [`search`].
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -153,6 +161,19 @@ pub struct SearchOptions {
     /// the four benchmarks' pair lists every threshold from 0.15 up gave the same maps as always
     /// making them; docs/RESULTS.md).
     pub anchor_margin: f64,
+    /// The reverse search: when the margin (after every stage above) is still below
+    /// `reverse_margin`, the whole search is run again from the target to the source (without
+    /// this stage), and the winner becomes the forward finalist `i` of the lowest joint score
+    /// `total_i + total_j + w_cycle · cycle(i, j)` over the reverse finalists `j`
+    /// ([`ReverseReport`]): two maps that score well and undo each other. The two directions'
+    /// scores are independent evidence; a wrong map in one direction (a twist of the body, a
+    /// swap of limbs) is rarely matched by an equally good wrong map in the other, which then
+    /// pays the cycle penalty (default 0: never. With 0.1 it repaired 3 of the 7 failures of
+    /// SHREC'19 and made a right TOSCA_r pair wrong, so it is not the default; docs/RESULTS.md,
+    /// "The reverse search") ...
+    pub reverse_margin: f64,
+    /// ... and the weight of the cycle error in the joint score (default 1).
+    pub w_cycle: f64,
 }
 
 impl Default for SearchOptions {
@@ -193,6 +214,8 @@ impl Default for SearchOptions {
             anchor_keep: 8,
             anchor_k: 8,
             anchor_margin: 0.3,
+            reverse_margin: 0.0,
+            w_cycle: 1.0,
         }
     }
 }
@@ -330,6 +353,34 @@ pub struct SearchReport {
     /// same).
     #[serde(default)]
     pub reused_runs: usize,
+    /// The reverse search, when the margin was small enough for it
+    /// ([`SearchOptions::reverse_margin`]).
+    #[serde(default)]
+    pub reverse: Option<ReverseReport>,
+}
+
+/// What the reverse search ([`SearchOptions::reverse_margin`]) found and chose.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ReverseReport {
+    /// The reverse search's own winner (its label) and margin.
+    pub winner: String,
+    /// The reverse search's margin (`None`: every reverse candidate reached the same map).
+    pub margin: Option<f64>,
+    /// The forward winner before the joint choice (index in [`SearchReport::candidates`]).
+    pub forward_winner: usize,
+    /// The reverse finalist paired with the chosen forward candidate (its label).
+    pub paired: String,
+    /// The chosen pair's cycle error ([`SearchOptions::w_cycle`]'s term, unweighted): the mean
+    /// of the source and target samples' biharmonic distance to their image under the
+    /// round trip, over the mean sample distance of each shape.
+    pub cycle: f64,
+    /// The chosen pair's joint score; the forward winner's best joint score is in
+    /// `forward_joint`.
+    pub joint: f64,
+    /// The best joint score of the forward winner (with any reverse finalist).
+    pub forward_joint: f64,
+    /// Seconds of the reverse search and the joint choice.
+    pub seconds: f64,
 }
 
 /// Seconds of the parts of [`search`].
@@ -503,6 +554,13 @@ pub fn search(
     }
     let reused_runs = memo.hits;
     part.candidates = t.elapsed().as_secs_f64();
+    let reverse = if opts.reverse_margin > 0.0 && margin.is_some_and(|m| m < opts.reverse_margin) {
+        let r = reverse_choice(src, tgt, fm, k0, opts, &runs, winner, &ss, &st)?;
+        winner = r.1;
+        Some(r.0)
+    } else {
+        None
+    };
     let Runs {
         candidates,
         maps,
@@ -521,6 +579,7 @@ pub fn search(
             seconds: t0.elapsed().as_secs_f64(),
             part_seconds: part,
             reused_runs,
+            reverse,
         },
         solve: solve.unwrap_or_default(),
     })
@@ -572,6 +631,110 @@ fn anchor_starts(
         .enumerate()
         .map(|(i, (label, m))| Ok((CandidateKind::Anchors(i as u32), label, fitted(&m)?)))
         .collect()
+}
+
+/// The reverse stage of [`search`] ([`SearchOptions::reverse_margin`]): the search from
+/// `tgt` to `src` without it, then the forward finalist of the lowest joint score with a
+/// reverse finalist. Returns the report and the chosen forward candidate. Cost: one more
+/// search, one sample point map per reverse candidate and O(f_fwd · f_rev · s) for the cycle
+/// errors of every finalist pair.
+#[allow(clippy::too_many_arguments)]
+fn reverse_choice(
+    src: &PreparedShape,
+    tgt: &PreparedShape,
+    fm: &FmapOptions,
+    k0: usize,
+    opts: &SearchOptions,
+    runs: &Runs,
+    winner: usize,
+    ss: &Sampled,
+    st: &Sampled,
+) -> Result<(ReverseReport, usize)> {
+    let t0 = Instant::now();
+    let ro = SearchOptions {
+        reverse_margin: 0.0,
+        ..opts.clone()
+    };
+    let rev = search(tgt, src, fm, k0, &ro)?;
+    // every reverse finalist's sample map (target sample → source sample): the same map its
+    // run ended with (the plain point map of its functional map); identical ones once
+    let mut back: Vec<(f64, usize, Vec<u32>)> = Vec::new();
+    for (j, (c, m)) in rev
+        .report
+        .candidates
+        .iter()
+        .zip(&rev.candidate_maps)
+        .enumerate()
+    {
+        if !c.finalist || !c.total.is_finite() {
+            continue;
+        }
+        let map = sample_map(m.c.as_ref(), st, ss, MapWeights::default())?;
+        if let Some(e) = back.iter_mut().find(|e| e.2 == map) {
+            if c.total < e.0 {
+                (e.0, e.1) = (c.total, j);
+            }
+            continue;
+        }
+        back.push((c.total, j, map));
+    }
+    let cycle = |f: &[u32], r: &[u32]| -> f64 {
+        let on_src: f64 = (0..f.len())
+            .map(|i| ss.dist[(i, r[f[i] as usize] as usize)])
+            .sum::<f64>()
+            / f.len() as f64
+            / ss.mean_dist.max(f64::MIN_POSITIVE);
+        let on_tgt: f64 = (0..r.len())
+            .map(|j| st.dist[(j, f[r[j] as usize] as usize)])
+            .sum::<f64>()
+            / r.len() as f64
+            / st.mean_dist.max(f64::MIN_POSITIVE);
+        0.5 * (on_src + on_tgt)
+    };
+    // (joint, forward candidate, reverse entry, cycle) of the best pair for candidate i
+    let best_for = |i: usize| -> (f64, usize, usize, f64) {
+        let f = &runs.sample_maps[i];
+        let ti = runs.candidates[i].total;
+        back.iter()
+            .enumerate()
+            .map(|(b, (tj, _, r))| {
+                let c = cycle(f, r);
+                (ti + tj + opts.w_cycle * c, i, b, c)
+            })
+            .min_by(|x, y| x.0.total_cmp(&y.0))
+            .unwrap_or((f64::INFINITY, i, usize::MAX, f64::NAN))
+    };
+    let forward = best_for(winner);
+    let mut best = forward;
+    for i in 0..runs.candidates.len() {
+        let c = &runs.candidates[i];
+        if i == winner || !c.finalist || !c.total.is_finite() {
+            continue;
+        }
+        let b = best_for(i);
+        // strictly better: ties keep the forward winner, then the earlier candidate
+        if b.0 < best.0 {
+            best = b;
+        }
+    }
+    let label = |b: usize| {
+        back.get(b)
+            .map(|e| rev.report.candidates[e.1].label.clone())
+            .unwrap_or_default()
+    };
+    Ok((
+        ReverseReport {
+            winner: rev.report.candidates[rev.report.winner].label.clone(),
+            margin: rev.report.margin,
+            forward_winner: winner,
+            paired: label(best.2),
+            cycle: best.3,
+            joint: best.0,
+            forward_joint: forward.0,
+            seconds: t0.elapsed().as_secs_f64(),
+        },
+        best.1,
+    ))
 }
 
 /// Scores a candidate's map and sample map: its [`Scores`] and weighted total.
