@@ -84,6 +84,11 @@ pub struct Args {
     /// (1–12, default 6); as `match --init-search`.
     #[arg(long, value_name = "K|off")]
     init_search: Option<fmap::search::InitSearch>,
+    /// JSON file of the initialization search's options (`fmap::search::SearchOptions`; fields
+    /// left out keep their defaults, e.g. `{"reverse_margin": 0.1}`), as `search` in `match
+    /// --config`; `--init-search` applies on top.
+    #[arg(long)]
+    search_options: Option<PathBuf>,
     /// Eigenpairs per shape (default that of `fmap::PipelineOptions`, 128), as `n_eigen` in
     /// `match --config`.
     #[arg(long)]
@@ -404,6 +409,13 @@ pub fn run(bench: Bench, a: Args) -> Result<()> {
     }
     if let Some(k) = a.zoomout_step {
         opts.fmap.zoomout.step = k;
+    }
+    if let Some(path) = &a.search_options {
+        let text = std::fs::read_to_string(path).with_context(|| path.display().to_string())?;
+        opts.fmap.search = Some(
+            serde_json::from_str(&text)
+                .with_context(|| format!("{}: not a SearchOptions JSON object", path.display()))?,
+        );
     }
     if let Some(i) = a.init_search {
         i.apply(&mut opts.fmap.search);
