@@ -90,7 +90,7 @@ fn main() -> anyhow::Result<()> {
             let fwd = r.report.reverse.as_ref().map(|v| v.forward_winner);
             if !cand_err && i != r.report.winner && Some(i) != fwd {
                 cands.push(serde_json::json!({
-                    "label": c.label, "scores": c.scores, "total": c.total, "err": f64::NAN, "err_sym": f64::NAN,
+                    "label": c.label, "scores": c.scores, "total": c.total, "err": f64::NAN, "err_sym": f64::NAN, "finalist": c.finalist,
                 }));
                 continue;
             }

@@ -312,10 +312,11 @@ fn the_reverse_search_pairs_the_direct_map_with_its_inverse() {
     };
     let r = search(&c.src, &c.tgt, &o.fm_full, o.k_zoomout_start, &so).unwrap();
     let rev = r.report.reverse.as_ref().expect("the reverse search ran");
-    // the forward search is the plain one; the joint choice is at least as good as pairing its
-    // winner, and here it is the same map
+    // the forward search is the plain one, and the joint choice keeps its winner: its pairing
+    // is the best joint score
     assert_eq!(rev.forward_winner, plain.report.winner);
-    assert!(rev.joint <= rev.forward_joint, "{rev:?}");
+    assert_eq!(r.report.winner, plain.report.winner);
+    assert_eq!(rev.joint, rev.forward_joint, "{rev:?}");
     let winner = &r.report.candidates[r.report.winner];
     assert!(winner.scores.orientation < 0.3, "{winner:?}");
     let (_, map) = zoomout(&r.fmap, &c.src.basis, &c.tgt.basis, &o.zoomout).unwrap();
@@ -323,8 +324,8 @@ fn the_reverse_search_pairs_the_direct_map_with_its_inverse() {
     // the direct map and the reverse's direct map undo each other: a cycle error of a tenth of
     // the mean sample distance or less (the rounding of images to samples)
     assert!(rev.cycle < 0.1, "{rev:?}");
-    // the reverse's own winner is direct too (paired with the direct forward map)
-    assert!(!rev.paired.is_empty() && !rev.winner.is_empty(), "{rev:?}");
+    // the forward winner is paired with the reverse search's own winner (direct too)
+    assert_eq!(rev.paired, rev.winner, "{rev:?}");
     // deterministic (but for the seconds)
     let again = search(&c.src, &c.tgt, &o.fm_full, o.k_zoomout_start, &so).unwrap();
     assert_eq!(again.report.candidates, r.report.candidates);
@@ -348,4 +349,27 @@ fn search_options_without_the_reverse_fields_take_the_defaults() {
     m.remove("w_cycle");
     let back: SearchOptions = serde_json::from_value(v).unwrap();
     assert_eq!(back, SearchOptions::default());
+    // off by default, the cycle at weight 1
+    assert_eq!((back.reverse_margin, back.w_cycle), (0.0, 1.0));
+}
+
+/// A bad cycle weight is refused when the reverse search is on (and ignored when it is off).
+#[test]
+fn a_bad_cycle_weight_is_refused() {
+    let c = case();
+    let o = opts();
+    let bad = SearchOptions {
+        reverse_margin: 0.1,
+        w_cycle: f64::NAN,
+        ..Default::default()
+    };
+    let msg = search(&c.src, &c.tgt, &o.fm_full, o.k_zoomout_start, &bad)
+        .unwrap_err()
+        .to_string();
+    assert!(msg.contains("w_cycle"), "{msg}");
+    let off = SearchOptions {
+        reverse_margin: 0.0,
+        ..bad
+    };
+    assert!(search(&c.src, &c.tgt, &o.fm_full, o.k_zoomout_start, &off).is_ok());
 }

@@ -162,7 +162,8 @@ pub struct SearchOptions {
     /// making them; docs/RESULTS.md).
     pub anchor_margin: f64,
     /// The reverse search: when the margin (after every stage above) is still below
-    /// `reverse_margin`, the whole search is run again from the target to the source (without
+    /// `reverse_margin` (not when it is `None`: every candidate reached the same map), the
+    /// whole search is run again from the target to the source (without
     /// this stage), and the winner becomes the forward finalist `i` of the lowest joint score
     /// `total_i + total_j + w_cycle · cycle(i, j)` over the reverse finalists `j`
     /// ([`ReverseReport`]): two maps that score well and undo each other. The two directions'
@@ -170,9 +171,9 @@ pub struct SearchOptions {
     /// swap of limbs) is rarely matched by an equally good wrong map in the other, which then
     /// pays the cycle penalty (default 0: never. With 0.1 it repaired 3 of the 7 failures of
     /// SHREC'19 and made a right TOSCA_r pair wrong, so it is not the default; docs/RESULTS.md,
-    /// "The reverse search") ...
+    /// "The reverse search (an option, not the default)") ...
     pub reverse_margin: f64,
-    /// ... and the weight of the cycle error in the joint score (default 1).
+    /// ... and the weight of the cycle error in the joint score (default 1; finite and ≥ 0).
     pub w_cycle: f64,
 }
 
@@ -330,6 +331,8 @@ pub struct SearchReport {
     pub winner: usize,
     /// Total of the best candidate whose map differs from the winner's, minus the winner's
     /// (`None` when every candidate reached the same map). Small margins mean an uncertain choice.
+    /// When the reverse search chose another winner ([`SearchReport::reverse`]), this is still
+    /// the margin of the forward winner ([`ReverseReport::forward_winner`]), before that choice.
     pub margin: Option<f64>,
     /// Whether the margin of the first candidates was small enough for the search to go on
     /// with [`SearchOptions::extend_sign_k`] (the margin above is then that of all of them).
@@ -421,7 +424,8 @@ pub struct SearchResult {
 /// [`FmapError::InvalidArgument`] when the bases are smaller than `k_coarse` or `k0`, or a mesh
 /// has fewer than 8 vertices; when no start is configured (no descriptor orientation,
 /// `sign_k` < 2 and `anchor_count` < 3); when only anchor starts are configured and no
-/// triplet's distances agree; solver and linear-algebra failures.
+/// triplet's distances agree; a `w_cycle` that is negative or not finite while the reverse
+/// search is on; solver and linear-algebra failures (of either direction).
 pub fn search(
     src: &PreparedShape,
     tgt: &PreparedShape,
@@ -435,6 +439,12 @@ pub fn search(
         return Err(FmapError::InvalidArgument(format!(
             "robust initialization to k = {} needs that many eigenpairs (have {k_max})",
             opts.k_coarse.max(k0).max(opts.sign_k)
+        )));
+    }
+    if opts.reverse_margin > 0.0 && !(opts.w_cycle.is_finite() && opts.w_cycle >= 0.0) {
+        return Err(FmapError::InvalidArgument(format!(
+            "robust initialization: w_cycle must be finite and ≥ 0, got {}",
+            opts.w_cycle
         )));
     }
     let pairs = chiral_pairs(src.descriptors.ncols(), opts.chiral_pairs);
@@ -555,9 +565,13 @@ pub fn search(
     let reused_runs = memo.hits;
     part.candidates = t.elapsed().as_secs_f64();
     let reverse = if opts.reverse_margin > 0.0 && margin.is_some_and(|m| m < opts.reverse_margin) {
-        let r = reverse_choice(src, tgt, fm, k0, opts, &runs, winner, &ss, &st)?;
-        winner = r.1;
-        Some(r.0)
+        match reverse_choice(src, tgt, fm, k0, opts, &runs, winner, &ss, &st)? {
+            Some((report, chosen)) => {
+                winner = chosen;
+                Some(report)
+            }
+            None => None,
+        }
     } else {
         None
     };
@@ -635,9 +649,10 @@ fn anchor_starts(
 
 /// The reverse stage of [`search`] ([`SearchOptions::reverse_margin`]): the search from
 /// `tgt` to `src` without it, then the forward finalist of the lowest joint score with a
-/// reverse finalist. Returns the report and the chosen forward candidate. Cost: one more
-/// search, one sample point map per reverse candidate and O(f_fwd · f_rev · s) for the cycle
-/// errors of every finalist pair.
+/// reverse finalist. Returns the report and the chosen forward candidate (`None` when no
+/// reverse finalist has a finite total: the forward winner stays). Cost: one more search (its
+/// sample sets built again), one sample point map per reverse finalist and
+/// O(f_fwd · f_rev · s) for the cycle errors of every distinct finalist pair.
 #[allow(clippy::too_many_arguments)]
 fn reverse_choice(
     src: &PreparedShape,
@@ -649,7 +664,7 @@ fn reverse_choice(
     winner: usize,
     ss: &Sampled,
     st: &Sampled,
-) -> Result<(ReverseReport, usize)> {
+) -> Result<Option<(ReverseReport, usize)>> {
     let t0 = Instant::now();
     let ro = SearchOptions {
         reverse_margin: 0.0,
@@ -678,6 +693,9 @@ fn reverse_choice(
         }
         back.push((c.total, j, map));
     }
+    if back.is_empty() {
+        return Ok(None);
+    }
     let cycle = |f: &[u32], r: &[u32]| -> f64 {
         let on_src: f64 = (0..f.len())
             .map(|i| ss.dist[(i, r[f[i] as usize] as usize)])
@@ -691,38 +709,26 @@ fn reverse_choice(
             / st.mean_dist.max(f64::MIN_POSITIVE);
         0.5 * (on_src + on_tgt)
     };
-    // (joint, forward candidate, reverse entry, cycle) of the best pair for candidate i
-    let best_for = |i: usize| -> (f64, usize, usize, f64) {
-        let f = &runs.sample_maps[i];
-        let ti = runs.candidates[i].total;
-        back.iter()
-            .enumerate()
-            .map(|(b, (tj, _, r))| {
-                let c = cycle(f, r);
-                (ti + tj + opts.w_cycle * c, i, b, c)
-            })
-            .min_by(|x, y| x.0.total_cmp(&y.0))
-            .unwrap_or((f64::INFINITY, i, usize::MAX, f64::NAN))
-    };
-    let forward = best_for(winner);
-    let mut best = forward;
-    for i in 0..runs.candidates.len() {
-        let c = &runs.candidates[i];
-        if i == winner || !c.finalist || !c.total.is_finite() {
-            continue;
-        }
-        let b = best_for(i);
-        // strictly better: ties keep the forward winner, then the earlier candidate
-        if b.0 < best.0 {
-            best = b;
-        }
-    }
+    let fwd: Vec<(f64, bool)> = runs
+        .candidates
+        .iter()
+        .map(|c| (c.total, c.finalist))
+        .collect();
+    let rev_entries: Vec<(f64, &[u32])> = back.iter().map(|(t, _, m)| (*t, &m[..])).collect();
+    let (forward, best) = joint_choice(
+        &fwd,
+        &runs.sample_maps,
+        winner,
+        &rev_entries,
+        opts.w_cycle,
+        cycle,
+    );
     let label = |b: usize| {
         back.get(b)
             .map(|e| rev.report.candidates[e.1].label.clone())
             .unwrap_or_default()
     };
-    Ok((
+    Ok(Some((
         ReverseReport {
             winner: rev.report.candidates[rev.report.winner].label.clone(),
             margin: rev.report.margin,
@@ -734,7 +740,49 @@ fn reverse_choice(
             seconds: t0.elapsed().as_secs_f64(),
         },
         best.1,
-    ))
+    )))
+}
+
+/// A pairing of a forward and a reverse candidate: (joint score, forward candidate, reverse
+/// entry, cycle error).
+type Pairing = (f64, usize, usize, f64);
+
+/// The joint choice of the reverse stage: for every forward finalist `i` (`fwd[i]` = (total,
+/// finalist); `maps[i]` its sample map) the best reverse entry `j` (`back[j]` = (total, sample
+/// map)) by `total_i + total_j + w_cycle · cycle(map_i, map_j)`; returns the forward winner's
+/// best pairing and the best pairing over all finalists (strictly lower joint scores win: ties
+/// keep the forward winner, then the earlier candidate and reverse entry). Candidates that are
+/// not finalists or whose total is not finite are never chosen. `back` must not be empty.
+fn joint_choice(
+    fwd: &[(f64, bool)],
+    maps: &[Vec<u32>],
+    winner: usize,
+    back: &[(f64, &[u32])],
+    w_cycle: f64,
+    cycle: impl Fn(&[u32], &[u32]) -> f64,
+) -> (Pairing, Pairing) {
+    let best_for = |i: usize| -> Pairing {
+        back.iter()
+            .enumerate()
+            .map(|(b, (tj, r))| {
+                let c = cycle(&maps[i], r);
+                (fwd[i].0 + tj + w_cycle * c, i, b, c)
+            })
+            .min_by(|x, y| x.0.total_cmp(&y.0))
+            .unwrap_or((f64::INFINITY, i, usize::MAX, f64::NAN))
+    };
+    let forward = best_for(winner);
+    let mut best = forward;
+    for (i, &(total, finalist)) in fwd.iter().enumerate() {
+        if i == winner || !finalist || !total.is_finite() {
+            continue;
+        }
+        let b = best_for(i);
+        if b.0 < best.0 {
+            best = b;
+        }
+    }
+    (forward, best)
 }
 
 /// Scores a candidate's map and sample map: its [`Scores`] and weighted total.
@@ -1080,4 +1128,57 @@ pub(crate) fn maps_differ(a: &[u32], b: &[u32], dist: faer::MatRef<'_, f64>, mea
         .sum::<f64>()
         / a.len() as f64;
     d > 0.1 * mean
+}
+
+#[cfg(test)]
+mod tests {
+    use super::joint_choice;
+
+    /// Share of the samples that the round trip `r ∘ f` does not bring back.
+    fn misses(f: &[u32], r: &[u32]) -> f64 {
+        let n = f.len();
+        (0..n).filter(|&i| r[f[i] as usize] as usize != i).count() as f64 / n as f64
+    }
+
+    const ID: [u32; 4] = [0, 1, 2, 3];
+    const SWAP: [u32; 4] = [1, 0, 3, 2];
+
+    #[test]
+    fn the_reverse_overrules_a_near_tie_and_keeps_a_clear_winner() {
+        // forward: 0 = a swap (the winner by 0.01), 1 = the identity, 2 = pruned, 3 = NaN total
+        let maps = vec![SWAP.to_vec(), ID.to_vec(), ID.to_vec(), ID.to_vec()];
+        let fwd = [(1.00, true), (1.01, true), (0.5, false), (f64::NAN, true)];
+        // reverse: the identity wins clearly, a swap behind it
+        let back: Vec<(f64, &[u32])> = vec![(1.0, &ID[..]), (1.3, &SWAP[..])];
+        let (forward, best) = joint_choice(&fwd, &maps, 0, &back, 1.0, misses);
+        // the swap pairs best with the reverse swap (no cycle error): 1.0 + 1.3
+        assert_eq!((forward.1, forward.2), (0, 1));
+        assert!((forward.0 - 2.3).abs() < 1e-12 && forward.3 == 0.0);
+        // the identity with the identity: 1.01 + 1.0, lower: the reverse overrules the winner;
+        // the pruned candidate (lower total) and the NaN one are never chosen
+        assert_eq!((best.1, best.2), (1, 0));
+        assert!((best.0 - 2.01).abs() < 1e-12);
+        // a clear forward winner stays: the identity 0.3 behind it
+        let fwd = [(1.00, true), (1.31, true), (0.5, false), (f64::NAN, true)];
+        let (forward, best) = joint_choice(&fwd, &maps, 0, &back, 1.0, misses);
+        assert_eq!(best, forward);
+        // the cycle weight decides between a consistent and an inconsistent pairing: with the
+        // swap alone on the reverse side, the identity pays its whole cycle error
+        let back: Vec<(f64, &[u32])> = vec![(1.0, &SWAP[..])];
+        let fwd = [(1.00, true), (0.9, true), (0.5, false), (f64::NAN, true)];
+        let (_, best) = joint_choice(&fwd, &maps, 0, &back, 1.0, misses);
+        assert_eq!(best.1, 0, "{best:?}");
+        let (_, best) = joint_choice(&fwd, &maps, 0, &back, 0.0, misses);
+        assert_eq!(best.1, 1, "{best:?}");
+    }
+
+    #[test]
+    fn ties_keep_the_forward_winner() {
+        let maps = vec![ID.to_vec(), ID.to_vec()];
+        let fwd = [(1.0, true), (1.0, true)];
+        let back: Vec<(f64, &[u32])> = vec![(1.0, &ID[..])];
+        let (forward, best) = joint_choice(&fwd, &maps, 1, &back, 1.0, misses);
+        assert_eq!(best, forward);
+        assert_eq!(best.1, 1);
+    }
 }
