@@ -73,6 +73,10 @@ pub struct Args {
     /// The `spatialmaps` binary (default: next to this xtask binary, e.g. target/release/).
     #[arg(long)]
     bin: Option<PathBuf>,
+    /// A `match --config` JSON file passed to every run (e.g. `{"search": {"reverse_margin":
+    /// 0.1}}`).
+    #[arg(long)]
+    config: Option<PathBuf>,
     /// Score every ⌈n/N⌉-th source vertex of the truth (deterministic; 0 = all). The geodesic
     /// evaluation of a bad map on a 50k target takes minutes with all points.
     #[arg(long, default_value_t = 5000)]
@@ -256,7 +260,9 @@ fn restrict_to_largest(c: Correspondence, tgt: &TriMesh) -> (Correspondence, usi
     )
 }
 
-/// Runs `spatialmaps match` once; returns (success, stderr, wall seconds).
+/// Runs `spatialmaps match` once (with `--config config` when given); returns (success,
+/// stderr, wall seconds).
+#[allow(clippy::too_many_arguments)]
 fn run_match(
     bin: &Path,
     src: &Path,
@@ -265,6 +271,7 @@ fn run_match(
     method: &str,
     threads: usize,
     repair: bool,
+    config: Option<&Path>,
 ) -> Result<(bool, String, f64)> {
     let mut cmd = Command::new(bin);
     cmd.arg("match")
@@ -279,6 +286,9 @@ fn run_match(
     }
     if repair {
         cmd.args(["--on-bad-mesh", "repair"]);
+    }
+    if let Some(c) = config {
+        cmd.arg("--config").arg(c);
     }
     let t0 = Instant::now();
     let out = cmd
@@ -309,10 +319,28 @@ fn run_one(
         ..empty(s, t, method)
     };
     let dir = out.join("runs").join(format!("{s}-{t}-{method}"));
-    let (mut ok, mut stderr, mut wall) = run_match(bin, &sp, &tp, &dir, method, a.threads, false)?;
+    let (mut ok, mut stderr, mut wall) = run_match(
+        bin,
+        &sp,
+        &tp,
+        &dir,
+        method,
+        a.threads,
+        false,
+        a.config.as_deref(),
+    )?;
     if !ok && stderr.contains("--on-bad-mesh repair") {
         rec.refused = Some(last_line(&stderr));
-        (ok, stderr, wall) = run_match(bin, &sp, &tp, &dir, method, a.threads, true)?;
+        (ok, stderr, wall) = run_match(
+            bin,
+            &sp,
+            &tp,
+            &dir,
+            method,
+            a.threads,
+            true,
+            a.config.as_deref(),
+        )?;
     }
     rec.wall_seconds = wall;
     rec.notes = stderr
