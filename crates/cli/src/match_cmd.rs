@@ -311,6 +311,25 @@ fn check_size(path: &Path, input: &Input, opts: &fmap::PipelineOptions) -> Resul
     )
 }
 
+/// The initialization search's margin below which `match` says that its winner may be
+/// globally wrong: on SHREC'19, 6 of the 8 pairs below it failed (limbs exchanged); on the four
+/// benchmark sets 13 of 318 pairs are below it, 2 of them failures (docs/RESULTS.md, "Seated
+/// bodies").
+const UNCERTAIN_MARGIN: f64 = 0.07;
+
+/// The warning printed (stderr, not with --quiet) when the search's winner (label `winner`) beat the best different candidate
+/// by less than [`UNCERTAIN_MARGIN`] (`margin`; `None`: every candidate reached the same map).
+fn uncertain_search(margin: Option<f64>, winner: &str) -> Option<String> {
+    let m = margin?;
+    (m < UNCERTAIN_MARGIN).then(|| {
+        format!(
+            "warning: the initialization is uncertain: a different map scores only {m:.3} worse \
+             than the winner ({winner}; init_search in report.json); the map may be globally \
+             wrong (limbs exchanged, a mirror): check it (--export), or give --landmarks"
+        )
+    })
+}
+
 /// A stage spinner on a terminal (nothing otherwise or with --quiet).
 struct Stages {
     bar: Option<indicatif::ProgressBar>,
@@ -726,6 +745,12 @@ pub fn run(a: Args, quiet: bool) -> Result<()> {
             );
         }
     }
+    if !quiet
+        && let Some(r) = &run.init_search
+        && let Some(note) = uncertain_search(r.margin, &r.candidates[r.winner].label)
+    {
+        eprintln!("{note}");
+    }
     let mut spatial_report = serde_json::Value::Null;
     if method == pipeline::Method::Spatial {
         stages.stage("spatial map (FISTA)");
@@ -838,4 +863,28 @@ pub fn run(a: Args, quiet: bool) -> Result<()> {
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{UNCERTAIN_MARGIN, uncertain_search};
+
+    #[test]
+    fn a_small_margin_is_reported_and_a_large_one_is_not() {
+        assert_eq!(uncertain_search(None, "descriptors"), None);
+        assert_eq!(
+            uncertain_search(Some(UNCERTAIN_MARGIN), "descriptors"),
+            None
+        );
+        assert_eq!(uncertain_search(Some(0.5), "descriptors"), None);
+        let note = uncertain_search(Some(0.007), "signs++-+--+").unwrap();
+        assert!(
+            note.contains("0.007") && note.contains("signs++-+--+"),
+            "{note}"
+        );
+        assert!(
+            note.starts_with("warning: ") && note.contains("--landmarks"),
+            "{note}"
+        );
+    }
 }
