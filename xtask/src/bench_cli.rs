@@ -319,28 +319,22 @@ fn run_one(
         ..empty(s, t, method)
     };
     let dir = out.join("runs").join(format!("{s}-{t}-{method}"));
-    let (mut ok, mut stderr, mut wall) = run_match(
-        bin,
-        &sp,
-        &tp,
-        &dir,
-        method,
-        a.threads,
-        false,
-        a.config.as_deref(),
-    )?;
-    if !ok && stderr.contains("--on-bad-mesh repair") {
-        rec.refused = Some(last_line(&stderr));
-        (ok, stderr, wall) = run_match(
+    let run = |repair: bool| {
+        run_match(
             bin,
             &sp,
             &tp,
             &dir,
             method,
             a.threads,
-            true,
+            repair,
             a.config.as_deref(),
-        )?;
+        )
+    };
+    let (mut ok, mut stderr, mut wall) = run(false)?;
+    if !ok && stderr.contains("--on-bad-mesh repair") {
+        rec.refused = Some(last_line(&stderr));
+        (ok, stderr, wall) = run(true)?;
     }
     rec.wall_seconds = wall;
     rec.notes = stderr
