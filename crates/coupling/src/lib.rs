@@ -21,8 +21,11 @@
 //!   FISTA over the transport polytope (or the multi-simplex for partial shapes, eq. 23; every
 //!   term is quadratic, so FISTA needs one energy evaluation per iteration), soft map, vertex
 //!   map (arg-max per column), sub-vertex map, one-to-one vertex map ([`assigned_vertex_map`],
-//!   the least-squared-move assignment of the sub-vertex points to distinct target vertices),
-//!   per-iteration log, support statistics and timings.
+//!   the least-squared-move assignment of the coupling's sub-vertex points to distinct target
+//!   vertices), per-iteration log, support statistics and timings.
+//! * [`spectral_sub_vertex_map`]: the default sub-vertex read-off ([`SubVertexMethod::Spectral`]):
+//!   the vertex map's least-squares functional map, each source vertex's smoothed image
+//!   projected exactly onto the target triangles around its vertex ([`project_onto_surface`]).
 //!
 //! ```
 //! use coupling::{spatial_map, Initialization, SpatialMapOptions};
@@ -68,6 +71,7 @@ mod error;
 mod geometry;
 mod maps;
 mod pipeline;
+mod readout;
 mod support;
 mod terms;
 
@@ -78,6 +82,7 @@ pub use pipeline::{
     Constraints, InitOptions, Initialization, Problem, SpatialMap, SpatialMapOptions,
     SpatialMapReport, StageTimings, SubVertexMethod, spatial_map, spectral_inverse_map,
 };
+pub use readout::{project_onto_surface, spectral_sub_vertex_map};
 pub use support::{CountStats, Support, SupportOptions, SupportStats, build_support};
 pub use terms::{DataTerm, DistortionTerm, Energy, HingeTerm, Term, VarianceSide, VarianceTerm};
 

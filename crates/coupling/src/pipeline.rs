@@ -16,6 +16,7 @@ use serde::{Deserialize, Serialize};
 use crate::error::{CouplingError, Result};
 use crate::geometry::{GeodesicKernel, ShapeGeometry};
 use crate::maps::{SubVertexRule, assigned_vertex_map, sub_vertex_map, vertex_map};
+use crate::readout::spectral_sub_vertex_map;
 use crate::support::{Support, SupportOptions, SupportStats, build_support};
 use crate::terms::{DataTerm, DistortionTerm, Energy, HingeTerm, VarianceSide, VarianceTerm};
 
@@ -104,8 +105,19 @@ pub enum Constraints {
 pub enum SubVertexMethod {
     /// [`SubVertexRule::HeaviestFace`] (the paper's §5 approximation).
     HeaviestFace,
-    /// [`SubVertexRule::ProjectedMean`] with the support radius as cluster radius. Default.
+    /// [`SubVertexRule::ProjectedMean`] with the support radius as cluster radius: the
+    /// coupling's own read-off (§5).
     ProjectedMean,
+    /// The spectral read-off of the spatial map's vertex map ([`spectral_sub_vertex_map`]:
+    /// the map's least-squares functional map in the initialization's bases, the size of
+    /// [`Initialization::fmap`], and each source vertex's smoothed image projected onto the
+    /// target triangles within one ring of its vertex). Default: on resampled TOSCA (sub-vertex
+    /// truth) it lowers the per-pair median error on the pairs ZoomOut gets right from 0.93 to
+    /// ≈ 0.85 of ZoomOut's, where the one of the coupling gives 0.93; on vertex-quantized truth
+    /// (TOSCA_r) its points are ≈ 2 % farther from the truth's vertices than the coupling's
+    /// (docs/RESULTS.md). The one-to-one vertex map is rounded from the
+    /// [`SubVertexMethod::ProjectedMean`] points in every case.
+    Spectral,
 }
 
 /// Options of [`spatial_map`]. Every radius is relative to the mean edge length, so the cost per
@@ -189,7 +201,7 @@ pub struct SpatialMapOptions {
     pub fista: FistaOptions,
     /// Transport projection options (default [`TransportOptions::default`]).
     pub transport: TransportOptions,
-    /// Sub-vertex extraction (default [`SubVertexMethod::ProjectedMean`]).
+    /// Sub-vertex extraction (default [`SubVertexMethod::Spectral`]).
     pub sub_vertex: SubVertexMethod,
     /// Largest duplicate penalty of the one-to-one vertex map [`SpatialMap::matched_vertex_map`]
     /// (see [`assigned_vertex_map`]), in units of the target's squared mean edge length h²: a
@@ -232,7 +244,7 @@ impl Default for SpatialMapOptions {
                 ..FistaOptions::default()
             },
             transport: TransportOptions::default(),
-            sub_vertex: SubVertexMethod::ProjectedMean,
+            sub_vertex: SubVertexMethod::Spectral,
             matched_penalty: 16.0,
             matched_coverage: 0.9,
         }
@@ -273,6 +285,8 @@ pub struct SpatialMapReport {
     pub stop: StopReason,
     /// The constraint set actually used ([`Constraints::Auto`] resolved).
     pub constraints: Constraints,
+    /// The read-off of [`SpatialMap::sub_vertex_map`] ([`SpatialMapOptions::sub_vertex`]).
+    pub sub_vertex: SubVertexMethod,
     /// Max violation of the constraints that were enforced (relative: right-hand sides are 1).
     pub violation: f64,
     /// Max violation of the full transport constraints (eq. 20), whatever was enforced: for
@@ -317,13 +331,15 @@ pub struct SpatialMap {
     /// Vertex map: source vertex → target vertex with the largest `Ω` entry.
     pub vertex_map: Vec<u32>,
     /// One-to-one vertex map: the assignment of source vertices to distinct target vertices
-    /// nearest (in total squared distance) to the sub-vertex map, a duplicate of the nearest
+    /// nearest (in total squared distance) to the coupling's own sub-vertex points
+    /// ([`SubVertexMethod::ProjectedMean`], or [`SubVertexMethod::HeaviestFace`] when that is
+    /// the read-off), a duplicate of the nearest
     /// vertex allowed at a penalty raised until the map covers
     /// [`SpatialMapOptions::matched_coverage`] of the target ([`assigned_vertex_map`]; the
     /// penalty and coverage reached are in the report). At a small cost in accuracy.
     pub matched_vertex_map: Vec<u32>,
     /// Sub-vertex map: one point of the target surface per source vertex (face indices are
-    /// those of the input target mesh).
+    /// those of the input target mesh), by the read-off of [`SpatialMapOptions::sub_vertex`].
     pub sub_vertex_map: Vec<SurfacePoint>,
     /// Summary and log.
     pub report: SpatialMapReport,
@@ -963,11 +979,13 @@ pub fn spatial_map(
     let vmap = vertex_map(&pattern, &res.x, &s_m);
     let rule = match opts.sub_vertex {
         SubVertexMethod::HeaviestFace => SubVertexRule::HeaviestFace,
-        SubVertexMethod::ProjectedMean => SubVertexRule::ProjectedMean {
-            cluster_radius: problem.support.stats.radius_target,
-        },
+        SubVertexMethod::ProjectedMean | SubVertexMethod::Spectral => {
+            SubVertexRule::ProjectedMean {
+                cluster_radius: problem.support.stats.radius_target,
+            }
+        }
     };
-    let sub = sub_vertex_map(
+    let coupled = sub_vertex_map(
         &pattern,
         &res.x,
         &s_m,
@@ -975,9 +993,22 @@ pub fn spatial_map(
         &problem.target.distances,
         rule,
     );
+    let sub = match opts.sub_vertex {
+        SubVertexMethod::Spectral => spectral_sub_vertex_map(
+            init.source_basis,
+            init.target_basis,
+            init.fmap.ncols(),
+            init.fmap.nrows(),
+            &vmap,
+            Some(&s_n),
+            &problem.target.mesh,
+            1,
+        )?,
+        _ => coupled.clone(),
+    };
     let h_m = problem.target.mean_edge;
     let matched = assigned_vertex_map(
-        &sub,
+        &coupled,
         &problem.target.mesh,
         &problem.target.distances,
         opts.matched_penalty * h_m * h_m,
@@ -992,6 +1023,7 @@ pub fn spatial_map(
         iterations: res.iterations,
         stop: res.stop,
         constraints,
+        sub_vertex: opts.sub_vertex,
         violation,
         transport_violation: row_residual,
         weights: problem

@@ -256,12 +256,18 @@ impl Workspace {
     }
 }
 
+/// How far, in [`FastMarching`] reaches (its longest edge or stencil support), a march with
+/// targets goes on after it has accepted all of them.
+const PAST_REACH: f64 = 1.0;
+
 /// When a march stops.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Stop<'a> {
     /// Stop before accepting a vertex farther than this.
     pub radius: f64,
-    /// Stop once all these vertices are accepted (ignored when empty).
+    /// Stop once all these vertices are accepted and the front has passed the largest of their
+    /// distances by [`PAST_REACH`] reaches (a reopened vertex can lower an accepted value
+    /// until then); ignored when empty.
     pub targets: &'a [u32],
     /// Stop once this many vertices are accepted (`usize::MAX`: no limit).
     pub max_accept: usize,
@@ -301,6 +307,9 @@ pub struct FastMarching {
     neighbors: Vec<(u32, f64)>,
     stencil_offsets: Vec<u32>,
     stencils: Vec<Stencil>,
+    /// The longest edge or stencil support distance: how far below the front a reopened
+    /// vertex's update can reach (see [`Stop::targets`]).
+    reach: f64,
     n_obtuse: usize,
     n_unfolded: usize,
 }
@@ -538,6 +547,11 @@ impl FastMarching {
             stencils[*slot as usize] = st;
             *slot += 1;
         }
+        let reach = stencils
+            .iter()
+            .map(|st| norm2(st.this_pos).max(norm2(st.other_pos)))
+            .chain(neighbors.iter().map(|&(_, len)| len))
+            .fold(0.0, f64::max);
         FastMarching {
             positions: pos.to_vec(),
             faces: faces.to_vec(),
@@ -546,6 +560,7 @@ impl FastMarching {
             neighbors,
             stencil_offsets,
             stencils,
+            reach,
             n_obtuse,
             n_unfolded,
         }
@@ -616,13 +631,17 @@ impl FastMarching {
         remaining.sort_unstable();
         remaining.dedup();
         let use_targets = !remaining.is_empty();
+        // once every target is accepted the march goes on past their largest distance by
+        // PAST_REACH reaches: a vertex popped later can still lower them by reopening until
+        // then, and stopping at once would make a target's value depend on the other targets
+        let mut past: f64 = f64::INFINITY;
         let mut reopen = self.options.reopen;
         while let Some(Entry { d, v }) = ws.heap.pop() {
             let vi = v as usize;
             if !ws.in_heap[vi] || d > ws.dist[vi] {
                 continue; // stale entry (lazy deletion)
             }
-            if d > stop.radius {
+            if d > stop.radius || d > past {
                 break;
             }
             ws.in_heap[vi] = false;
@@ -647,7 +666,12 @@ impl FastMarching {
             {
                 remaining.remove(k);
                 if remaining.is_empty() {
-                    break;
+                    let far = stop
+                        .targets
+                        .iter()
+                        .map(|&t| ws.dist[t as usize])
+                        .fold(0.0, f64::max);
+                    past = far + PAST_REACH * self.reach;
                 }
             }
             let (lo, hi) = (

@@ -239,3 +239,77 @@ fn stopped_multi_target_distances_equal_single_queries() {
         );
     }
 }
+
+#[test]
+fn stopped_distances_are_those_of_the_full_march_whatever_the_other_targets() {
+    // an irregular sphere (vertices moved tangentially and radially), on which the march
+    // reopens accepted vertices: a target's value must not depend on where the march stops
+    let base = meshio::primitives::icosphere(4);
+    let mut s = 99u64;
+    let mut r = || {
+        s = s
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((s >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+    };
+    let pos: Vec<[f64; 3]> = base
+        .positions()
+        .iter()
+        .map(|p| {
+            let f = 1.0 + 0.08 * r();
+            [
+                p[0] * f + 0.02 * r(),
+                p[1] * f + 0.02 * r(),
+                p[2] * f + 0.02 * r(),
+            ]
+        })
+        .collect();
+    let m = meshio::TriMesh::new(pos, base.faces().to_vec()).unwrap();
+    let fm = geodesics::FastMarching::new(&m);
+    let mut ws = fm.workspace();
+    let nv = m.n_vertices() as u32;
+    let nf = m.n_faces() as u32;
+    let mut reopened = 0;
+    for q in 0..10u32 {
+        let src = meshio::SurfacePoint::Face {
+            face: (q * 97) % nf,
+            bary: [0.2, 0.3, 0.5],
+        };
+        // every 11th vertex alone, and three points together
+        let all: Vec<meshio::SurfacePoint> = (0..nv)
+            .step_by(11)
+            .map(meshio::SurfacePoint::Vertex)
+            .collect();
+        let full_all = fm.surface_distances(&mut ws, &src, &all).unwrap();
+        reopened += ws.reopened();
+        for (t, f) in all.iter().zip(&full_all) {
+            let alone = fm
+                .surface_distances_stopped(&mut ws, &src, std::slice::from_ref(t))
+                .unwrap()[0];
+            assert_eq!(alone.to_bits(), f.to_bits(), "source {q}, target {t:?}");
+        }
+        let targets = vec![
+            meshio::SurfacePoint::Vertex((q * 13 + 5) % nv),
+            meshio::SurfacePoint::Face {
+                face: (q * 331 + 17) % nf,
+                bary: [0.6, 0.2, 0.2],
+            },
+            meshio::SurfacePoint::Vertex((q * 211 + 3) % nv),
+        ];
+        let full = fm.surface_distances(&mut ws, &src, &targets).unwrap();
+        let together = fm
+            .surface_distances_stopped(&mut ws, &src, &targets)
+            .unwrap();
+        for k in 0..targets.len() {
+            assert_eq!(
+                together[k].to_bits(),
+                full[k].to_bits(),
+                "source {q}, target {k}"
+            );
+        }
+    }
+    assert!(
+        reopened > 0,
+        "the mesh should make the march reopen vertices"
+    );
+}

@@ -60,8 +60,9 @@ pub struct PartialOptions {
     pub pfm: PfmOptions,
     /// Partial ZoomOut (default [`PartialZoomOutOptions::default`]: 50 → 100).
     pub zoomout: PartialZoomOutOptions,
-    /// The spatial map; `constraints` is forced to [`Constraints::Partial`] (default
-    /// [`SpatialMapOptions::default`]).
+    /// The spatial map; `constraints` is forced to [`Constraints::Partial`], and a
+    /// [`coupling::SubVertexMethod::Spectral`] read-off is made
+    /// [`coupling::SubVertexMethod::ProjectedMean`] (default [`SpatialMapOptions::default`]).
     pub spatial: SpatialMapOptions,
     /// What the spatial map starts from: [`PartialMethod::ZoomOutPartial`] (default) or
     /// [`PartialMethod::Pfm`].
@@ -273,7 +274,9 @@ fn continue_partial_zoomout(
 /// `region_rings` rings; trimmed to the part's area with `trim_to_area`, which
 /// [`run_partial`] sets from [`PartialOptions::spatial_trim_to_area`]); the soft
 /// indicator is the row masses clamped to [0, 1]. (The row masses ≥ ½ as the region: mean IoU 0.72 against
-/// 0.76 for the closed image on the generated benchmark, docs/RESULTS.md.)
+/// 0.76 for the closed image on the generated benchmark, docs/RESULTS.md.) The sub-vertex
+/// map is the coupling's own ([`coupling::SubVertexMethod::Spectral`] in `opts` is read as
+/// [`coupling::SubVertexMethod::ProjectedMean`]).
 ///
 /// # Errors
 /// [`PipelineError::Coupling`] when the spatial map fails.
@@ -283,8 +286,15 @@ pub fn spatial_partial(
     opts: &SpatialMapOptions,
     region: &PartialZoomOutOptions,
 ) -> Result<PartialRun> {
+    // a part keeps the coupling's own sub-vertex read-off: the spectral one
+    // (`SubVertexMethod::Spectral`) is not measured on parts
+    let sub_vertex = match opts.sub_vertex {
+        coupling::SubVertexMethod::Spectral => coupling::SubVertexMethod::ProjectedMean,
+        other => other,
+    };
     let opts = SpatialMapOptions {
         constraints: Constraints::Partial,
+        sub_vertex,
         ..opts.clone()
     };
     let i = coupling::Initialization {
