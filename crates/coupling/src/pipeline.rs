@@ -116,7 +116,9 @@ pub enum SubVertexMethod {
     /// ≈ 0.85 of ZoomOut's, where the one of the coupling gives 0.93; on vertex-quantized truth
     /// (TOSCA_r) its points are ≈ 2 % farther from the truth's vertices than the coupling's
     /// (docs/RESULTS.md). The one-to-one vertex map is rounded from the
-    /// [`SubVertexMethod::ProjectedMean`] points in every case.
+    /// [`SubVertexMethod::ProjectedMean`] points in every case. With [`Constraints::Partial`],
+    /// and where the fit fails, the read-off is [`SubVertexMethod::ProjectedMean`]
+    /// ([`SpatialMapReport::sub_vertex`] says which was used).
     Spectral,
 }
 
@@ -285,7 +287,10 @@ pub struct SpatialMapReport {
     pub stop: StopReason,
     /// The constraint set actually used ([`Constraints::Auto`] resolved).
     pub constraints: Constraints,
-    /// The read-off of [`SpatialMap::sub_vertex_map`] ([`SpatialMapOptions::sub_vertex`]).
+    /// The read-off of [`SpatialMap::sub_vertex_map`]: [`SpatialMapOptions::sub_vertex`], except
+    /// that [`SubVertexMethod::Spectral`] becomes [`SubVertexMethod::ProjectedMean`] for
+    /// [`Constraints::Partial`] (not measured on parts) and where the spectral fit fails (a
+    /// degenerate or non-finite basis).
     pub sub_vertex: SubVertexMethod,
     /// Max violation of the constraints that were enforced (relative: right-hand sides are 1).
     pub violation: f64,
@@ -993,18 +998,35 @@ pub fn spatial_map(
         &problem.target.distances,
         rule,
     );
-    let sub = match opts.sub_vertex {
-        SubVertexMethod::Spectral => spectral_sub_vertex_map(
-            init.source_basis,
-            init.target_basis,
-            init.fmap.ncols(),
-            init.fmap.nrows(),
-            &vmap,
-            Some(&s_n),
-            &problem.target.mesh,
-            1,
-        )?,
-        _ => coupled.clone(),
+    // the spectral read-off is not measured on parts; where it cannot be made (a degenerate
+    // basis), the coupling's own points are kept and the report says so
+    let mut readout = match (opts.sub_vertex, constraints) {
+        (SubVertexMethod::Spectral, Constraints::Partial) => SubVertexMethod::ProjectedMean,
+        (r, _) => r,
+    };
+    let spectral = (readout == SubVertexMethod::Spectral)
+        .then(|| {
+            spectral_sub_vertex_map(
+                init.source_basis,
+                init.target_basis,
+                init.fmap.ncols(),
+                init.fmap.nrows(),
+                &vmap,
+                Some(&s_n),
+                &problem.target.mesh,
+                1,
+            )
+            .ok()
+        })
+        .flatten();
+    let sub = match spectral {
+        Some(points) => points,
+        None => {
+            if readout == SubVertexMethod::Spectral {
+                readout = SubVertexMethod::ProjectedMean;
+            }
+            coupled.clone()
+        }
     };
     let h_m = problem.target.mean_edge;
     let matched = assigned_vertex_map(
@@ -1023,7 +1045,7 @@ pub fn spatial_map(
         iterations: res.iterations,
         stop: res.stop,
         constraints,
-        sub_vertex: opts.sub_vertex,
+        sub_vertex: readout,
         violation,
         transport_violation: row_residual,
         weights: problem

@@ -86,12 +86,13 @@ fn project_triangle(e0: &[f64], e1: &[f64], e2: &[f64], q: &[f64]) -> (f64, [f64
 /// point with all its weight (within 10⁻¹²) on one corner is returned as that
 /// [`SurfacePoint::Vertex`]. A centre without faces returns itself.
 ///
-/// Cost O(n · faces · k), faces ≈ 6 (`rings = 0`) or ≈ 20 (`rings = 1`) on a regular mesh;
+/// Cost O(n · faces · k), faces ≈ 6 (`rings = 0`) or ≈ 24 (`rings = 1`) on a regular mesh;
 /// parallel over the sources with the same result for any thread count.
 ///
 /// # Errors
 /// [`CouplingError::InvalidInput`] when the widths differ, `emb` does not have a row per target
-/// vertex, or `centres` has the wrong length or an entry out of range.
+/// vertex, `centres` has the wrong length or an entry out of range, or a value of `query` or
+/// `emb` is not finite.
 pub fn project_onto_surface(
     query: MatRef<'_, f64>,
     emb: MatRef<'_, f64>,
@@ -125,6 +126,12 @@ pub fn project_onto_surface(
     let k = query.ncols();
     let emb = row_major(emb);
     let q_all = row_major(query);
+    if emb.iter().chain(&q_all).any(|x| !x.is_finite()) {
+        return Err(CouplingError::InvalidInput {
+            what: "spectral embedding",
+            reason: "a value of the query or the target embedding is not finite".to_string(),
+        });
+    }
     let row = |i: usize| i * k..(i + 1) * k;
     let faces = target.faces();
     let topo = target.topology();
@@ -189,16 +196,17 @@ pub fn project_onto_surface(
 /// `k_t` of `psi` (m × k_t used), `Cᵀ = (ΦᵀWΦ)⁻¹ ΦᵀW Ψ[vmap, :]` with `W = diag(weights)`
 /// (the source's vertex areas; `None`: unweighted), and every source vertex's smoothed image
 /// `(Φ Cᵀ)[b, :]` projected onto the target surface around `vmap[b]`
-/// ([`project_onto_surface`], `rings`). The result depends on the bases only through their
-/// spans and on the weights only up to a common factor, so any scaling of them gives the same
-/// points.
+/// ([`project_onto_surface`], `rings`). The result does not change when `phi` is replaced by
+/// any basis of its span, `psi` by `c · psi · Q` (c ≠ 0, Q orthogonal) or the weights by a
+/// common multiple: scaling either basis or the weights gives the same points.
 ///
 /// Cost O(n · k_s · k_t) for the fit and O(n · faces · k_t) for the projection; O((n + m) · k)
 /// memory. Linear in the vertex counts.
 ///
 /// # Errors
 /// [`CouplingError::InvalidInput`] for sizes that do not match, a map entry out of range,
-/// weights that are not all finite and positive, or a source basis whose first `k_s` columns
+/// weights that are not all finite and positive, non-finite basis values, or a source basis
+/// whose first `k_s` columns
 /// are (nearly) linearly dependent (a Cholesky pivot of the fit's Gram matrix below 10⁻¹⁰ of
 /// its largest diagonal entry).
 pub fn spectral_sub_vertex_map(

@@ -82,7 +82,7 @@ fn the_read_off_recovers_the_points_a_vertex_map_rounds() {
             e_vertex > 0.15,
             "the vertex map's mean error is {e_vertex} h"
         );
-        // the least-squares affine fit shrinks by var(jitter) / var(position) ≈ 0.4 %, so the
+        // the least-squares affine fit shrinks by var(jitter) / var(position) ≈ 0.2 %, so the
         // read-off is off by at most ≈ 0.002 (0.04 h) at the border and much less inside
         assert!(e_read < 0.03, "mean error of the read-off {e_read} h");
         assert!(
@@ -201,4 +201,58 @@ fn inconsistent_input_is_refused() {
     assert!(project_onto_surface(q.as_ref(), psi.as_ref(), &target, &[0, 1], 1).is_err());
     let q = Mat::<f64>::zeros(2, 3);
     assert!(project_onto_surface(q.as_ref(), psi.as_ref(), &target, &[0], 1).is_err());
+}
+
+#[test]
+fn the_spatial_map_reports_its_read_off_and_parts_keep_the_couplings() {
+    use coupling::{Constraints, Initialization, SpatialMapOptions, SubVertexMethod, spatial_map};
+    let mesh = primitives::icosphere(2);
+    let n = mesh.n_vertices();
+    let desc = Mat::<f64>::from_fn(n, 3, |i, j| mesh.positions()[i][j]);
+    let basis = Mat::<f64>::from_fn(n, 4, |i, j| {
+        if j == 0 {
+            1.0
+        } else {
+            mesh.positions()[i][j - 1]
+        }
+    });
+    let c = Mat::<f64>::identity(4, 4);
+    let map: Vec<u32> = (0..n as u32).collect();
+    let init = Initialization {
+        source_basis: basis.as_ref(),
+        target_basis: basis.as_ref(),
+        fmap: c.as_ref(),
+        point_map: &map,
+        inverse_map: None,
+        source_descriptors: desc.as_ref(),
+        target_descriptors: desc.as_ref(),
+    };
+    let run = |o: SpatialMapOptions| spatial_map(&mesh, &mesh, &init, &o, None).unwrap();
+    let full = run(SpatialMapOptions::default());
+    assert_eq!(full.report.sub_vertex, SubVertexMethod::Spectral);
+    // the default read-off is the spectral one of the spatial vertex map
+    let expected = spectral_sub_vertex_map(
+        basis.as_ref(),
+        basis.as_ref(),
+        4,
+        4,
+        &full.vertex_map,
+        Some(&full.source_areas),
+        &mesh,
+        1,
+    )
+    .unwrap();
+    assert_eq!(full.sub_vertex_map, expected);
+    let part = run(SpatialMapOptions {
+        constraints: Constraints::Partial,
+        ..SpatialMapOptions::default()
+    });
+    assert_eq!(part.report.sub_vertex, SubVertexMethod::ProjectedMean);
+    let coupled = run(SpatialMapOptions {
+        sub_vertex: SubVertexMethod::ProjectedMean,
+        ..SpatialMapOptions::default()
+    });
+    assert_eq!(coupled.report.sub_vertex, SubVertexMethod::ProjectedMean);
+    assert_eq!(coupled.vertex_map, full.vertex_map);
+    assert_eq!(coupled.matched_vertex_map, full.matched_vertex_map);
 }

@@ -107,8 +107,10 @@ impl<'a> Evaluator<'a> {
     }
 
     /// [`Evaluator::errors`] for several maps at once: `out[m][k]` is the error of
-    /// `predicted[m][k]`. One march per ground-truth point serves every map (it stops when the
-    /// farthest prediction is reached), so scoring five methods costs about one.
+    /// `predicted[m][k]`. One march per ground-truth point serves every map (it stops one reach
+    /// of the mesh past the farthest prediction,
+    /// [`geodesics::FastMarching::surface_distances_stopped`], so a map's errors do not depend
+    /// on the other maps), and scoring five methods costs about one.
     ///
     /// # Errors
     /// As [`Evaluator::errors`].

@@ -267,7 +267,8 @@ pub(crate) struct Stop<'a> {
     pub radius: f64,
     /// Stop once all these vertices are accepted and the front has passed the largest of their
     /// distances by [`PAST_REACH`] reaches (a reopened vertex can lower an accepted value
-    /// until then); ignored when empty.
+    /// after its acceptance; past that margin the values equalled the full march's in every
+    /// test, which is measured, not proven); ignored when empty.
     pub targets: &'a [u32],
     /// Stop once this many vertices are accepted (`usize::MAX`: no limit).
     pub max_accept: usize,

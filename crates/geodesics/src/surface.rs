@@ -76,7 +76,8 @@ impl FastMarching {
     /// in-plane distances at its face's corners) until the corners of `b`'s face are accepted,
     /// then finishes with a planar wavefront update into `b` (the approximation is described at
     /// [`crate::surface_distance`]). `f64::INFINITY` when `b` is not reachable from `a`.
-    /// Cost proportional to the region closer to `a` than `b`'s face. Not exactly symmetric in
+    /// Cost proportional to the region closer to `a` than `b`'s face plus one reach of the mesh.
+    /// Not exactly symmetric in
     /// `a`, `b` (fast-marching error).
     ///
     /// # Errors
@@ -92,10 +93,13 @@ impl FastMarching {
     }
 
     /// Distances (mesh units) from one source point to several target surface points, marching
-    /// only until every target's face corners are accepted (the multi-target form of
-    /// [`FastMarching::surface_distance`], same values): cost proportional to the region closer
-    /// to `source` than the farthest target. Used to score several maps with one march per
-    /// ground-truth point.
+    /// only until every target's face corners are accepted and the front is one reach of the
+    /// mesh (its longest edge or unfolded stencil) past them, so that vertices reopened after
+    /// their acceptance have settled (the multi-target form of
+    /// [`FastMarching::surface_distance`]; in the tests the values equal the full march's,
+    /// [`FastMarching::surface_distances`], whatever the other targets): cost proportional to
+    /// the region closer to `source` than the farthest target plus that reach. Used to score
+    /// several maps with one march per ground-truth point.
     ///
     /// # Errors
     /// A bad point; the source has index 0 and target `k` index `k + 1` in the error.

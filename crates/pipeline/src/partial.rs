@@ -60,8 +60,8 @@ pub struct PartialOptions {
     pub pfm: PfmOptions,
     /// Partial ZoomOut (default [`PartialZoomOutOptions::default`]: 50 → 100).
     pub zoomout: PartialZoomOutOptions,
-    /// The spatial map; `constraints` is forced to [`Constraints::Partial`], and a
-    /// [`coupling::SubVertexMethod::Spectral`] read-off is made
+    /// The spatial map; `constraints` is forced to [`Constraints::Partial`], under which a
+    /// [`coupling::SubVertexMethod::Spectral`] read-off is
     /// [`coupling::SubVertexMethod::ProjectedMean`] (default [`SpatialMapOptions::default`]).
     pub spatial: SpatialMapOptions,
     /// What the spatial map starts from: [`PartialMethod::ZoomOutPartial`] (default) or
@@ -275,8 +275,9 @@ fn continue_partial_zoomout(
 /// [`run_partial`] sets from [`PartialOptions::spatial_trim_to_area`]); the soft
 /// indicator is the row masses clamped to [0, 1]. (The row masses ≥ ½ as the region: mean IoU 0.72 against
 /// 0.76 for the closed image on the generated benchmark, docs/RESULTS.md.) The sub-vertex
-/// map is the coupling's own ([`coupling::SubVertexMethod::Spectral`] in `opts` is read as
-/// [`coupling::SubVertexMethod::ProjectedMean`]).
+/// map is the coupling's own (`coupling::spatial_map` reads
+/// [`coupling::SubVertexMethod::Spectral`] as [`coupling::SubVertexMethod::ProjectedMean`] for
+/// parts).
 ///
 /// # Errors
 /// [`PipelineError::Coupling`] when the spatial map fails.
@@ -286,15 +287,8 @@ pub fn spatial_partial(
     opts: &SpatialMapOptions,
     region: &PartialZoomOutOptions,
 ) -> Result<PartialRun> {
-    // a part keeps the coupling's own sub-vertex read-off: the spectral one
-    // (`SubVertexMethod::Spectral`) is not measured on parts
-    let sub_vertex = match opts.sub_vertex {
-        coupling::SubVertexMethod::Spectral => coupling::SubVertexMethod::ProjectedMean,
-        other => other,
-    };
     let opts = SpatialMapOptions {
         constraints: Constraints::Partial,
-        sub_vertex,
         ..opts.clone()
     };
     let i = coupling::Initialization {
