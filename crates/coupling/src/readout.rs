@@ -21,6 +21,7 @@ use meshio::{SurfacePoint, TriMesh};
 use rayon::prelude::*;
 
 use crate::error::{CouplingError, Result};
+use crate::support::row_major;
 
 /// Squared distance and barycentric weights of the point of the triangle `(e0, e1, e2)` (rows of
 /// an embedding, any dimension) nearest to `q`. Exact: the unconstrained minimum when it lies
@@ -298,18 +299,6 @@ pub fn spectral_sub_vertex_map(
     let mut q = Mat::<f64>::zeros(n, k_t);
     matmul(q.as_mut(), Accum::Replace, phi, x.as_ref(), 1.0, Par::Seq);
     project_onto_surface(q.as_ref(), psi, target, vmap, rings)
-}
-
-/// Row-major copy of a dense matrix.
-fn row_major(m: MatRef<'_, f64>) -> Vec<f64> {
-    let (r, c) = (m.nrows(), m.ncols());
-    let mut out = vec![0.0; r * c];
-    for i in 0..r {
-        for j in 0..c {
-            out[i * c + j] = m[(i, j)];
-        }
-    }
-    out
 }
 
 #[cfg(test)]

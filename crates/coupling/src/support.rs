@@ -122,8 +122,8 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
-/// Row-major copy of a dense matrix.
-fn row_major(m: MatRef<'_, f64>) -> Vec<f64> {
+/// Row-major copy of a dense matrix (also the read-off's, `readout.rs`).
+pub(crate) fn row_major(m: MatRef<'_, f64>) -> Vec<f64> {
     let (r, c) = (m.nrows(), m.ncols());
     let mut out = vec![0.0; r * c];
     for j in 0..c {
