@@ -1000,33 +1000,26 @@ pub fn spatial_map(
     );
     // the spectral read-off is not measured on parts; where it cannot be made (a degenerate
     // basis), the coupling's own points are kept and the report says so
-    let mut readout = match (opts.sub_vertex, constraints) {
-        (SubVertexMethod::Spectral, Constraints::Partial) => SubVertexMethod::ProjectedMean,
-        (r, _) => r,
-    };
-    let spectral = (readout == SubVertexMethod::Spectral)
-        .then(|| {
-            spectral_sub_vertex_map(
-                init.source_basis,
-                init.target_basis,
-                init.fmap.ncols(),
-                init.fmap.nrows(),
-                &vmap,
-                Some(&s_n),
-                &problem.target.mesh,
-                1,
-            )
-            .ok()
-        })
-        .flatten();
-    let sub = match spectral {
-        Some(points) => points,
-        None => {
-            if readout == SubVertexMethod::Spectral {
-                readout = SubVertexMethod::ProjectedMean;
-            }
-            coupled.clone()
+    let spectral =
+        opts.sub_vertex == SubVertexMethod::Spectral && constraints != Constraints::Partial;
+    let (sub, readout) = match spectral {
+        true => match spectral_sub_vertex_map(
+            init.source_basis,
+            init.target_basis,
+            init.fmap.ncols(),
+            init.fmap.nrows(),
+            &vmap,
+            Some(&s_n),
+            &problem.target.mesh,
+            1,
+        ) {
+            Ok(points) => (points, SubVertexMethod::Spectral),
+            Err(_) => (coupled.clone(), SubVertexMethod::ProjectedMean),
+        },
+        false if opts.sub_vertex == SubVertexMethod::Spectral => {
+            (coupled.clone(), SubVertexMethod::ProjectedMean)
         }
+        false => (coupled.clone(), opts.sub_vertex),
     };
     let h_m = problem.target.mean_edge;
     let matched = assigned_vertex_map(
