@@ -66,8 +66,23 @@ fn setup(seed: u64, density: f64) -> Setup {
     }
 }
 
-/// Max over random directions v of |FD(v) − ⟨∇E, v⟩| / max(|⟨∇E, v⟩|, 1e-12 ‖∇E‖ ‖v‖).
+/// Max over random directions v of (|FD(v) − ⟨∇E, v⟩| − the difference's rounding) /
+/// max(|⟨∇E, v⟩|, 1e-12 ‖∇E‖ ‖v‖).
 fn fd_error(term: &mut dyn Term, u: &[f64], seed: u64) -> f64 {
+    fd_error_piecewise(term, u, seed, None)
+}
+
+/// As [`fd_error`] for a term that is smooth only piecewise: `piece(u)` names the smooth piece
+/// `u` lies in (for the hinge, the set of rows with `r_a > 1`), and the step is halved until
+/// `u − hv`, `u` and `u + hv` lie in the same piece, so the difference never straddles a kink
+/// (where central differences of a C¹ function are wrong by O(h) even for a correct gradient).
+/// A direction along which no step up to 2⁻⁴⁰ of the first leaves the piece boundary is skipped.
+fn fd_error_piecewise(
+    term: &mut dyn Term,
+    u: &[f64],
+    seed: u64,
+    piece: Option<&dyn Fn(&[f64]) -> Vec<bool>>,
+) -> f64 {
     let n = u.len();
     let mut grad = vec![0.0; n];
     let e0 = term.eval_add(u, 1.0, &mut grad);
@@ -85,15 +100,52 @@ fn fd_error(term: &mut dyn Term, u: &[f64], seed: u64) -> f64 {
             (0..n).map(|i| if i == k { 1.0 } else { 0.0 }).collect()
         };
         let vnorm = v.iter().map(|x| x * x).sum::<f64>().sqrt();
-        let h = 1e-4 * unorm / vnorm;
-        let up: Vec<f64> = u.iter().zip(&v).map(|(a, b)| a + h * b).collect();
-        let um: Vec<f64> = u.iter().zip(&v).map(|(a, b)| a - h * b).collect();
-        let fd = (term.value(&up) - term.value(&um)) / (2.0 * h);
+        let mut h = 1e-4 * unorm / vnorm;
+        let step = |h: f64| -> (Vec<f64>, Vec<f64>) {
+            let up = u.iter().zip(&v).map(|(a, b)| a + h * b).collect();
+            let um = u.iter().zip(&v).map(|(a, b)| a - h * b).collect();
+            (up, um)
+        };
+        let (mut up, mut um) = step(h);
+        if let Some(piece) = piece {
+            let here = piece(u);
+            let mut halvings = 0;
+            while piece(&up) != here || piece(&um) != here {
+                if halvings == 40 {
+                    break;
+                }
+                h *= 0.5;
+                (up, um) = step(h);
+                halvings += 1;
+            }
+            if halvings == 40 {
+                continue;
+            }
+        }
+        let (ep, em) = (term.value(&up), term.value(&um));
+        let fd = (ep - em) / (2.0 * h);
         let an: f64 = grad.iter().zip(&v).map(|(a, b)| a * b).sum();
+        // The difference of two rounded sums of nnz terms: its own rounding, ≈ nnz·ε·|E|/h at
+        // worst, is allowed for (it dominates only when ⟨∇E, v⟩ is nearly zero).
+        let rounding = n as f64 * f64::EPSILON * (ep.abs() + em.abs()) / (2.0 * h);
         let denom = an.abs().max(1e-12 * gnorm * vnorm);
-        worst = worst.max((fd - an).abs() / denom);
+        worst = worst.max(((fd - an).abs() - rounding).max(0.0) / denom);
     }
     worst
+}
+
+/// The hinge's smooth piece at `u`: which rows have a mass `r_a = Σ_b U_ab s_N[b]` above 1.
+fn hinge_piece(s: &Setup) -> impl Fn(&[f64]) -> Vec<bool> + use<> {
+    let (pattern, s_n) = (s.pattern.clone(), s.src.areas.clone());
+    move |u: &[f64]| {
+        let mut r = vec![0.0; pattern.nrows()];
+        for b in 0..pattern.ncols() {
+            for p in pattern.col_range(b) {
+                r[pattern.row_idx()[p] as usize] += u[p] * s_n[b];
+            }
+        }
+        r.iter().map(|&r| r > 1.0).collect()
+    }
 }
 
 proptest! {
@@ -152,7 +204,9 @@ proptest! {
     fn hinge_gradient_matches_finite_differences(seed in 0u64..1000, density in 0.05f64..0.4) {
         let s = setup(seed, density);
         let mut t = HingeTerm::new(s.pattern.clone(), s.src.areas.clone(), s.tgt.areas.clone()).unwrap();
-        let err = fd_error(&mut t, &s.u, seed);
+        let active = hinge_piece(&s);
+        prop_assert!(active(&s.u).iter().any(|&a| a), "no active row: the test would test nothing");
+        let err = fd_error_piecewise(&mut t, &s.u, seed, Some(&active));
         prop_assert!(err <= 1e-6, "relative error {err}");
     }
 }
@@ -283,4 +337,22 @@ fn distortion_is_the_same_for_any_thread_count() {
     assert!(f64::from_bits(one.0) > 0.0);
     assert_eq!(run(2), one);
     assert_eq!(run(3), one);
+}
+
+/// The case proptest found (CI, 21 Dec): a row mass within one finite-difference step of 1, so
+/// the plain central difference straddles the hinge's kink (relative error 0.22 against a
+/// correct gradient). Within one smooth piece the gradient matches.
+#[test]
+fn hinge_gradient_matches_beside_a_kink() {
+    let s = setup(739, 0.073_300_673_733_718_8);
+    let mut t =
+        HingeTerm::new(s.pattern.clone(), s.src.areas.clone(), s.tgt.areas.clone()).unwrap();
+    let straddled = fd_error(&mut t, &s.u, 739);
+    let active = hinge_piece(&s);
+    let within = fd_error_piecewise(&mut t, &s.u, 739, Some(&active));
+    assert!(
+        straddled > 1e-3,
+        "the case no longer straddles a kink ({straddled})"
+    );
+    assert!(within <= 1e-6, "relative error {within}");
 }
