@@ -72,17 +72,15 @@ fn fd_error(term: &mut dyn Term, u: &[f64], seed: u64) -> f64 {
     fd_error_piecewise(term, u, seed, None)
 }
 
+/// Names the smooth piece of a piecewise-smooth term a point lies in.
+type Piece = dyn Fn(&[f64]) -> Vec<bool>;
+
 /// As [`fd_error`] for a term that is smooth only piecewise: `piece(u)` names the smooth piece
 /// `u` lies in (for the hinge, the set of rows with `r_a > 1`), and the step is halved until
 /// `u − hv`, `u` and `u + hv` lie in the same piece, so the difference never straddles a kink
 /// (where central differences of a C¹ function are wrong by O(h) even for a correct gradient).
 /// A direction along which no step up to 2⁻⁴⁰ of the first leaves the piece boundary is skipped.
-fn fd_error_piecewise(
-    term: &mut dyn Term,
-    u: &[f64],
-    seed: u64,
-    piece: Option<&dyn Fn(&[f64]) -> Vec<bool>>,
-) -> f64 {
+fn fd_error_piecewise(term: &mut dyn Term, u: &[f64], seed: u64, piece: Option<&Piece>) -> f64 {
     let n = u.len();
     let mut grad = vec![0.0; n];
     let e0 = term.eval_add(u, 1.0, &mut grad);
