@@ -256,3 +256,72 @@ fn the_spatial_map_reports_its_read_off_and_parts_keep_the_couplings() {
     assert_eq!(coupled.vertex_map, full.vertex_map);
     assert_eq!(coupled.matched_vertex_map, full.matched_vertex_map);
 }
+
+/// The read-off's fit is the weighted least-squares solution, computed here another way (QR
+/// of `√W Φ` against `√W Ψ[vmap]`), with a source basis larger than the target's
+/// (`k_s` = 6 ≠ `k_t` = 3, columns beyond them ignored), on a noisy vertex map where the
+/// weights change the answer.
+#[test]
+fn the_fit_is_the_weighted_least_squares_solution_for_unequal_sizes() {
+    use faer::linalg::solvers::SolveLstsq;
+    let target = primitives::grid(N, N, 1.0);
+    let source = jittered(&target);
+    let (n, m) = (source.n_vertices(), target.n_vertices());
+    // a noisy map: every 5th source vertex sent to a neighbour of its vertex
+    let topo = target.topology();
+    let vmap: Vec<u32> = (0..n)
+        .map(|b| match b % 5 {
+            0 => topo.neighbors(b)[0],
+            _ => b as u32,
+        })
+        .collect();
+    // source basis [1, x, y, x², xy, y², x³] (7 columns, the first 6 used), target [1, x, y, x²]
+    let p = source.positions();
+    let mono = |i: usize, j: usize| {
+        let (x, y) = (p[i][0], p[i][1]);
+        [1.0, x, y, x * x, x * y, y * y, x * x * x][j]
+    };
+    let phi = Mat::from_fn(n, 7, mono);
+    let psi = {
+        let q = target.positions();
+        Mat::from_fn(m, 4, |i, j| [1.0, q[i][0], q[i][1], q[i][0] * q[i][0]][j])
+    };
+    let (k_s, k_t) = (6, 3);
+    // weights far from uniform: 1 on the left half, 50 on the right
+    let weights: Vec<f64> = p
+        .iter()
+        .map(|v| if v[0] < 0.5 { 1.0 } else { 50.0 })
+        .collect();
+    let direct = |w: &[f64]| {
+        let a = Mat::from_fn(n, k_s, |i, j| w[i].sqrt() * phi[(i, j)]);
+        let g = Mat::from_fn(n, k_t, |i, j| w[i].sqrt() * psi[(vmap[i] as usize, j)]);
+        let x = a.qr().solve_lstsq(g.as_ref());
+        let mut q = Mat::<f64>::zeros(n, k_t);
+        for i in 0..n {
+            for j in 0..k_t {
+                q[(i, j)] = (0..k_s).map(|l| phi[(i, l)] * x[(l, j)]).sum();
+            }
+        }
+        project_onto_surface(q.as_ref(), psi.subcols(0, k_t), &target, &vmap, 1).unwrap()
+    };
+    let gap = |a: &[SurfacePoint], b: &[SurfacePoint]| {
+        a.iter()
+            .zip(b)
+            .map(|(p, q)| dist(target.point_position(p), target.point_position(q)))
+            .fold(0.0f64, f64::max)
+    };
+    let read = |w: Option<&[f64]>| {
+        spectral_sub_vertex_map(phi.as_ref(), psi.as_ref(), k_s, k_t, &vmap, w, &target, 1).unwrap()
+    };
+    let weighted = read(Some(&weights));
+    let unweighted = read(None);
+    let h = 1.0 / N as f64;
+    assert!(gap(&weighted, &direct(&weights)) < 1e-9);
+    assert!(gap(&unweighted, &direct(&vec![1.0; n])) < 1e-9);
+    // the weights matter here, so the first check could not pass by ignoring them
+    let apart = gap(&weighted, &unweighted);
+    assert!(
+        apart > 1e-4 * h,
+        "weighted and unweighted fits agree to {apart}"
+    );
+}
