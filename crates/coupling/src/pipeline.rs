@@ -205,10 +205,6 @@ pub struct SpatialMapOptions {
     pub transport: TransportOptions,
     /// Sub-vertex extraction (default [`SubVertexMethod::Spectral`]).
     pub sub_vertex: SubVertexMethod,
-    /// Basis size of the spectral read-off ([`SubVertexMethod::Spectral`]): the functional map
-    /// of the spatial vertex map is fitted with this many eigenfunctions on each side, clamped
-    /// to the columns the bases have. `0` (default): the size of the start's functional map.
-    pub sub_vertex_k: usize,
     /// Largest duplicate penalty of the one-to-one vertex map [`SpatialMap::matched_vertex_map`]
     /// (see [`assigned_vertex_map`]), in units of the target's squared mean edge length h²: a
     /// source vertex moves from its nearest target vertex to a free one when that costs less
@@ -251,19 +247,9 @@ impl Default for SpatialMapOptions {
             },
             transport: TransportOptions::default(),
             sub_vertex: SubVertexMethod::Spectral,
-            sub_vertex_k: 0,
             matched_penalty: 16.0,
             matched_coverage: 0.9,
         }
-    }
-}
-
-/// The read-off's basis size on one side: `requested` (0: the start's `start`), at most the
-/// basis's `available` columns.
-fn readout_k(requested: usize, start: usize, available: usize) -> usize {
-    match requested {
-        0 => start,
-        k => k.min(available),
     }
 }
 
@@ -1020,16 +1006,8 @@ pub fn spatial_map(
         true => match spectral_sub_vertex_map(
             init.source_basis,
             init.target_basis,
-            readout_k(
-                opts.sub_vertex_k,
-                init.fmap.ncols(),
-                init.source_basis.ncols(),
-            ),
-            readout_k(
-                opts.sub_vertex_k,
-                init.fmap.nrows(),
-                init.target_basis.ncols(),
-            ),
+            init.fmap.ncols(),
+            init.fmap.nrows(),
             &vmap,
             Some(&s_n),
             &problem.target.mesh,
