@@ -15,7 +15,9 @@
 //!   with the transfer operator `Π = U S_N`; the rustdoc says why not the literal form),
 //!   [`DistortionTerm`] (eq. 14 with the thresholded Gaussian geodesic kernel of eq. 24, as a
 //!   commutator in the Hilbert–Schmidt norm), [`VarianceTerm`] (eq. 18 and 19 from local
-//!   geodesic distances) and [`HingeTerm`] (eq. 22, squared); [`Energy`] is their weighted sum
+//!   geodesic distances; columns or rows longer than
+//!   [`SpatialMapOptions::variance_exact_max`], which occur only between shapes of very
+//!   different resolution, in a Euclidean moment form linear in their length) and [`HingeTerm`] (eq. 22, squared); [`Energy`] is their weighted sum
 //!   and an [`optim::Objective`].
 //! * [`spatial_map`]: the whole stage — support, energy, initial point (Sinkhorn scaling),
 //!   FISTA over the transport polytope (or the multi-simplex for partial shapes, eq. 23; every
@@ -62,7 +64,7 @@
 //! Costs (n, m vertices; nnz = support size ≈ 20–30 per column by default, independent of the
 //! resolution because every radius is in mean edge lengths): local distances O(n · ball_ρ ·
 //! log); one energy + gradient O(nnz · (kernel ball + support size)); variance blocks
-//! O(nnz · support size) memory (4 bytes per pair). No dense m × n or n × n matrix anywhere.
+//! O(nnz · min(support size, `variance_exact_max`)) memory (4 bytes per pair). No dense m × n or n × n matrix anywhere.
 //! Deterministic: no randomness; the parallel parts (the terms, the distortion term's column
 //! chunks) have fixed partitions and summation orders, so results do not depend on the thread
 //! count.

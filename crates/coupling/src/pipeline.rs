@@ -205,6 +205,14 @@ pub struct SpatialMapOptions {
     pub transport: TransportOptions,
     /// Sub-vertex extraction (default [`SubVertexMethod::Spectral`]).
     pub sub_vertex: SubVertexMethod,
+    /// Longest column (row) whose variance (eq. 18, 19) uses the local geodesic distances of
+    /// every pair of its entries; longer ones, which occur only where one shape is much finer
+    /// than the other, use the Euclidean moment form, linear in their length
+    /// ([`VarianceTerm::with_moments`]). Default `128`: above the longest column and row of
+    /// the same-resolution benchmark pairs (e.g. 61 and 75 on TOSCA_r cat0-cat2), so their
+    /// energy is the paper's; `usize::MAX` keeps the pair form everywhere (memory
+    /// O(Σ nnz_seg²)).
+    pub variance_exact_max: usize,
     /// Largest duplicate penalty of the one-to-one vertex map [`SpatialMap::matched_vertex_map`]
     /// (see [`assigned_vertex_map`]), in units of the target's squared mean edge length h²: a
     /// source vertex moves from its nearest target vertex to a free one when that costs less
@@ -247,10 +255,16 @@ impl Default for SpatialMapOptions {
             },
             transport: TransportOptions::default(),
             sub_vertex: SubVertexMethod::Spectral,
+            variance_exact_max: 128,
             matched_penalty: 16.0,
             matched_coverage: 0.9,
         }
     }
+}
+
+/// How many of `lengths` exceed `max`.
+fn count_above(lengths: &[usize], max: usize) -> usize {
+    lengths.iter().filter(|&&l| l > max).count()
 }
 
 /// Wall-clock seconds of each stage of [`spatial_map`].
@@ -318,6 +332,11 @@ pub struct SpatialMapReport {
     /// [`SpatialMapOptions::max_ball_vertices`] (balls shrunk there).
     #[serde(default)]
     pub capped_balls: [usize; 2],
+    /// Columns and rows of the support longer than
+    /// [`SpatialMapOptions::variance_exact_max`], whose variance took the Euclidean moment
+    /// form ([`VarianceTerm::with_moments`]; zero on same-resolution pairs).
+    #[serde(default)]
+    pub variance_moment_segments: [usize; 2],
     /// Stage timings.
     pub timings: StageTimings,
 }
@@ -741,24 +760,28 @@ impl Problem {
         if opts.beta1 > 0.0 {
             energy.push(
                 opts.beta1,
-                Box::new(VarianceTerm::new(
+                Box::new(VarianceTerm::with_moments(
                     VarianceSide::Target,
                     &pattern,
                     &s_n,
                     &s_m,
                     &target.distances,
+                    target.mesh.positions(),
+                    opts.variance_exact_max,
                 )?),
             );
         }
         if opts.beta2 > 0.0 {
             energy.push(
                 opts.beta2,
-                Box::new(VarianceTerm::new(
+                Box::new(VarianceTerm::with_moments(
                     VarianceSide::Source,
                     &pattern,
                     &s_n,
                     &s_m,
                     &source.distances,
+                    source.mesh.positions(),
+                    opts.variance_exact_max,
                 )?),
             );
         }
@@ -1053,6 +1076,16 @@ pub fn spatial_map(
         capped_balls: [
             problem.source.distances.capped_rows(),
             problem.target.distances.capped_rows(),
+        ],
+        variance_moment_segments: [
+            count_above(
+                &problem.support.pattern.nnz_per_col(),
+                opts.variance_exact_max,
+            ),
+            count_above(
+                &problem.support.pattern.nnz_per_row(),
+                opts.variance_exact_max,
+            ),
         ],
         log: res.log,
         matched_penalty: matched.penalty / (h_m * h_m),

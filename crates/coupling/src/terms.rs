@@ -475,6 +475,16 @@ pub enum VarianceSide {
 /// what the term needs to concentrate mass; the pipeline takes `ρ` ≥ the support diameter of
 /// most columns. Gradient: `∂V_M/∂U_ab = 2 s_N[b] s_M[a] Σ_a' d²(a, a') Ω_a'b` (and likewise
 /// for `V_N`). Cost O(Σ_segments nnz_seg²) per evaluation, memory 4 bytes per pair.
+///
+/// **Long segments** ([`VarianceTerm::with_moments`], an extension beyond the paper): a column
+/// (row) with more than `exact_max` entries, which happens where one shape is much finer
+/// than the other (a 7k-vertex source against a 52k target puts hundreds of target vertices
+/// in one column), uses the squared **Euclidean** distances of the vertex positions instead,
+/// for which the double sum is exact in O(nnz_seg) time and memory:
+/// `Σ_{a,a'} x_a x_a' ‖p_a − p_a'‖² = 2 (S Q − ‖P‖²)` with `S = Σ x_a`, `P = Σ x_a p_a`,
+/// `Q = Σ x_a ‖p_a‖²`. Within a segment (a few edges across) the Euclidean distance is the
+/// geodesic one to first order and never larger; it is not capped at ρ. The term stays
+/// quadratic, so the optimizer's extrapolation still applies.
 #[derive(Debug, Clone)]
 pub struct VarianceTerm {
     side: VarianceSide,
@@ -484,6 +494,11 @@ pub struct VarianceTerm {
     seg_weight: Vec<f64>,
     pack_ptr: Vec<usize>,
     d2: Vec<f32>,
+    /// Per segment: whether it is in the moment form (then `pack_ptr` stores no pairs).
+    moment: Vec<bool>,
+    /// Positions of the entries of moment-form segments relative to the segment's first
+    /// vertex, aligned with `pos` (empty rows `[0; 3]` for exact segments).
+    rel: Vec<[f64; 3]>,
     x: Vec<f64>,
     y: Vec<f64>,
     cap: f64,
@@ -501,6 +516,26 @@ impl VarianceTerm {
         s_n: &[f64],
         s_m: &[f64],
         dist: &LocalDistances,
+    ) -> Result<Self> {
+        Self::with_moments(side, pattern, s_n, s_m, dist, &[], usize::MAX)
+    }
+
+    /// As [`VarianceTerm::new`], but a segment with more than `exact_max` entries uses the
+    /// Euclidean moment form (see the type's doc) with `positions`, one per vertex of the
+    /// measured side (target for [`VarianceSide::Target`]). Cost O(Σ min(nnz_seg, exact_max)²
+    /// + nnz) in time and memory, linear in nnz for a bounded `exact_max`.
+    ///
+    /// # Errors
+    /// As [`VarianceTerm::new`]; [`CouplingError::InvalidInput`] when a long segment exists
+    /// and `positions` does not have one entry per vertex of the side, or one is not finite.
+    pub fn with_moments(
+        side: VarianceSide,
+        pattern: &SparsePattern,
+        s_n: &[f64],
+        s_m: &[f64],
+        dist: &LocalDistances,
+        positions: &[[f64; 3]],
+        exact_max: usize,
     ) -> Result<Self> {
         check_areas(pattern, s_n, s_m)?;
         let expected = match side {
@@ -551,6 +586,30 @@ impl VarianceTerm {
                 }
             }
         }
+        let n_seg = seg_weight.len();
+        let moment: Vec<bool> = (0..n_seg)
+            .map(|s| seg_ptr[s + 1] - seg_ptr[s] > exact_max)
+            .collect();
+        let mut rel = Vec::new();
+        if moment.iter().any(|&m| m) {
+            if positions.len() != expected || positions.iter().flatten().any(|c| !c.is_finite()) {
+                return Err(CouplingError::InvalidInput {
+                    what: "variance positions",
+                    reason: format!(
+                        "{} positions for {expected} vertices, or one not finite",
+                        positions.len()
+                    ),
+                });
+            }
+            rel = vec![[0.0; 3]; other.len()];
+            for s in (0..n_seg).filter(|&s| moment[s]) {
+                let o = positions[other[seg_ptr[s]]];
+                for q in seg_ptr[s]..seg_ptr[s + 1] {
+                    let p = positions[other[q]];
+                    rel[q] = [p[0] - o[0], p[1] - o[1], p[2] - o[2]];
+                }
+            }
+        }
         // packed strict upper triangles, indices within a segment ascending
         let mut pack_ptr = vec![0usize];
         let mut d2 = Vec::new();
@@ -558,7 +617,11 @@ impl VarianceTerm {
         // a missing pair is farther than both marches reached: at least the larger reach
         // (= ρ unless the distances were capped in a dense region)
         let capped = dist.capped_rows() > 0;
-        for s in 0..seg_weight.len() {
+        for s in 0..n_seg {
+            if moment[s] {
+                pack_ptr.push(d2.len());
+                continue;
+            }
             let idx = &other[seg_ptr[s]..seg_ptr[s + 1]];
             for i in 0..idx.len() {
                 let (cols, ds) = dist.row(idx[i]);
@@ -593,6 +656,8 @@ impl VarianceTerm {
             seg_weight,
             pack_ptr,
             d2,
+            moment,
+            rel,
             x: vec![0.0; longest],
             y: vec![0.0; longest],
             cap,
@@ -612,6 +677,12 @@ impl VarianceTerm {
     /// Number of stored pairs (memory is 4 bytes each).
     pub fn n_pairs(&self) -> usize {
         self.d2.len()
+    }
+
+    /// Number of segments (columns for [`VarianceSide::Target`], rows for
+    /// [`VarianceSide::Source`]) in the Euclidean moment form.
+    pub fn n_moment_segments(&self) -> usize {
+        self.moment.iter().filter(|&&m| m).count()
     }
 }
 
@@ -635,6 +706,8 @@ impl Term for VarianceTerm {
             seg_weight,
             pack_ptr,
             d2,
+            moment,
+            rel,
             x,
             y,
             ..
@@ -652,21 +725,39 @@ impl Term for VarianceTerm {
                 x[k] = coef[q] * u[pos[q]];
                 y[k] = 0.0;
             }
-            // y = D² x (symmetric, zero diagonal), from the packed upper triangle
-            let d2 = &d2[pack_ptr[s]..pack_ptr[s + 1]];
-            let mut t = 0usize;
-            for i in 0..len {
-                let xi = x[i];
-                let row = &d2[t..t + (len - i - 1)];
-                t += row.len();
-                let (head, tail) = y.split_at_mut(i + 1);
-                let xs = &x[i + 1..];
-                // y[j] += d_ij x_i (vectorizes), then y[i] += Σ_j d_ij x_j with four partial
-                // sums (a fixed summation order, so still deterministic)
-                for (yj, &d) in tail.iter_mut().zip(row) {
-                    *yj += f64::from(d) * xi;
+            if moment[s] {
+                // y_i = Σ_j x_j ‖p_i − p_j‖² = S ‖p_i‖² − 2 p_i · P + Q
+                let (mut sum, mut pm, mut qm) = (0.0, [0.0; 3], 0.0);
+                for (k, q) in r.clone().enumerate() {
+                    let p = rel[q];
+                    sum += x[k];
+                    for c in 0..3 {
+                        pm[c] += x[k] * p[c];
+                    }
+                    qm += x[k] * (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]);
                 }
-                head[i] += dot_f32_f64(row, xs);
+                for (k, q) in r.clone().enumerate() {
+                    let p = rel[q];
+                    let pp = p[0] * p[0] + p[1] * p[1] + p[2] * p[2];
+                    y[k] = sum * pp - 2.0 * (p[0] * pm[0] + p[1] * pm[1] + p[2] * pm[2]) + qm;
+                }
+            } else {
+                // y = D² x (symmetric, zero diagonal), from the packed upper triangle
+                let d2 = &d2[pack_ptr[s]..pack_ptr[s + 1]];
+                let mut t = 0usize;
+                for i in 0..len {
+                    let xi = x[i];
+                    let row = &d2[t..t + (len - i - 1)];
+                    t += row.len();
+                    let (head, tail) = y.split_at_mut(i + 1);
+                    let xs = &x[i + 1..];
+                    // y[j] += d_ij x_i (vectorizes), then y[i] += Σ_j d_ij x_j with four
+                    // partial sums (a fixed summation order, so still deterministic)
+                    for (yj, &d) in tail.iter_mut().zip(row) {
+                        *yj += f64::from(d) * xi;
+                    }
+                    head[i] += dot_f32_f64(row, xs);
+                }
             }
             let w = seg_weight[s];
             let quad: f64 = x.iter().zip(y.iter()).map(|(a, b)| a * b).sum();

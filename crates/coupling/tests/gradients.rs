@@ -187,6 +187,21 @@ proptest! {
     }
 
     #[test]
+    fn moment_variance_gradient_matches_finite_differences(seed in 0u64..1000, density in 0.05f64..0.4, exact_max in 0usize..2) {
+        let s = setup(seed, density);
+        for (side, dist, pos) in [
+            (VarianceSide::Target, &s.tgt.distances, s.tgt.mesh.positions()),
+            (VarianceSide::Source, &s.src.distances, s.src.mesh.positions()),
+        ] {
+            let mut t = VarianceTerm::with_moments(
+                side, &s.pattern, &s.src.areas, &s.tgt.areas, dist, pos, exact_max).unwrap();
+            prop_assert!(t.n_moment_segments() > 0);
+            let err = fd_error(&mut t, &s.u, seed);
+            prop_assert!(err <= 1e-6, "relative error {err}");
+        }
+    }
+
+    #[test]
     fn row_penalty_with_multipliers_gradient_matches_finite_differences(seed in 0u64..1000, density in 0.05f64..0.4) {
         let s = setup(seed, density);
         let mut t = HingeTerm::two_sided(s.pattern.clone(), s.src.areas.clone(), s.tgt.areas.clone()).unwrap();
@@ -353,4 +368,101 @@ fn hinge_gradient_matches_beside_a_kink() {
         "the case no longer straddles a kink ({straddled})"
     );
     assert!(within <= 1e-6, "relative error {within}");
+}
+
+/// The moment form is the double sum of eq. 18 / 19 with squared Euclidean distances, computed
+/// here pair by pair; segments at or below `exact_max` keep the pair form of `new`.
+#[test]
+fn moment_variance_is_the_euclidean_double_sum() {
+    let s = setup(3, 0.3);
+    let (m, n) = (s.tgt.mesh.n_vertices(), s.src.mesh.n_vertices());
+    let (sn, sm) = (&s.src.areas, &s.tgt.areas);
+    let rows = s.pattern.row_idx();
+    let d2 = |p: [f64; 3], q: [f64; 3]| (0..3).map(|c| (p[c] - q[c]).powi(2)).sum::<f64>();
+    // V_M, every column in the moment form
+    let pt = s.tgt.mesh.positions();
+    let mut brute = 0.0;
+    for b in 0..n {
+        let col: Vec<(usize, f64)> = s
+            .pattern
+            .col_range(b)
+            .map(|p| (rows[p] as usize, sm[rows[p] as usize] * s.u[p]))
+            .collect();
+        for &(a, x) in &col {
+            for &(a2, y) in &col {
+                brute += sn[b] * x * y * d2(pt[a], pt[a2]);
+            }
+        }
+    }
+    let mut t = VarianceTerm::with_moments(
+        VarianceSide::Target,
+        &s.pattern,
+        sn,
+        sm,
+        &s.tgt.distances,
+        pt,
+        0,
+    )
+    .unwrap();
+    assert_eq!(t.n_moment_segments(), n);
+    assert_eq!(t.n_pairs(), 0);
+    let v = t.value(&s.u);
+    assert!((v - brute).abs() <= 1e-10 * brute, "{v} vs {brute}");
+    // V_N, every row in the moment form
+    let ps = s.src.mesh.positions();
+    let mut brute = 0.0;
+    for a in 0..m {
+        let row: Vec<(usize, f64)> = (0..n)
+            .filter_map(|b| {
+                s.pattern
+                    .col_range(b)
+                    .find(|&p| rows[p] as usize == a)
+                    .map(|p| (b, sn[b] * s.u[p]))
+            })
+            .collect();
+        for &(b, x) in &row {
+            for &(b2, y) in &row {
+                brute += sm[a] * x * y * d2(ps[b], ps[b2]);
+            }
+        }
+    }
+    let mut t = VarianceTerm::with_moments(
+        VarianceSide::Source,
+        &s.pattern,
+        sn,
+        sm,
+        &s.src.distances,
+        ps,
+        0,
+    )
+    .unwrap();
+    assert!((t.value(&s.u) - brute).abs() <= 1e-10 * brute);
+    // a bound above every segment: the pair form, value for value
+    let mut exact =
+        VarianceTerm::new(VarianceSide::Target, &s.pattern, sn, sm, &s.tgt.distances).unwrap();
+    let mut hybrid = VarianceTerm::with_moments(
+        VarianceSide::Target,
+        &s.pattern,
+        sn,
+        sm,
+        &s.tgt.distances,
+        pt,
+        m,
+    )
+    .unwrap();
+    assert_eq!(hybrid.n_moment_segments(), 0);
+    assert_eq!(exact.value(&s.u), hybrid.value(&s.u));
+    // positions are required once a segment is long
+    assert!(
+        VarianceTerm::with_moments(
+            VarianceSide::Target,
+            &s.pattern,
+            sn,
+            sm,
+            &s.tgt.distances,
+            &[],
+            0
+        )
+        .is_err()
+    );
 }

@@ -261,3 +261,26 @@ fn options_from_partial_json_keep_defaults() {
     assert_eq!(o.beta2, d.beta2);
     assert_eq!(o.fista, d.fista);
 }
+
+/// With every column and row in the variance's Euclidean moment form (the form long segments
+/// take between shapes of very different resolution), the perturbed map is still repaired,
+/// and the report counts the segments.
+#[test]
+fn the_moment_form_of_the_variance_also_repairs_the_map() {
+    let p = pair();
+    let c = Mat::<f64>::identity(4, 4);
+    let init = initialization(&p, &c);
+    let n = p.src.n_vertices();
+    let opts = SpatialMapOptions {
+        variance_exact_max: 2,
+        ..options()
+    };
+    let map = spatial_map(&p.src, &p.tgt, &init, &opts, None).unwrap();
+    let [cols, rows] = map.report.variance_moment_segments;
+    assert!(cols > n / 2 && rows > n / 2, "{cols} columns, {rows} rows");
+    let wrong = (0..n).filter(|&b| map.vertex_map[b] != p.perm[b]).count();
+    assert!(wrong <= n / 100, "{wrong} of {n} vertices wrong");
+    assert!(map.report.energy <= map.report.initial_energy);
+    let exact = spatial_map(&p.src, &p.tgt, &init, &options(), None).unwrap();
+    assert_eq!(exact.report.variance_moment_segments, [0, 0]);
+}
