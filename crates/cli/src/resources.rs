@@ -17,17 +17,19 @@
 //! | TOSCA david 52.6k / 52.6k | zoomout | 460 MiB | 712 MiB |
 //! | TOSCA david 52.6k / 52.6k | spatial | 907 MiB | 1944 MiB |
 //! | david subdivided 210k / 210k | spatial (`cargo xtask bench-scale`) | 3898 MiB | 7688 MiB |
-//! | SHREC'19 44 → 31, 6.9k / 52.6k | spatial (`cargo xtask bench-shrec19`) | 5157 MiB | 9.6 GiB |
-//! | SHREC'19 31 → 44, 52.6k / 6.9k | spatial | 4181 MiB | 9.6 GiB |
-//! | SHREC'19 19 → 30, 5.1k / 45.7k | spatial | 1842 MiB | 9.8 GiB |
+//! | SHREC'19 44 → 31, 6.9k / 52.6k | spatial (`spatialmaps match --threads 1`) | 1657 MiB | 2.8 GiB |
+//! | SHREC'19 31 → 44, 52.6k / 6.9k | spatial | 1787 MiB | 2.8 GiB |
+//! | SHREC'19 19 → 30, 5.1k / 45.7k | spatial | 897 MiB | 2.7 GiB |
 //!
-//! Pairs of different resolutions need more than the finer mesh alone (the SHREC'19 rows: the
-//! spatial map's memory grows with the resolution ratio); the estimate multiplies the spatial
-//! term by that ratio, which over-estimates the mismatched pairs by up to 5× rather than let
-//! them exceed it.
+//! Pairs of different resolutions need more than the finer mesh alone (the SHREC'19 rows: a
+//! column of the support holds as many of the finer mesh's vertices as the resolution ratio
+//! says); the estimate multiplies the spatial term by the cube root of that ratio, which
+//! over-estimates the three mismatched pairs by 1.6–3× rather than let them exceed it.
 //!
-//! The last three were measured after issue 18 (sub-sampled ZoomOut, capped local distances:
-//! the spatial map's memory is linear in n also on non-uniform meshes; two threads).
+//! The SHREC'19 rows were measured with the variance's moment form for long columns
+//! (`coupling::VarianceTerm::with_moments`); with the pair form everywhere the same pairs
+//! peaked at 5794 MiB (44 → 31, one thread, the same day), 4181 and 1842 MiB (two threads,
+//! `cargo xtask bench-shrec19`), and the estimate then took the whole ratio.
 
 use anyhow::{Result, bail};
 
@@ -44,7 +46,7 @@ const PER_VERTEX_EIGEN: f64 = 16.0;
 /// Bytes per vertex and log₂(n) (Cholesky factor).
 const PER_VERTEX_LOG: f64 = 16.0;
 /// Bytes of the spatial map (support, local distances, energy terms) per vertex of the finer
-/// mesh and unit of the resolution ratio (finer / coarser vertex count).
+/// mesh, times the cube root of the resolution ratio (finer / coarser vertex count).
 const PER_SOURCE_SPATIAL: f64 = 24.0 * 1024.0;
 
 /// Estimated peak memory of matching `n_src` to `n_tgt` vertices, bytes.
@@ -63,9 +65,10 @@ pub fn estimate(n_src: usize, n_tgt: usize, opts: &fmap::PipelineOptions, spatia
     if spatial {
         // the support and the local distances grow with the finer mesh and, when the two
         // resolutions differ, with their ratio (balls measured in the coarser mesh's edges
-        // hold that many more vertices of the finer one)
+        // hold that many more vertices of the finer one; the long columns' variance is
+        // linear in them, so the growth is well below the ratio: fitted to the table above)
         let (lo, hi) = (n_src.min(n_tgt).max(1) as f64, n_src.max(n_tgt) as f64);
-        total += PER_SOURCE_SPATIAL * hi * (hi / lo);
+        total += PER_SOURCE_SPATIAL * hi * (hi / lo).cbrt();
     }
     total as u64
 }
@@ -147,12 +150,15 @@ mod tests {
         assert!(mib(27894, 27894, false) <= 650);
         assert!(mib(12500, 12500, true) <= 610);
         // pairs of different resolutions (SHREC'19, measured by `cargo xtask bench-shrec19`)
-        assert!(mib(6890, 52565, true) >= 5157);
-        assert!(mib(52565, 6890, true) >= 4181);
-        assert!(mib(5056, 45659, true) >= 1842);
+        // (with the variance's moment form for long columns, one thread)
+        assert!(mib(6890, 52565, true) >= 1657);
+        assert!(mib(52565, 6890, true) >= 1787);
+        assert!(mib(5056, 45659, true) >= 897);
+        // peaks measured with the pair form (two threads): the moment form only lowers them
         assert!(mib(6890, 45659, true) >= 1137);
         assert!(mib(15910, 52565, true) >= 1077);
-        assert!(mib(6890, 52565, true) <= 2 * 5157 + 512);
+        assert!(mib(6890, 52565, true) <= 2 * 1657);
+        assert!(mib(5056, 45659, true) <= 3 * 897 + 100);
     }
 
     #[test]
