@@ -378,65 +378,64 @@ fn moment_variance_is_the_euclidean_double_sum() {
     let (m, n) = (s.tgt.mesh.n_vertices(), s.src.mesh.n_vertices());
     let (sn, sm) = (&s.src.areas, &s.tgt.areas);
     let rows = s.pattern.row_idx();
-    let d2 = |p: [f64; 3], q: [f64; 3]| (0..3).map(|c| (p[c] - q[c]).powi(2)).sum::<f64>();
-    // V_M, every column in the moment form
+    let entries: Vec<(usize, usize, f64)> = (0..n)
+        .flat_map(|b| {
+            s.pattern
+                .col_range(b)
+                .map(move |p| (rows[p] as usize, b, p))
+        })
+        .map(|(a, b, p)| (a, b, s.u[p]))
+        .collect();
+    // Σ_seg w_seg Σ_{i,j in seg} x_i x_j ‖p_i − p_j‖², segments grouped by `key`
+    let brute = |key: &dyn Fn(usize, usize) -> (usize, usize, f64, f64), pos: &[[f64; 3]]| {
+        let mut segs: Vec<Vec<(usize, f64)>> = vec![Vec::new(); n.max(m)];
+        let mut weight = vec![0.0; n.max(m)];
+        for &(a, b, u) in &entries {
+            let (seg, v, w, c) = key(a, b);
+            segs[seg].push((v, c * u));
+            weight[seg] = w;
+        }
+        let d2 = |p: [f64; 3], q: [f64; 3]| (0..3).map(|c| (p[c] - q[c]).powi(2)).sum::<f64>();
+        let mut total = 0.0;
+        for (seg, w) in segs.iter().zip(&weight) {
+            for &(i, x) in seg {
+                for &(j, y) in seg {
+                    total += w * x * y * d2(pos[i], pos[j]);
+                }
+            }
+        }
+        total
+    };
+    for (side, dist, pos, segments) in [
+        (
+            VarianceSide::Target,
+            &s.tgt.distances,
+            s.tgt.mesh.positions(),
+            n,
+        ),
+        (
+            VarianceSide::Source,
+            &s.src.distances,
+            s.src.mesh.positions(),
+            m,
+        ),
+    ] {
+        // V_M: column b, weight s_N[b], values Ω = s_M[a] U; V_N: row a, s_M[a], Π = U s_N[b]
+        let key = |a: usize, b: usize| match side {
+            VarianceSide::Target => (b, a, sn[b], sm[a]),
+            VarianceSide::Source => (a, b, sm[a], sn[b]),
+        };
+        let expected = brute(&key, pos);
+        let mut t = VarianceTerm::with_moments(side, &s.pattern, sn, sm, dist, pos, 0).unwrap();
+        assert_eq!(t.n_moment_segments(), segments);
+        assert_eq!(t.n_pairs(), 0);
+        let v = t.value(&s.u);
+        assert!(
+            (v - expected).abs() <= 1e-10 * expected,
+            "{side:?}: {v} vs {expected}"
+        );
+    }
     let pt = s.tgt.mesh.positions();
-    let mut brute = 0.0;
-    for b in 0..n {
-        let col: Vec<(usize, f64)> = s
-            .pattern
-            .col_range(b)
-            .map(|p| (rows[p] as usize, sm[rows[p] as usize] * s.u[p]))
-            .collect();
-        for &(a, x) in &col {
-            for &(a2, y) in &col {
-                brute += sn[b] * x * y * d2(pt[a], pt[a2]);
-            }
-        }
-    }
-    let mut t = VarianceTerm::with_moments(
-        VarianceSide::Target,
-        &s.pattern,
-        sn,
-        sm,
-        &s.tgt.distances,
-        pt,
-        0,
-    )
-    .unwrap();
-    assert_eq!(t.n_moment_segments(), n);
-    assert_eq!(t.n_pairs(), 0);
-    let v = t.value(&s.u);
-    assert!((v - brute).abs() <= 1e-10 * brute, "{v} vs {brute}");
-    // V_N, every row in the moment form
-    let ps = s.src.mesh.positions();
-    let mut brute = 0.0;
-    for a in 0..m {
-        let row: Vec<(usize, f64)> = (0..n)
-            .filter_map(|b| {
-                s.pattern
-                    .col_range(b)
-                    .find(|&p| rows[p] as usize == a)
-                    .map(|p| (b, sn[b] * s.u[p]))
-            })
-            .collect();
-        for &(b, x) in &row {
-            for &(b2, y) in &row {
-                brute += sm[a] * x * y * d2(ps[b], ps[b2]);
-            }
-        }
-    }
-    let mut t = VarianceTerm::with_moments(
-        VarianceSide::Source,
-        &s.pattern,
-        sn,
-        sm,
-        &s.src.distances,
-        ps,
-        0,
-    )
-    .unwrap();
-    assert!((t.value(&s.u) - brute).abs() <= 1e-10 * brute);
     // a bound above every segment: the pair form, value for value
     let mut exact =
         VarianceTerm::new(VarianceSide::Target, &s.pattern, sn, sm, &s.tgt.distances).unwrap();
