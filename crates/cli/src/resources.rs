@@ -17,9 +17,9 @@
 //! | TOSCA david 52.6k / 52.6k | zoomout | 460 MiB | 712 MiB |
 //! | TOSCA david 52.6k / 52.6k | spatial | 907 MiB | 1944 MiB |
 //! | david subdivided 210k / 210k | spatial (`cargo xtask bench-scale`) | 3898 MiB | 7688 MiB |
-//! | SHREC'19 44 → 31, 6.9k / 52.6k | spatial (`spatialmaps match --threads 1`) | 1657 MiB | 2.8 GiB |
-//! | SHREC'19 31 → 44, 52.6k / 6.9k | spatial | 1787 MiB | 2.8 GiB |
-//! | SHREC'19 19 → 30, 5.1k / 45.7k | spatial | 897 MiB | 2.7 GiB |
+//! | SHREC'19 44 → 31, 6.9k / 52.6k | spatial (`spatialmaps match --threads 1`) | 1657 MiB | 2881 MiB |
+//! | SHREC'19 31 → 44, 52.6k / 6.9k | spatial | 1787 MiB | 2881 MiB |
+//! | SHREC'19 19 → 30, 5.1k / 45.7k | spatial | 897 MiB | 2623 MiB |
 //!
 //! Pairs of different resolutions need more than the finer mesh alone (the SHREC'19 rows: a
 //! column of the support holds as many of the finer mesh's vertices as the resolution ratio
@@ -29,7 +29,9 @@
 //! The SHREC'19 rows were measured with the variance's moment form for long columns
 //! (`coupling::VarianceTerm::with_moments`); with the pair form everywhere the same pairs
 //! peaked at 5794 MiB (44 → 31, one thread, the same day), 4181 and 1842 MiB (two threads,
-//! `cargo xtask bench-shrec19`), and the estimate then took the whole ratio.
+//! `cargo xtask bench-shrec19`), and the estimate then took the whole ratio. It assumes the
+//! default `variance_exact_max`; with the pair form everywhere (`usize::MAX`) such pairs can
+//! exceed it.
 
 use anyhow::{Result, bail};
 
@@ -149,8 +151,8 @@ mod tests {
         // and not by more than a factor 2.5 (not to refuse what fits)
         assert!(mib(27894, 27894, false) <= 650);
         assert!(mib(12500, 12500, true) <= 610);
-        // pairs of different resolutions (SHREC'19, measured by `cargo xtask bench-shrec19`)
-        // (with the variance's moment form for long columns, one thread)
+        // pairs of different resolutions (SHREC'19, `spatialmaps match --threads 1`, with the
+        // variance's moment form for long columns)
         assert!(mib(6890, 52565, true) >= 1657);
         assert!(mib(52565, 6890, true) >= 1787);
         assert!(mib(5056, 45659, true) >= 897);

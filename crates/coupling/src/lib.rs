@@ -16,9 +16,10 @@
 //!   [`DistortionTerm`] (eq. 14 with the thresholded Gaussian geodesic kernel of eq. 24, as a
 //!   commutator in the Hilbert–Schmidt norm), [`VarianceTerm`] (eq. 18 and 19 from local
 //!   geodesic distances; columns or rows longer than
-//!   [`SpatialMapOptions::variance_exact_max`], which occur only between shapes of very
-//!   different resolution, in a Euclidean moment form linear in their length) and [`HingeTerm`] (eq. 22, squared); [`Energy`] is their weighted sum
-//!   and an [`optim::Objective`].
+//!   [`SpatialMapOptions::variance_exact_max`], which occur where one shape is locally
+//!   much finer than the other, in a Euclidean moment form linear in their length) and
+//!   [`HingeTerm`] (eq. 22, squared); [`Energy`] is their weighted sum and an
+//!   [`optim::Objective`].
 //! * [`spatial_map`]: the whole stage — support, energy, initial point (Sinkhorn scaling),
 //!   FISTA over the transport polytope (or the multi-simplex for partial shapes, eq. 23; every
 //!   term is quadratic, so FISTA needs one energy evaluation per iteration), soft map, vertex
@@ -64,7 +65,8 @@
 //! Costs (n, m vertices; nnz = support size ≈ 20–30 per column by default, independent of the
 //! resolution because every radius is in mean edge lengths): local distances O(n · ball_ρ ·
 //! log); one energy + gradient O(nnz · (kernel ball + support size)); variance blocks
-//! O(nnz · min(support size, `variance_exact_max`)) memory (4 bytes per pair). No dense m × n or n × n matrix anywhere.
+//! O(nnz · min(support size, `variance_exact_max`)) memory (4 bytes per pair; 24 bytes per
+//! entry of the moment-form segments). No dense m × n or n × n matrix anywhere.
 //! Deterministic: no randomness; the parallel parts (the terms, the distortion term's column
 //! chunks) have fixed partitions and summation orders, so results do not depend on the thread
 //! count.

@@ -206,12 +206,13 @@ pub struct SpatialMapOptions {
     /// Sub-vertex extraction (default [`SubVertexMethod::Spectral`]).
     pub sub_vertex: SubVertexMethod,
     /// Longest column (row) whose variance (eq. 18, 19) uses the local geodesic distances of
-    /// every pair of its entries; longer ones, which occur only where one shape is much finer
-    /// than the other, use the Euclidean moment form, linear in their length
-    /// ([`VarianceTerm::with_moments`]). Default `128`: above the longest column and row of
-    /// the same-resolution benchmark pairs (e.g. 61 and 75 on TOSCA_r cat0-cat2), so their
-    /// energy is the paper's; `usize::MAX` keeps the pair form everywhere (memory
-    /// O(Σ nnz_seg²)).
+    /// every pair of its entries; longer ones, which occur where one shape is locally much
+    /// finer than the other (pairs of different resolution, non-uniform meshes), use the
+    /// Euclidean moment form, linear in their length ([`VarianceTerm::with_moments`]).
+    /// Default `128`: above the longest column and row of the uniform 5k benchmark pair
+    /// measured (61 and 75 on TOSCA_r cat0-cat2), whose energy is then the paper's.
+    /// `usize::MAX` keeps the pair form everywhere: memory O(Σ nnz_seg²), which the CLI's
+    /// memory estimate does not cover on pairs of different resolution.
     pub variance_exact_max: usize,
     /// Largest duplicate penalty of the one-to-one vertex map [`SpatialMap::matched_vertex_map`]
     /// (see [`assigned_vertex_map`]), in units of the target's squared mean edge length h²: a
@@ -334,7 +335,7 @@ pub struct SpatialMapReport {
     pub capped_balls: [usize; 2],
     /// Columns and rows of the support longer than
     /// [`SpatialMapOptions::variance_exact_max`], whose variance took the Euclidean moment
-    /// form ([`VarianceTerm::with_moments`]; zero on same-resolution pairs).
+    /// form ([`VarianceTerm::with_moments`]); zero for a side whose variance weight is 0.
     #[serde(default)]
     pub variance_moment_segments: [usize; 2],
     /// Stage timings.
@@ -1078,15 +1079,13 @@ pub fn spatial_map(
             problem.target.distances.capped_rows(),
         ],
         variance_moment_segments: [
-            count_above(
-                &problem.support.pattern.nnz_per_col(),
-                opts.variance_exact_max,
-            ),
-            count_above(
-                &problem.support.pattern.nnz_per_row(),
-                opts.variance_exact_max,
-            ),
-        ],
+            (opts.beta1, problem.support.pattern.nnz_per_col()),
+            (opts.beta2, problem.support.pattern.nnz_per_row()),
+        ]
+        .map(|(weight, lengths)| match weight > 0.0 {
+            true => count_above(&lengths, opts.variance_exact_max),
+            false => 0,
+        }),
         log: res.log,
         matched_penalty: matched.penalty / (h_m * h_m),
         matched_coverage: matched.coverage,

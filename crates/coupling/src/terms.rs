@@ -477,10 +477,11 @@ pub enum VarianceSide {
 /// for `V_N`). Cost O(Σ_segments nnz_seg²) per evaluation, memory 4 bytes per pair.
 ///
 /// **Long segments** ([`VarianceTerm::with_moments`], an extension beyond the paper): a column
-/// (row) with more than `exact_max` entries, which happens where one shape is much finer
-/// than the other (a 7k-vertex source against a 52k target puts hundreds of target vertices
-/// in one column), uses the squared **Euclidean** distances of the vertex positions instead,
-/// for which the double sum is exact in O(nnz_seg) time and memory:
+/// (row) with more than `exact_max` entries, which happens where one shape is locally much
+/// finer than the other (a 7k-vertex source against a 52k target puts hundreds of target
+/// vertices in one column; non-uniform meshes of similar size do it in places), uses the
+/// squared **Euclidean** distances of the vertex positions instead, for which the double sum
+/// is exact in O(nnz_seg) time and memory (24 bytes per entry of such segments):
 /// `Σ_{a,a'} x_a x_a' ‖p_a − p_a'‖² = 2 (S Q − ‖P‖²)` with `S = Σ x_a`, `P = Σ x_a p_a`,
 /// `Q = Σ x_a ‖p_a‖²`. Within a segment (a few edges across) the Euclidean distance is the
 /// geodesic one to first order and never larger; it is not capped at ρ. The term stays
@@ -496,9 +497,11 @@ pub struct VarianceTerm {
     d2: Vec<f32>,
     /// Per segment: whether it is in the moment form (then `pack_ptr` stores no pairs).
     moment: Vec<bool>,
-    /// Positions of the entries of moment-form segments relative to the segment's first
-    /// vertex, aligned with `pos` (empty rows `[0; 3]` for exact segments).
+    /// Positions of the entries of the moment-form segments relative to the segment's first
+    /// vertex, those segments only, in segment order.
     rel: Vec<[f64; 3]>,
+    /// Per segment: where its positions start in `rel` (moment-form segments only).
+    rel_off: Vec<usize>,
     x: Vec<f64>,
     y: Vec<f64>,
     cap: f64,
@@ -591,6 +594,7 @@ impl VarianceTerm {
             .map(|s| seg_ptr[s + 1] - seg_ptr[s] > exact_max)
             .collect();
         let mut rel = Vec::new();
+        let mut rel_off = vec![0usize; n_seg];
         if moment.iter().any(|&m| m) {
             if positions.len() != expected || positions.iter().flatten().any(|c| !c.is_finite()) {
                 return Err(CouplingError::InvalidInput {
@@ -601,12 +605,12 @@ impl VarianceTerm {
                     ),
                 });
             }
-            rel = vec![[0.0; 3]; other.len()];
             for s in (0..n_seg).filter(|&s| moment[s]) {
+                rel_off[s] = rel.len();
                 let o = positions[other[seg_ptr[s]]];
                 for q in seg_ptr[s]..seg_ptr[s + 1] {
                     let p = positions[other[q]];
-                    rel[q] = [p[0] - o[0], p[1] - o[1], p[2] - o[2]];
+                    rel.push([p[0] - o[0], p[1] - o[1], p[2] - o[2]]);
                 }
             }
         }
@@ -658,6 +662,7 @@ impl VarianceTerm {
             d2,
             moment,
             rel,
+            rel_off,
             x: vec![0.0; longest],
             y: vec![0.0; longest],
             cap,
@@ -708,6 +713,7 @@ impl Term for VarianceTerm {
             d2,
             moment,
             rel,
+            rel_off,
             x,
             y,
             ..
@@ -727,17 +733,16 @@ impl Term for VarianceTerm {
             }
             if moment[s] {
                 // y_i = Σ_j x_j ‖p_i − p_j‖² = S ‖p_i‖² − 2 p_i · P + Q
+                let rel = &rel[rel_off[s]..rel_off[s] + len];
                 let (mut sum, mut pm, mut qm) = (0.0, [0.0; 3], 0.0);
-                for (k, q) in r.clone().enumerate() {
-                    let p = rel[q];
+                for (k, p) in rel.iter().enumerate() {
                     sum += x[k];
                     for c in 0..3 {
                         pm[c] += x[k] * p[c];
                     }
                     qm += x[k] * (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]);
                 }
-                for (k, q) in r.clone().enumerate() {
-                    let p = rel[q];
+                for (k, p) in rel.iter().enumerate() {
                     let pp = p[0] * p[0] + p[1] * p[1] + p[2] * p[2];
                     y[k] = sum * pp - 2.0 * (p[0] * pm[0] + p[1] * pm[1] + p[2] * pm[2]) + qm;
                 }

@@ -79,7 +79,8 @@ type Piece = dyn Fn(&[f64]) -> Vec<bool>;
 /// `u` lies in (for the hinge, the set of rows with `r_a > 1`), and the step is halved until
 /// `u − hv`, `u` and `u + hv` lie in the same piece, so the difference never straddles a kink
 /// (where central differences of a C¹ function are wrong by O(h) even for a correct gradient).
-/// A direction along which no step up to 2⁻⁴⁰ of the first leaves the piece boundary is skipped.
+/// A direction along which no step down to 2⁻¹⁵ of the first stays within the piece is skipped;
+/// at least 3 of the 6 must be tested.
 fn fd_error_piecewise(term: &mut dyn Term, u: &[f64], seed: u64, piece: Option<&Piece>) -> f64 {
     let n = u.len();
     let mut grad = vec![0.0; n];
@@ -89,6 +90,7 @@ fn fd_error_piecewise(term: &mut dyn Term, u: &[f64], seed: u64, piece: Option<&
     let unorm = u.iter().map(|x| x * x).sum::<f64>().sqrt();
     let mut rng = Rng(seed);
     let mut worst: f64 = 0.0;
+    let mut tested = 0;
     for trial in 0..6 {
         // random dense directions, and single-entry directions
         let v: Vec<f64> = if trial < 3 {
@@ -107,19 +109,19 @@ fn fd_error_piecewise(term: &mut dyn Term, u: &[f64], seed: u64, piece: Option<&
         let (mut up, mut um) = step(h);
         if let Some(piece) = piece {
             let here = piece(u);
+            let straddles = |up: &[f64], um: &[f64]| piece(up) != here || piece(um) != here;
+            // at most 2⁻¹⁵ of the first step: the rounding allowance below grows as 1/h
             let mut halvings = 0;
-            while piece(&up) != here || piece(&um) != here {
-                if halvings == 40 {
-                    break;
-                }
+            while straddles(&up, &um) && halvings < 15 {
                 h *= 0.5;
                 (up, um) = step(h);
                 halvings += 1;
             }
-            if halvings == 40 {
+            if straddles(&up, &um) {
                 continue;
             }
         }
+        tested += 1;
         let (ep, em) = (term.value(&up), term.value(&um));
         let fd = (ep - em) / (2.0 * h);
         let an: f64 = grad.iter().zip(&v).map(|(a, b)| a * b).sum();
@@ -129,6 +131,10 @@ fn fd_error_piecewise(term: &mut dyn Term, u: &[f64], seed: u64, piece: Option<&
         let denom = an.abs().max(1e-12 * gnorm * vnorm);
         worst = worst.max(((fd - an).abs() - rounding).max(0.0) / denom);
     }
+    assert!(
+        tested >= 3,
+        "only {tested} of 6 directions stayed within one smooth piece"
+    );
     worst
 }
 
@@ -187,15 +193,18 @@ proptest! {
     }
 
     #[test]
-    fn moment_variance_gradient_matches_finite_differences(seed in 0u64..1000, density in 0.05f64..0.4, exact_max in 0usize..2) {
+    fn moment_variance_gradient_matches_finite_differences(seed in 0u64..1000, density in 0.05f64..0.4, all in proptest::bool::ANY) {
         let s = setup(seed, density);
-        for (side, dist, pos) in [
-            (VarianceSide::Target, &s.tgt.distances, s.tgt.mesh.positions()),
-            (VarianceSide::Source, &s.src.distances, s.src.mesh.positions()),
+        for (side, dist, pos, mut lens) in [
+            (VarianceSide::Target, &s.tgt.distances, s.tgt.mesh.positions(), s.pattern.nnz_per_col()),
+            (VarianceSide::Source, &s.src.distances, s.src.mesh.positions(), s.pattern.nnz_per_row()),
         ] {
+            // every segment in the moment form, or the longer half of them beside the pair form
+            lens.sort_unstable();
+            let exact_max = if all { 0 } else { lens[lens.len() / 2] };
             let mut t = VarianceTerm::with_moments(
                 side, &s.pattern, &s.src.areas, &s.tgt.areas, dist, pos, exact_max).unwrap();
-            prop_assert!(t.n_moment_segments() > 0);
+            prop_assume!(t.n_moment_segments() > 0);
             let err = fd_error(&mut t, &s.u, seed);
             prop_assert!(err <= 1e-6, "relative error {err}");
         }
@@ -433,6 +442,49 @@ fn moment_variance_is_the_euclidean_double_sum() {
         assert!(
             (v - expected).abs() <= 1e-10 * expected,
             "{side:?}: {v} vs {expected}"
+        );
+    }
+    // mixed: the segments above the median length in the moment form, the others in the pair
+    // form, is the pair form on the short segments plus the moment form on the long ones (the
+    // variance is a sum over segments, so zeroing a segment's entries removes it)
+    for (side, dist, pos, lens) in [
+        (
+            VarianceSide::Target,
+            &s.tgt.distances,
+            s.tgt.mesh.positions(),
+            s.pattern.nnz_per_col(),
+        ),
+        (
+            VarianceSide::Source,
+            &s.src.distances,
+            s.src.mesh.positions(),
+            s.pattern.nnz_per_row(),
+        ),
+    ] {
+        let mut sorted = lens.clone();
+        sorted.sort_unstable();
+        let k = sorted[sorted.len() / 2];
+        let long = |a: usize, b: usize| match side {
+            VarianceSide::Target => lens[b] > k,
+            VarianceSide::Source => lens[a] > k,
+        };
+        let keep = |want_long: bool| -> Vec<f64> {
+            entries
+                .iter()
+                .map(|&(a, b, u)| if long(a, b) == want_long { u } else { 0.0 })
+                .collect()
+        };
+        let mut hybrid =
+            VarianceTerm::with_moments(side, &s.pattern, sn, sm, dist, pos, k).unwrap();
+        assert!(hybrid.n_moment_segments() > 0 && hybrid.n_pairs() > 0);
+        let mut pairs = VarianceTerm::new(side, &s.pattern, sn, sm, dist).unwrap();
+        let mut moments =
+            VarianceTerm::with_moments(side, &s.pattern, sn, sm, dist, pos, 0).unwrap();
+        let parts = pairs.value(&keep(false)) + moments.value(&keep(true));
+        let v = hybrid.value(&s.u);
+        assert!(
+            (v - parts).abs() <= 1e-12 * parts,
+            "{side:?}: {v} vs {parts}"
         );
     }
     let pt = s.tgt.mesh.positions();

@@ -283,4 +283,15 @@ fn the_moment_form_of_the_variance_also_repairs_the_map() {
     assert!(map.report.energy <= map.report.initial_energy);
     let exact = spatial_map(&p.src, &p.tgt, &init, &options(), None).unwrap();
     assert_eq!(exact.report.variance_moment_segments, [0, 0]);
+    // the moment form entered the optimization (Euclidean and geodesic distances differ on
+    // the sphere), and without the variances there is nothing to count
+    let (e, e0) = (map.report.energy, exact.report.energy);
+    assert!((e - e0).abs() > 1e-6 * e0, "{e} vs {e0}");
+    let no_variance = SpatialMapOptions {
+        beta1: 0.0,
+        beta2: 0.0,
+        ..opts
+    };
+    let free = spatial_map(&p.src, &p.tgt, &init, &no_variance, None).unwrap();
+    assert_eq!(free.report.variance_moment_segments, [0, 0]);
 }
