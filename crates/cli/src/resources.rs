@@ -17,14 +17,16 @@
 //! | TOSCA david 52.6k / 52.6k | zoomout | 460 MiB | 712 MiB |
 //! | TOSCA david 52.6k / 52.6k | spatial | 907 MiB | 1944 MiB |
 //! | david subdivided 210k / 210k | spatial (`cargo xtask bench-scale`) | 3898 MiB | 7688 MiB |
-//! | SHREC'19 44 → 31, 6.9k / 52.6k | spatial (`spatialmaps match --threads 1`) | 1657 MiB | 2881 MiB |
-//! | SHREC'19 31 → 44, 52.6k / 6.9k | spatial | 1787 MiB | 2881 MiB |
-//! | SHREC'19 19 → 30, 5.1k / 45.7k | spatial | 897 MiB | 2623 MiB |
+//! | SHREC'19 44 → 31, 6.9k / 52.6k | spatial (`spatialmaps match --threads 1`) | 1657 MiB | 2977 MiB |
+//! | SHREC'19 31 → 44, 52.6k / 6.9k | spatial | 1787 MiB | 2977 MiB |
+//! | SHREC'19 19 → 30, 5.1k / 45.7k | spatial | 897 MiB | 2719 MiB |
+//! | SHREC'19 44 → 19, 6.9k / 5.1k | spatial (`cargo xtask bench-shrec19 --threads 2`) | 327 MiB | 392 MiB |
+//! | SHREC'19 31 → 44, 52.6k / 6.9k | spatial (the same run) | 1801 MiB | 2977 MiB |
 //!
 //! Pairs of different resolutions need more than the finer mesh alone (the SHREC'19 rows: a
 //! column of the support holds as many of the finer mesh's vertices as the resolution ratio
 //! says); the estimate multiplies the spatial term by the cube root of that ratio, which
-//! over-estimates the three mismatched pairs by 1.6–3× rather than let them exceed it.
+//! over-estimates the three mismatched pairs by 1.7–3× rather than let them exceed it.
 //!
 //! The SHREC'19 rows were measured with the variance's moment form for long columns
 //! (`coupling::VarianceTerm::with_moments`); with the pair form everywhere the same pairs
@@ -39,8 +41,10 @@ use anyhow::{Result, bail};
 /// multiplies by 2¹⁰, 2²⁰, 2³⁰), for tests and for running beside other jobs.
 pub const MEM_AVAILABLE_ENV: &str = "SPATIALMAPS_MEM_AVAILABLE";
 
-/// Fixed cost of a run (binary, libraries, allocator arenas), bytes.
-const BASE: f64 = 32.0 * (1 << 20) as f64;
+/// Fixed cost of a run (binary, libraries, allocator arenas, the thread pool's buffers),
+/// bytes. 128 MiB: the smallest SHREC'19 pairs with two threads (44 → 19, 6.9k / 5.1k:
+/// 327 MiB) exceeded an estimate built on 32 MiB (296 MiB).
+const BASE: f64 = 128.0 * (1 << 20) as f64;
 /// Bytes per vertex independent of the basis size (mesh, topology, descriptors, maps).
 const PER_VERTEX: f64 = 2048.0;
 /// Bytes per vertex and unit of `2k + 24` (basis, Lanczos workspace, projections).
@@ -156,6 +160,10 @@ mod tests {
         assert!(mib(6890, 52565, true) >= 1657);
         assert!(mib(52565, 6890, true) >= 1787);
         assert!(mib(5056, 45659, true) >= 897);
+        // two threads (`cargo xtask bench-shrec19 --threads 2`, 21 Dec)
+        assert!(mib(6890, 5056, true) >= 327);
+        assert!(mib(5056, 6890, true) >= 298);
+        assert!(mib(52565, 6890, true) >= 1801);
         // peaks measured with the pair form (two threads): the moment form only lowers them
         assert!(mib(6890, 45659, true) >= 1137);
         assert!(mib(15910, 52565, true) >= 1077);
@@ -178,7 +186,9 @@ mod tests {
         let o = fmap::PipelineOptions::default();
         let small = estimate(5000, 5000, &o, false);
         let big = estimate(50_000, 50_000, &o, false);
-        assert!(big > 6 * small, "{small} {big}");
+        // the per-vertex parts grow at least linearly (the fixed cost aside)
+        let base = BASE as u64;
+        assert!(big - base > 6 * (small - base), "{small} {big}");
         assert!(estimate(5000, 5000, &o, true) > small);
         let fewer = fmap::PipelineOptions {
             n_eigen: 30,
