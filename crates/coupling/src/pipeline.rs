@@ -263,11 +263,6 @@ impl Default for SpatialMapOptions {
     }
 }
 
-/// How many of `lengths` exceed `max`.
-fn count_above(lengths: &[usize], max: usize) -> usize {
-    lengths.iter().filter(|&&l| l > max).count()
-}
-
 /// Wall-clock seconds of each stage of [`spatial_map`].
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct StageTimings {
@@ -578,6 +573,9 @@ pub struct Problem {
     pub kernel_sigma: f64,
     /// Kernel R.
     pub kernel_radius: f64,
+    /// Segments (target variance's columns, source variance's rows) in the Euclidean moment
+    /// form ([`VarianceTerm::n_moment_segments`]; 0 for a variance with weight 0).
+    pub variance_moment_segments: [usize; 2],
     /// Seconds spent in geometry, support and terms.
     pub timings: StageTimings,
 }
@@ -758,33 +756,28 @@ impl Problem {
                 )?),
             );
         }
-        if opts.beta1 > 0.0 {
-            energy.push(
-                opts.beta1,
-                Box::new(VarianceTerm::with_moments(
-                    VarianceSide::Target,
+        // the two variances (eq. 18 on the target, eq. 19 on the source)
+        let mut variance_moment_segments = [0usize; 2];
+        for (i, (weight, side, geometry)) in [
+            (opts.beta1, VarianceSide::Target, &target),
+            (opts.beta2, VarianceSide::Source, &source),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            if weight > 0.0 {
+                let term = VarianceTerm::with_moments(
+                    side,
                     &pattern,
                     &s_n,
                     &s_m,
-                    &target.distances,
-                    target.mesh.positions(),
+                    &geometry.distances,
+                    geometry.mesh.positions(),
                     opts.variance_exact_max,
-                )?),
-            );
-        }
-        if opts.beta2 > 0.0 {
-            energy.push(
-                opts.beta2,
-                Box::new(VarianceTerm::with_moments(
-                    VarianceSide::Source,
-                    &pattern,
-                    &s_n,
-                    &s_m,
-                    &source.distances,
-                    source.mesh.positions(),
-                    opts.variance_exact_max,
-                )?),
-            );
+                )?;
+                variance_moment_segments[i] = term.n_moment_segments();
+                energy.push(weight, Box::new(term));
+            }
         }
         if opts.constraints == Constraints::Partial && opts.gamma > 0.0 {
             energy.push(
@@ -801,6 +794,7 @@ impl Problem {
             energy,
             kernel_sigma,
             kernel_radius,
+            variance_moment_segments,
             timings,
         })
     }
@@ -1078,14 +1072,7 @@ pub fn spatial_map(
             problem.source.distances.capped_rows(),
             problem.target.distances.capped_rows(),
         ],
-        variance_moment_segments: [
-            (opts.beta1, problem.support.pattern.nnz_per_col()),
-            (opts.beta2, problem.support.pattern.nnz_per_row()),
-        ]
-        .map(|(weight, lengths)| match weight > 0.0 {
-            true => count_above(&lengths, opts.variance_exact_max),
-            false => 0,
-        }),
+        variance_moment_segments: problem.variance_moment_segments,
         log: res.log,
         matched_penalty: matched.penalty / (h_m * h_m),
         matched_coverage: matched.coverage,
