@@ -1020,7 +1020,9 @@ pub fn spatial_map(
     // basis), the coupling's own points are kept and the report says so
     let spectral =
         opts.sub_vertex == SubVertexMethod::Spectral && constraints != Constraints::Partial;
-    let (sub, readout) = match spectral {
+    let h_m = problem.target.mean_edge;
+    // the read-off and the one-to-one rounding are independent: side by side when threads allow
+    let read_off = || match spectral {
         true => match spectral_sub_vertex_map(
             init.source_basis,
             init.target_basis,
@@ -1039,14 +1041,16 @@ pub fn spatial_map(
         }
         false => (coupled.clone(), opts.sub_vertex),
     };
-    let h_m = problem.target.mean_edge;
-    let matched = assigned_vertex_map(
-        &coupled,
-        &problem.target.mesh,
-        &problem.target.distances,
-        opts.matched_penalty * h_m * h_m,
-        opts.matched_coverage,
-    );
+    let one_to_one = || {
+        assigned_vertex_map(
+            &coupled,
+            &problem.target.mesh,
+            &problem.target.distances,
+            opts.matched_penalty * h_m * h_m,
+            opts.matched_coverage,
+        )
+    };
+    let ((sub, readout), matched) = rayon::join(read_off, one_to_one);
     timings.extract = t.elapsed().as_secs_f64();
     timings.total = t_total.elapsed().as_secs_f64();
     let report = SpatialMapReport {

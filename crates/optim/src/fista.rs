@@ -307,12 +307,14 @@ pub fn fista<O: Objective, P: Projection>(
         let mut fp;
         let mut backtracks = 0;
         let mut proj_iters = 0;
+        let mut violation;
         loop {
             for i in 0..n {
                 z[i] = y[i] - gy[i] / lip;
             }
             let pi = proj.project(&z, &mut p)?;
             proj_iters += pi.iterations;
+            violation = pi.violation; // of `p`, as `Projection::violation` (not recomputed)
             fp = obj.eval(&p, &mut gp);
             if finite(fp, &gp) {
                 let (mut lin, mut sq, mut curv) = (0.0, 0.0, 0.0);
@@ -372,7 +374,7 @@ pub fn fista<O: Objective, P: Projection>(
             energy: fp,
             terms,
             step: 1.0 / lip,
-            violation: proj.violation(&p),
+            violation,
             restarted,
             backtracks,
             grad_map_norm,

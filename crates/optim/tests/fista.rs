@@ -237,10 +237,17 @@ fn fista_is_deterministic_and_logs_every_iteration() {
             Some(&mut cb),
         )
         .unwrap();
-        (res, seen)
+        let final_violation = proj.violation(&res.x);
+        (res, seen, final_violation)
     };
-    let (a, seen_a) = run();
-    let (b, _) = run();
+    let (a, seen_a, final_violation) = run();
+    let (b, _, _) = run();
+    // The logged violation is the projection's own (not recomputed), and it is that of the
+    // logged iterate: at the best iteration, that of the result.
+    let best = &a.log[a.best_iter];
+    assert!(a.best_iter > 0);
+    assert!(final_violation > 0.0);
+    assert_eq!(best.violation, final_violation);
     assert_eq!(a.x, b.x);
     assert_eq!(a.iterations, b.iterations);
     let ea: Vec<f64> = a.log.iter().map(|l| l.energy).collect();
