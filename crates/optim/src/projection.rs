@@ -84,6 +84,63 @@ where
     }
 }
 
+/// Columns per block of [`column_blocks`]: large enough that a block outweighs its scheduling.
+const COLUMN_BLOCK: usize = 2048;
+
+/// Calls `f(cols, out_cols)` for consecutive blocks of [`COLUMN_BLOCK`] columns, `out_cols`
+/// being the entries of those columns in `out` (CSC order), in parallel with the `rayon`
+/// feature. `f` must compute each entry from its own inputs only, so the result does not depend
+/// on the thread count (nor on the blocking).
+pub(crate) fn column_blocks<F>(col_ptr: &[usize], out: &mut [f64], f: F)
+where
+    F: Fn(std::ops::Range<usize>, &mut [f64]) + Sync + Send,
+{
+    let n = col_ptr.len().saturating_sub(1);
+    let mut blocks = Vec::with_capacity(n.div_ceil(COLUMN_BLOCK));
+    let mut rest = &mut out[..];
+    for j0 in (0..n).step_by(COLUMN_BLOCK) {
+        let j1 = (j0 + COLUMN_BLOCK).min(n);
+        let (head, tail) = rest.split_at_mut(col_ptr[j1] - col_ptr[j0]);
+        blocks.push((j0..j1, head));
+        rest = tail;
+    }
+    #[cfg(feature = "rayon")]
+    {
+        use rayon::prelude::*;
+        blocks.into_par_iter().for_each(|(cols, o)| f(cols, o));
+    }
+    #[cfg(not(feature = "rayon"))]
+    {
+        for (cols, o) in blocks {
+            f(cols, o);
+        }
+    }
+}
+
+/// The largest of `f(cols)` over consecutive blocks of [`COLUMN_BLOCK`] of the `n` columns, in
+/// parallel with the `rayon` feature (a maximum does not depend on the order it is taken in;
+/// `-∞` for no columns).
+pub(crate) fn max_over_column_blocks<F>(n: usize, f: F) -> f64
+where
+    F: Fn(std::ops::Range<usize>) -> f64 + Sync + Send,
+{
+    let blocks =
+        (0..n.div_ceil(COLUMN_BLOCK)).map(|b| b * COLUMN_BLOCK..((b + 1) * COLUMN_BLOCK).min(n));
+    #[cfg(feature = "rayon")]
+    {
+        use rayon::prelude::*;
+        blocks
+            .collect::<Vec<_>>()
+            .into_par_iter()
+            .map(f)
+            .reduce(|| f64::NEG_INFINITY, f64::max)
+    }
+    #[cfg(not(feature = "rayon"))]
+    {
+        blocks.map(f).fold(f64::NEG_INFINITY, f64::max)
+    }
+}
+
 /// Index of the first non-finite value, if any.
 pub(crate) fn first_non_finite(v: &[f64]) -> Option<usize> {
     v.iter().position(|x| !x.is_finite())

@@ -5,7 +5,8 @@ use std::sync::Arc;
 use crate::error::ProjectionError;
 use crate::pattern::{SparsePattern, check_len};
 use crate::projection::{
-    Breakpoint, Projection, ProjectionInfo, check_finite, map_segments, simplex_tau,
+    Breakpoint, Projection, ProjectionInfo, check_finite, column_blocks, map_segments,
+    max_over_column_blocks, simplex_tau,
 };
 
 /// Validates weights for the multi-simplex: finite, `≥ 0`, every column with an entry of
@@ -47,12 +48,17 @@ fn project_columns(p: &SparsePattern, w: &[f64], v: &[f64], out: &mut [f64], tau
         }
         simplex_tau(bp, 1.0)
     });
-    for j in 0..p.ncols() {
-        let t = tau[j];
-        for q in p.col_range(j) {
-            out[q] = (v[q] - t * w[rows[q] as usize]).max(0.0);
+    let ptr = p.col_ptr();
+    let tau = &*tau;
+    column_blocks(ptr, out, |cols, o| {
+        let base = ptr[cols.start];
+        for j in cols {
+            let t = tau[j];
+            for q in p.col_range(j) {
+                o[q - base] = (v[q] - t * w[rows[q] as usize]).max(0.0);
+            }
         }
-    }
+    });
 }
 
 fn multisimplex_violation(p: &SparsePattern, w: &[f64], u: &[f64]) -> f64 {
@@ -60,19 +66,22 @@ fn multisimplex_violation(p: &SparsePattern, w: &[f64], u: &[f64]) -> f64 {
         return f64::INFINITY;
     }
     let rows = p.row_idx();
-    let mut viol: f64 = 0.0;
-    for j in 0..p.ncols() {
-        let mut s = 0.0;
-        for q in p.col_range(j) {
-            if !u[q].is_finite() {
-                return f64::INFINITY;
+    let block = |cols: std::ops::Range<usize>| {
+        let mut viol: f64 = 0.0;
+        for j in cols {
+            let mut s = 0.0;
+            for q in p.col_range(j) {
+                if !u[q].is_finite() {
+                    return f64::INFINITY;
+                }
+                s += w[rows[q] as usize] * u[q];
+                viol = viol.max(-u[q]);
             }
-            s += w[rows[q] as usize] * u[q];
-            viol = viol.max(-u[q]);
+            viol = viol.max((s - 1.0).abs());
         }
-        viol = viol.max((s - 1.0).abs());
-    }
-    viol
+        viol
+    };
+    max_over_column_blocks(p.ncols(), block).max(0.0)
 }
 
 /// Euclidean projection onto the weighted multi-simplex on a pattern: for every column `j`

@@ -373,3 +373,49 @@ fn uniform_dense_transport_projection_matches_closed_form() {
         assert!((u[k] - (1.0 + d[k])).abs() < 1e-12, "{k}: {}", u[k]);
     }
 }
+
+#[test]
+fn multisimplex_projection_of_many_columns_is_that_of_each_column_alone() {
+    // 5000 columns: the projection and its violation run in blocks of columns (in parallel
+    // with the `rayon` feature); every column must come out as if projected on its own.
+    let mut rng = Rng(4242);
+    let (m, n) = (40, 5000);
+    let p = random_pattern(&mut rng, m, n, 0.15);
+    let w: Vec<f64> = (0..m).map(|_| rng.range(0.05, 1.0)).collect();
+    let v = random_values(&mut rng, p.nnz(), 3.0);
+    let mut proj = MultiSimplexProjection::new(Arc::new(p.clone()), w.clone()).unwrap();
+    let mut u = vec![0.0; p.nnz()];
+    let info = proj.project(&v, &mut u).unwrap();
+    let rows = p.row_idx();
+    let mut worst: f64 = 0.0;
+    for j in [0, 1, 2047, 2048, 2049, 4095, 4096, n - 1] {
+        let r = p.col_range(j);
+        let wj: Vec<f64> = r.clone().map(|q| w[rows[q] as usize]).collect();
+        let one = SparsePattern::dense(r.len(), 1).unwrap();
+        let mut alone = vec![0.0; r.len()];
+        project_weighted_multisimplex(&one, &wj, &v[r.clone()], &mut alone).unwrap();
+        assert_eq!(&u[r.clone()], &alone[..], "column {j}");
+    }
+    for j in 0..n {
+        let s: f64 = p.col_range(j).map(|q| w[rows[q] as usize] * u[q]).sum();
+        worst = worst.max((s - 1.0).abs());
+    }
+    assert_eq!(info.violation, worst.max(0.0));
+    assert!(info.violation <= 1e-12);
+    // a negative entry in the last block, and a column sum off by 0.25 in the middle one
+    let mut bad = u.clone();
+    let q_last = p.col_range(n - 1).start;
+    bad[q_last] = -0.5;
+    let s_last: f64 = p
+        .col_range(n - 1)
+        .map(|q| w[rows[q] as usize] * bad[q])
+        .sum();
+    let expected = 0.5_f64.max((s_last - 1.0).abs());
+    assert!((proj.violation(&bad) - expected).abs() <= 1e-12);
+    let mut off = u.clone();
+    let q_mid = p.col_range(3000).start;
+    off[q_mid] += 0.25 / w[rows[q_mid] as usize];
+    assert!((proj.violation(&off) - 0.25).abs() <= 1e-12);
+    off[q_mid] = f64::NAN;
+    assert_eq!(proj.violation(&off), f64::INFINITY);
+}
