@@ -88,12 +88,14 @@ where
 const COLUMN_BLOCK: usize = 2048;
 
 /// Calls `f(cols, out_cols)` for consecutive blocks of [`COLUMN_BLOCK`] columns, `out_cols`
-/// being the entries of those columns in `out` (CSC order), in parallel with the `rayon`
-/// feature. `f` must compute each entry from its own inputs only, so the result does not depend
-/// on the thread count (nor on the blocking).
+/// being the entries of those columns in `out` (CSC order, so `out_cols[0]` is entry
+/// `col_ptr[cols.start]`), in parallel with the `rayon` feature. `f` must compute each entry
+/// from its own inputs only, so the result does not depend on the thread count (nor on the
+/// blocking). Preconditions (those of a [`SparsePattern`](crate::SparsePattern)'s `col_ptr`):
+/// `col_ptr[0] == 0`, nondecreasing, `out.len() == col_ptr[n]`.
 pub(crate) fn column_blocks<F>(col_ptr: &[usize], out: &mut [f64], f: F)
 where
-    F: Fn(std::ops::Range<usize>, &mut [f64]) + Sync + Send,
+    F: Fn(std::ops::Range<usize>, &mut [f64]) + Sync,
 {
     let n = col_ptr.len().saturating_sub(1);
     let mut blocks = Vec::with_capacity(n.div_ceil(COLUMN_BLOCK));
@@ -122,7 +124,7 @@ where
 /// `-∞` for no columns).
 pub(crate) fn max_over_column_blocks<F>(n: usize, f: F) -> f64
 where
-    F: Fn(std::ops::Range<usize>) -> f64 + Sync + Send,
+    F: Fn(std::ops::Range<usize>) -> f64 + Sync,
 {
     let blocks =
         (0..n.div_ceil(COLUMN_BLOCK)).map(|b| b * COLUMN_BLOCK..((b + 1) * COLUMN_BLOCK).min(n));
@@ -132,7 +134,7 @@ where
         blocks
             .collect::<Vec<_>>()
             .into_par_iter()
-            .map(f)
+            .map(&f)
             .reduce(|| f64::NEG_INFINITY, f64::max)
     }
     #[cfg(not(feature = "rayon"))]

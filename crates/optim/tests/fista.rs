@@ -237,17 +237,10 @@ fn fista_is_deterministic_and_logs_every_iteration() {
             Some(&mut cb),
         )
         .unwrap();
-        let final_violation = proj.violation(&res.x);
-        (res, seen, final_violation)
+        (res, seen)
     };
-    let (a, seen_a, final_violation) = run();
-    let (b, _, _) = run();
-    // The logged violation is the projection's own (not recomputed), and it is that of the
-    // logged iterate: at the best iteration, that of the result.
-    let best = &a.log[a.best_iter];
-    assert!(a.best_iter > 0);
-    assert!(final_violation > 0.0);
-    assert_eq!(best.violation, final_violation);
+    let (a, seen_a) = run();
+    let (b, _) = run();
     assert_eq!(a.x, b.x);
     assert_eq!(a.iterations, b.iterations);
     let ea: Vec<f64> = a.log.iter().map(|l| l.energy).collect();
@@ -379,4 +372,60 @@ fn quadratic_shortcut_follows_the_same_iterates_with_fewer_evaluations() {
     // one evaluation saved at every iteration that used momentum (here about a third of them;
     // the rest follow a restart)
     assert!(*n_short + 50 < *n_full, "{n_short} evaluations vs {n_full}");
+}
+
+/// Delegates to a projection but reports the index of each call as its violation, so a log
+/// shows which call's [`ProjectionInfo`] it kept.
+struct Numbered<P> {
+    inner: P,
+    calls: usize,
+}
+
+impl<P: Projection> Projection for Numbered<P> {
+    fn project(&mut self, v: &[f64], out: &mut [f64]) -> Result<ProjectionInfo, ProjectionError> {
+        let mut info = self.inner.project(v, out)?;
+        info.violation = self.calls as f64;
+        self.calls += 1;
+        Ok(info)
+    }
+
+    fn violation(&self, u: &[f64]) -> f64 {
+        self.inner.violation(u)
+    }
+}
+
+#[test]
+fn the_log_keeps_the_violation_of_the_accepted_trial() {
+    // A Lipschitz guess far too small forces backtracking: every iteration's log line must
+    // carry the projection of its last, accepted trial (call 0 projects the start).
+    let mut rng = Rng(5);
+    let pat = random_pattern(&mut rng, 8, 8, 0.5);
+    let w: Vec<f64> = (0..8).map(|_| rng.range(0.1, 1.0)).collect();
+    let nnz = pat.nnz();
+    let mut proj = Numbered {
+        inner: MultiSimplexProjection::new(Arc::new(pat), w).unwrap(),
+        calls: 0,
+    };
+    let mut obj = Quad {
+        q: (0..nnz).map(|_| rng.range(1.0, 10.0)).collect(),
+        c: random_values(&mut rng, nnz, 1.0),
+        last: (0.0, 0.0),
+    };
+    let u0 = vec![0.5; nnz];
+    let opts = FistaOptions {
+        max_iter: 30,
+        tol_f: 0.0,
+        tol_g: 0.0,
+        initial_lipschitz: Some(1e-6),
+        ..FistaOptions::default()
+    };
+    let res = fista(&mut obj, &mut proj, &u0, &opts, None).unwrap();
+    assert_eq!(res.log[0].violation, 0.0);
+    assert!(res.log[1].backtracks > 10, "{}", res.log[1].backtracks);
+    let mut call = 0;
+    for l in &res.log[1..] {
+        call += 1 + l.backtracks;
+        assert_eq!(l.violation, call as f64, "iteration {}", l.iter);
+    }
+    assert_eq!(proj.calls, call + 1);
 }

@@ -402,7 +402,12 @@ fn multisimplex_projection_of_many_columns_is_that_of_each_column_alone() {
     }
     assert_eq!(info.violation, worst.max(0.0));
     assert!(info.violation <= 1e-12);
-    // a negative entry in the last block, and a column sum off by 0.25 in the middle one
+    // a column sum off by 0.25 in the first block, a negative entry in the last, and a column
+    // sum off by 0.25 in the middle one
+    let mut first = u.clone();
+    let q_first = p.col_range(5).start;
+    first[q_first] -= 0.25 / w[rows[q_first] as usize];
+    assert!((proj.violation(&first) - 0.25_f64.max(-first[q_first])).abs() <= 1e-12);
     let mut bad = u.clone();
     let q_last = p.col_range(n - 1).start;
     bad[q_last] = -0.5;
