@@ -437,16 +437,32 @@ impl Term for DistortionTerm {
                 e
             })
             .collect();
-        let mut e = 0.0;
-        for (c, ec) in bufs.iter().zip(energies) {
-            for (g, &x) in grad.iter_mut().zip(&c.grad) {
-                *g += x;
-            }
-            e += ec;
-        }
+        let parts: Vec<&[f64]> = bufs.iter().map(|c| c.grad.as_slice()).collect();
+        add_in_order(grad, &parts);
+        let e: f64 = energies.iter().fold(0.0, |e, &ec| e + ec);
         self.chunks = bufs;
         e / self.c
     }
+}
+
+/// Entries per block of [`add_in_order`].
+const ADD_BLOCK: usize = 1 << 14;
+
+/// `grad[i] += parts[0][i]`, then `+= parts[1][i]`, … for every `i`: each entry sums the parts
+/// in their order, as a serial loop over the parts would, so the result does not depend on the
+/// thread count; the entries run in parallel blocks. Every part has `grad`'s length.
+fn add_in_order(grad: &mut [f64], parts: &[&[f64]]) {
+    use rayon::prelude::*;
+    grad.par_chunks_mut(ADD_BLOCK)
+        .enumerate()
+        .for_each(|(b, g)| {
+            let (off, len) = (b * ADD_BLOCK, g.len());
+            for part in parts {
+                for (a, &x) in g.iter_mut().zip(&part[off..off + len]) {
+                    *a += x;
+                }
+            }
+        });
 }
 
 /// Which posterior a [`VarianceTerm`] measures.
@@ -972,15 +988,20 @@ impl Energy {
             })
             .collect();
         grad.fill(0.0);
+        let parts: Vec<&[f64]> = self
+            .scratch
+            .iter()
+            .zip(&values)
+            .filter(|(_, v)| v.is_some())
+            .map(|(g, _)| g.as_slice())
+            .collect();
+        add_in_order(grad, &parts);
         self.last.clear();
         let mut total = 0.0;
-        for (((w, t), g), v) in self.terms.iter().zip(&self.scratch).zip(values) {
+        for ((w, t), v) in self.terms.iter().zip(values) {
             match v {
                 None => self.last.push((t.name(), f64::NAN)),
                 Some(v) => {
-                    for (a, b) in grad.iter_mut().zip(g) {
-                        *a += b;
-                    }
                     self.last.push((t.name(), v));
                     total += *w * v;
                 }
@@ -1041,5 +1062,54 @@ impl Objective for Energy {
         self.terms
             .iter()
             .all(|(w, t)| *w == 0.0 || t.is_quadratic())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn add_in_order_sums_each_entry_as_a_serial_loop_for_any_thread_count() {
+        // three blocks and a partial one; magnitudes far apart, so the order of the additions
+        // shows in the bits
+        let n = 3 * ADD_BLOCK + 123;
+        let part = |k: u64| -> Vec<f64> {
+            (0..n as u64)
+                .map(|i| {
+                    let h = (i * 2_654_435_761 + k * 97) % 1000;
+                    (h as f64 - 500.0) * 10f64.powi((k as i32) * 7 - 7)
+                })
+                .collect()
+        };
+        let parts = [part(0), part(1), part(2)];
+        let refs: Vec<&[f64]> = parts.iter().map(|p| p.as_slice()).collect();
+        let start: Vec<f64> = (0..n).map(|i| 1e-3 * i as f64).collect();
+        let mut serial = start.clone();
+        for p in &refs {
+            for (a, &x) in serial.iter_mut().zip(*p) {
+                *a += x;
+            }
+        }
+        let mut other_order = start.clone();
+        for p in refs.iter().rev() {
+            for (a, &x) in other_order.iter_mut().zip(*p) {
+                *a += x;
+            }
+        }
+        assert_ne!(
+            serial, other_order,
+            "the order must matter for this test to mean anything"
+        );
+        for threads in [1, 2, 3] {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            let mut g = start.clone();
+            pool.install(|| add_in_order(&mut g, &refs));
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&g), bits(&serial), "{threads} threads");
+        }
     }
 }
