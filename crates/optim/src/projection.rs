@@ -87,51 +87,59 @@ where
 /// Columns per block of [`column_blocks`]: large enough that a block outweighs its scheduling.
 const COLUMN_BLOCK: usize = 2048;
 
-/// Calls `f(cols, out_cols)` for consecutive blocks of [`COLUMN_BLOCK`] columns, `out_cols`
-/// being the entries of those columns in `out` (CSC order, so `out_cols[0]` is entry
-/// `col_ptr[cols.start]`), in parallel with the `rayon` feature. `f` must compute each entry
-/// from its own inputs only, so the result does not depend on the thread count (nor on the
-/// blocking). Preconditions (those of a [`SparsePattern`](crate::SparsePattern)'s `col_ptr`):
-/// `col_ptr[0] == 0`, nondecreasing, `out.len() == col_ptr[n]`.
-pub(crate) fn column_blocks<F>(col_ptr: &[usize], out: &mut [f64], f: F)
+/// Consecutive ranges of [`COLUMN_BLOCK`] of the `n` columns (the last one shorter).
+fn column_block_ranges(n: usize) -> impl Iterator<Item = std::ops::Range<usize>> {
+    (0..n)
+        .step_by(COLUMN_BLOCK)
+        .map(move |j0| j0..(j0 + COLUMN_BLOCK).min(n))
+}
+
+/// Calls `f(cols, out_cols, per_col)` for consecutive blocks of [`COLUMN_BLOCK`] columns:
+/// `out_cols` holds the entries of those columns in `out` (CSC order, so `out_cols[0]` is
+/// entry `col_ptr[cols.start]`) and `per_col` their values in `per_column` (one per column),
+/// in parallel with the `rayon` feature. `f` must compute each value from its own inputs only,
+/// so the result does not depend on the thread count (nor on the blocking). Preconditions
+/// (those of a [`SparsePattern`](crate::SparsePattern)'s `col_ptr`): `col_ptr[0] == 0`,
+/// nondecreasing, `out.len() == col_ptr[n]`, `per_column.len() == n`.
+pub(crate) fn column_blocks<F>(col_ptr: &[usize], out: &mut [f64], per_column: &mut [f64], f: F)
 where
-    F: Fn(std::ops::Range<usize>, &mut [f64]) + Sync,
+    F: Fn(std::ops::Range<usize>, &mut [f64], &mut [f64]) + Sync,
 {
     let n = col_ptr.len().saturating_sub(1);
     let mut blocks = Vec::with_capacity(n.div_ceil(COLUMN_BLOCK));
-    let mut rest = &mut out[..];
-    for j0 in (0..n).step_by(COLUMN_BLOCK) {
-        let j1 = (j0 + COLUMN_BLOCK).min(n);
-        let (head, tail) = rest.split_at_mut(col_ptr[j1] - col_ptr[j0]);
-        blocks.push((j0..j1, head));
-        rest = tail;
+    let (mut rest, mut rest_cols) = (out, per_column);
+    for cols in column_block_ranges(n) {
+        let (o, tail) = rest.split_at_mut(col_ptr[cols.end] - col_ptr[cols.start]);
+        let (c, tail_cols) = rest_cols.split_at_mut(cols.len());
+        blocks.push((cols, o, c));
+        (rest, rest_cols) = (tail, tail_cols);
     }
-    #[cfg(feature = "rayon")]
-    {
-        use rayon::prelude::*;
-        blocks.into_par_iter().for_each(|(cols, o)| f(cols, o));
-    }
-    #[cfg(not(feature = "rayon"))]
-    {
-        for (cols, o) in blocks {
-            f(cols, o);
-        }
-    }
-}
-
-/// The largest of `f(cols)` over consecutive blocks of [`COLUMN_BLOCK`] of the `n` columns, in
-/// parallel with the `rayon` feature (a maximum does not depend on the order it is taken in;
-/// `-∞` for no columns).
-pub(crate) fn max_over_column_blocks<F>(n: usize, f: F) -> f64
-where
-    F: Fn(std::ops::Range<usize>) -> f64 + Sync,
-{
-    let blocks =
-        (0..n.div_ceil(COLUMN_BLOCK)).map(|b| b * COLUMN_BLOCK..((b + 1) * COLUMN_BLOCK).min(n));
     #[cfg(feature = "rayon")]
     {
         use rayon::prelude::*;
         blocks
+            .into_par_iter()
+            .for_each(|(cols, o, c)| f(cols, o, c));
+    }
+    #[cfg(not(feature = "rayon"))]
+    {
+        for (cols, o, c) in blocks {
+            f(cols, o, c);
+        }
+    }
+}
+
+/// The largest of `f(cols)` over the blocks of [`column_block_ranges`], in parallel with the
+/// `rayon` feature (a maximum does not depend on the order it is taken in; `-∞` for no
+/// columns).
+pub(crate) fn max_over_column_blocks<F>(n: usize, f: F) -> f64
+where
+    F: Fn(std::ops::Range<usize>) -> f64 + Sync,
+{
+    #[cfg(feature = "rayon")]
+    {
+        use rayon::prelude::*;
+        column_block_ranges(n)
             .collect::<Vec<_>>()
             .into_par_iter()
             .map(&f)
@@ -139,7 +147,9 @@ where
     }
     #[cfg(not(feature = "rayon"))]
     {
-        blocks.map(f).fold(f64::NEG_INFINITY, f64::max)
+        column_block_ranges(n)
+            .map(f)
+            .fold(f64::NEG_INFINITY, f64::max)
     }
 }
 

@@ -5,8 +5,8 @@ use std::sync::Arc;
 use crate::error::ProjectionError;
 use crate::pattern::{SparsePattern, check_len};
 use crate::projection::{
-    Breakpoint, Projection, ProjectionInfo, check_finite, column_blocks, map_segments,
-    max_over_column_blocks, simplex_tau,
+    Breakpoint, Projection, ProjectionInfo, check_finite, column_blocks, max_over_column_blocks,
+    simplex_tau,
 };
 
 /// Validates weights for the multi-simplex: finite, `≥ 0`, every column with an entry of
@@ -35,27 +35,25 @@ fn validate_multisimplex(p: &SparsePattern, w: &[f64]) -> Result<(), ProjectionE
     Ok(())
 }
 
-/// The projection itself, after validation: thresholds into `tau`, values into `out`.
+/// The projection itself, after validation: thresholds into `tau`, values into `out`, one
+/// pass over each block of columns (the threshold of a column, then its values).
 fn project_columns(p: &SparsePattern, w: &[f64], v: &[f64], out: &mut [f64], tau: &mut [f64]) {
     let rows = p.row_idx();
-    map_segments(tau, |j, bp: &mut Vec<Breakpoint>| {
-        bp.clear();
-        for q in p.col_range(j) {
-            let wi = w[rows[q] as usize];
-            if wi > 0.0 {
-                bp.push((v[q] / wi, wi * v[q], wi * wi));
-            }
-        }
-        simplex_tau(bp, 1.0)
-    });
     let ptr = p.col_ptr();
-    let tau = &*tau;
-    column_blocks(ptr, out, |cols, o| {
+    column_blocks(ptr, out, tau, |cols, o, t| {
         let base = ptr[cols.start];
-        for j in cols {
-            let t = tau[j];
+        let mut bp: Vec<Breakpoint> = Vec::new();
+        for (j, tj) in cols.zip(t) {
+            bp.clear();
             for q in p.col_range(j) {
-                o[q - base] = (v[q] - t * w[rows[q] as usize]).max(0.0);
+                let wi = w[rows[q] as usize];
+                if wi > 0.0 {
+                    bp.push((v[q] / wi, wi * v[q], wi * wi));
+                }
+            }
+            *tj = simplex_tau(&mut bp, 1.0);
+            for q in p.col_range(j) {
+                o[q - base] = (v[q] - *tj * w[rows[q] as usize]).max(0.0);
             }
         }
     });
