@@ -5,6 +5,7 @@
 use faer::linalg::matmul::matmul;
 use faer::{Accum, Mat, MatMut, MatRef, Par};
 use meshio::TriMesh;
+use rayon::prelude::*;
 use spectral::Basis;
 
 /// Multiplication operators `Φ[:, :k]ᵀ M diag(f_q) Φ[:, :k]` (k × k, symmetric) of the columns
@@ -20,7 +21,7 @@ pub fn multiplication_operators(basis: &Basis, k: usize, descr: MatRef<'_, f64>)
             w[(i, r)] *= basis.mass[i];
         }
     }
-    let phit = phi.transpose().to_owned();
+    let phit = vertex_major(phi);
     chunked(
         descr.ncols(),
         k,
@@ -29,10 +30,9 @@ pub fn multiplication_operators(basis: &Basis, k: usize, descr: MatRef<'_, f64>)
         |q, mut yt| {
             for i in 0..n {
                 let f = descr[(i, q)];
-                let src = phit.col(i);
-                let mut dst = yt.as_mut().col_mut(i);
-                for c in 0..k {
-                    dst[c] = f * src[c];
+                let src = &phit[i * k..(i + 1) * k];
+                for (d, &s) in column(&mut yt, i).iter_mut().zip(src) {
+                    *d = f * s;
                 }
             }
         },
@@ -91,7 +91,7 @@ pub fn orientation_operators(
         })
         .collect();
     let sign = if reversing { -1.0 } else { 1.0 };
-    let phit: Mat<f64> = phi.transpose().to_owned();
+    let phit = vertex_major(phi);
     chunked(
         descr.ncols(),
         k,
@@ -116,12 +116,16 @@ pub fn orientation_operators(
                 ];
                 let pairs = [(a, b), (b, c), (c, a)];
                 for (e, &(i, j)) in pairs.iter().enumerate() {
-                    // W[i, j] += sij, W[j, i] += sji, W[i, i] -= sij, W[j, j] -= sji
+                    // W[i, j] += sij, W[j, i] += sji, W[i, i] -= sij, W[j, j] -= sji; i ≠ j,
+                    // so the two columns are updated one after the other (each entry gets the
+                    // same additions in the same order as in one interleaved loop)
                     let (s1, s2) = (sij[e] * sign, sji[e] * sign);
-                    for col in 0..k {
-                        let (pi, pj) = (phit[(col, i)], phit[(col, j)]);
-                        yt[(col, i)] += s1 * (pj - pi);
-                        yt[(col, j)] += s2 * (pi - pj);
+                    let (pi, pj) = (&phit[i * k..(i + 1) * k], &phit[j * k..(j + 1) * k]);
+                    for ((y, &xi), &xj) in column(&mut yt, i).iter_mut().zip(pi).zip(pj) {
+                        *y += s1 * (xj - xi);
+                    }
+                    for ((y, &xi), &xj) in column(&mut yt, j).iter_mut().zip(pi).zip(pj) {
+                        *y += s2 * (xi - xj);
                     }
                 }
             }
@@ -130,15 +134,36 @@ pub fn orientation_operators(
     )
 }
 
+/// `Φ` (n × k) as one vector, vertex by vertex: entries `i k .. (i + 1) k` are row `i`.
+fn vertex_major(phi: MatRef<'_, f64>) -> Vec<f64> {
+    let (n, k) = (phi.nrows(), phi.ncols());
+    let mut out = Vec::with_capacity(n * k);
+    for i in 0..n {
+        out.extend((0..k).map(|c| phi[(i, c)]));
+    }
+    out
+}
+
+/// Column `i` of a block whose rows are contiguous (a row range of a column-major matrix), as
+/// a slice.
+fn column<'a>(m: &'a mut MatMut<'_, f64>, i: usize) -> &'a mut [f64] {
+    m.as_mut()
+        .col_mut(i)
+        .try_as_col_major_mut()
+        .expect("blocks of a column-major matrix have unit row stride")
+        .as_slice_mut()
+}
+
 /// Computes `left · Y_q` (k × k) for q in 0..count, where `fill(q, Yᵀ)` writes the transpose
 /// (k × n) of the n × k matrix `Y_q` into its block (zeroed first when `accumulates`); batched
-/// into GEMMs of up to 8 operators, with one reused buffer (no per-chunk allocation or copy).
+/// into GEMMs of up to 8 operators, with one reused buffer (no per-chunk allocation or copy);
+/// the blocks of a batch are filled in parallel (rayon), which leaves every value unchanged.
 fn chunked(
     count: usize,
     k: usize,
     n: usize,
     accumulates: bool,
-    mut fill: impl FnMut(usize, MatMut<'_, f64>),
+    fill: impl Fn(usize, MatMut<'_, f64>) + Sync,
     left: MatRef<'_, f64>,
 ) -> Vec<Mat<f64>> {
     const CHUNK: usize = 8;
@@ -148,13 +173,20 @@ fn chunked(
     let mut q0 = 0;
     while q0 < count {
         let len = CHUNK.min(count - q0);
-        for t in 0..len {
-            let mut blk = big.as_mut().subrows_mut(t * k, k);
+        // the blocks are disjoint row ranges: filled in parallel, each as it would be alone
+        let mut blocks = Vec::with_capacity(len);
+        let mut rest = big.as_mut().subrows_mut(0, len * k);
+        for _ in 0..len {
+            let (blk, tail) = rest.split_at_row_mut(k);
+            blocks.push(blk);
+            rest = tail;
+        }
+        blocks.into_par_iter().enumerate().for_each(|(t, mut blk)| {
             if accumulates {
                 blk.fill(0.0);
             }
             fill(q0 + t, blk);
-        }
+        });
         let mut pr = prod.as_mut().subcols_mut(0, len * k);
         matmul(
             pr.as_mut(),

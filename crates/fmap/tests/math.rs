@@ -455,3 +455,118 @@ fn pipeline_is_deterministic() {
         assert_eq!(r1.fmap.c, r2.fmap.c);
     }
 }
+
+/// Reference `Φᵀ W(f) Φ` of [`fmap::operators::orientation_operators`], face by face:
+/// `Σ_faces (area/3) (Σ_corners φ_a) ⟨n × ∇f, ∇φ_b⟩`, gradients of the linear interpolants from
+/// the face's Gram matrix (not the rotated-edge formulas of the implementation).
+fn orientation_reference(
+    mesh: &meshio::TriMesh,
+    phi: faer::MatRef<'_, f64>,
+    f: &[f64],
+) -> Mat<f64> {
+    let k = phi.ncols();
+    let sub = |a: [f64; 3], b: [f64; 3]| [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
+    let dot = |a: [f64; 3], b: [f64; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+    let cross = |a: [f64; 3], b: [f64; 3]| {
+        [
+            a[1] * b[2] - a[2] * b[1],
+            a[2] * b[0] - a[0] * b[2],
+            a[0] * b[1] - a[1] * b[0],
+        ]
+    };
+    let mut out = Mat::<f64>::zeros(k, k);
+    let pos = mesh.positions();
+    for face in mesh.faces() {
+        let v = face.map(|x| x as usize);
+        let (e1, e2) = (sub(pos[v[1]], pos[v[0]]), sub(pos[v[2]], pos[v[0]]));
+        let nn = cross(e1, e2);
+        let area = 0.5 * dot(nn, nn).sqrt();
+        let nrm = nn.map(|x| x / (2.0 * area));
+        let (g11, g12, g22) = (dot(e1, e1), dot(e1, e2), dot(e2, e2));
+        let det = g11 * g22 - g12 * g12;
+        // the gradient of the linear function with values u at the corners
+        let grad = |u: [f64; 3]| {
+            let (d1, d2) = (u[1] - u[0], u[2] - u[0]);
+            let (a1, a2) = ((g22 * d1 - g12 * d2) / det, (g11 * d2 - g12 * d1) / det);
+            [0, 1, 2].map(|c| a1 * e1[c] + a2 * e2[c])
+        };
+        let rot = cross(nrm, grad(v.map(|x| f[x])));
+        for b in 0..k {
+            let w = area / 3.0 * dot(rot, grad(v.map(|x| phi[(x, b)])));
+            for a in 0..k {
+                out[(a, b)] += w * (phi[(v[0], a)] + phi[(v[1], a)] + phi[(v[2], a)]);
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn reduced_operators_equal_their_definitions_for_any_thread_count() {
+    let (a, _, _) = prepared_pair();
+    let k = 12;
+    // 11 columns: a batch of 8 and one of 3
+    let mut rng = Lcg(5);
+    let descr = Mat::from_fn(a.basis.n(), 11, |i, q| {
+        if q == 0 {
+            a.basis.vectors[(i, 3)]
+        } else {
+            a.descriptors[(i, q % a.descriptors.ncols())] + 0.1 * rng.uniform()
+        }
+    });
+    let phi = a.basis.vectors.as_ref().subcols(0, k);
+    let run = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| {
+                (
+                    fmap::operators::multiplication_operators(&a.basis, k, descr.as_ref()),
+                    fmap::operators::orientation_operators(
+                        &a.mesh,
+                        &a.basis,
+                        k,
+                        descr.as_ref(),
+                        false,
+                    ),
+                    fmap::operators::orientation_operators(
+                        &a.mesh,
+                        &a.basis,
+                        k,
+                        descr.as_ref(),
+                        true,
+                    ),
+                )
+            })
+    };
+    let (mul, ori, rev) = run(1);
+    assert_eq!((mul.len(), ori.len(), rev.len()), (11, 11, 11));
+    for q in 0..11 {
+        let f: Vec<f64> = (0..a.basis.n()).map(|i| descr[(i, q)]).collect();
+        // Φᵀ M diag(f) Φ
+        let mut want = Mat::<f64>::zeros(k, k);
+        for i in 0..a.basis.n() {
+            for r in 0..k {
+                for c in 0..k {
+                    want[(r, c)] += a.basis.mass[i] * f[i] * phi[(i, r)] * phi[(i, c)];
+                }
+            }
+        }
+        let scale = want.norm_max();
+        assert!((&mul[q] - &want).norm_max() <= 1e-12 * scale, "q = {q}");
+        let want = orientation_reference(&a.mesh, phi, &f);
+        let scale = want.norm_max();
+        assert!(scale > 0.0);
+        assert!(
+            (&ori[q] - &want).norm_max() <= 1e-10 * scale,
+            "q = {q}: {}",
+            (&ori[q] - &want).norm_max() / scale
+        );
+        assert!((&rev[q] + &want).norm_max() <= 1e-10 * scale, "q = {q}");
+    }
+    for threads in [2, 3] {
+        let (m2, o2, r2) = run(threads);
+        assert!(m2 == mul && o2 == ori && r2 == rev, "{threads} threads");
+    }
+}
