@@ -554,8 +554,9 @@ struct Shared<'a> {
     matches: Option<Result<Matches>>,
     /// Initial functional maps and their solve seconds, per solve.
     solves: Vec<(InitialSolve, Result<Solve>)>,
-    /// Finished spectral runs (ZoomOut is used by `zoomout` and `spatial`).
-    spectral: Vec<(fmap::Method, Result<MethodRun>)>,
+    /// Finished spectral runs (ZoomOut is used by `zoomout` and `spatial`), by method and the
+    /// size ZoomOut was run to when it is not `fmap.zoomout.k_final`.
+    spectral: Vec<((fmap::Method, Option<usize>), Result<MethodRun>)>,
     /// Seconds of the timed stages computed since the last [`Shared::take_computed`].
     computed: f64,
 }
@@ -608,7 +609,14 @@ impl<'a> Shared<'a> {
     /// The spectral method `m`, computed once; `other_seconds` of the run is the time spent on
     /// it outside the timed stages.
     fn spectral(&mut self, m: fmap::Method) -> Result<MethodRun> {
-        if let Some((_, r)) = self.spectral.iter().find(|(k, _)| *k == m) {
+        self.spectral_to(m, None)
+    }
+
+    /// [`Shared::spectral`], with ZoomOut run to `zoomout_k` instead of `fmap.zoomout.k_final`
+    /// when given (the initial solve, and so the search, is the same).
+    fn spectral_to(&mut self, m: fmap::Method, zoomout_k: Option<usize>) -> Result<MethodRun> {
+        let key = (m, zoomout_k);
+        if let Some((_, r)) = self.spectral.iter().find(|(k, _)| *k == key) {
             return r.clone();
         }
         let t0 = Instant::now();
@@ -617,7 +625,14 @@ impl<'a> Shared<'a> {
             let (matches, t_match) = self.matches()?;
             let (initial, solve, init_search, t_solve) = self.solve(m.initial_solve())?;
             let t = Instant::now();
-            let (fm, map) = fmap::refine_fmap(self.src, self.tgt, initial, m, &self.opts.fmap)?;
+            let (fm, map) = match zoomout_k {
+                Some(k) => {
+                    let mut o = self.opts.fmap.clone();
+                    o.zoomout.k_final = k;
+                    fmap::refine_fmap(self.src, self.tgt, initial, m, &o)?
+                }
+                None => fmap::refine_fmap(self.src, self.tgt, initial, m, &self.opts.fmap)?,
+            };
             let t_refine = t.elapsed().as_secs_f64();
             self.computed += t_refine;
             let mut timings = fmap::Timings {
@@ -650,7 +665,7 @@ impl<'a> Shared<'a> {
             run.other_seconds = other;
             run
         });
-        self.spectral.push((m, r.clone()));
+        self.spectral.push((key, r.clone()));
         r
     }
 
@@ -659,7 +674,28 @@ impl<'a> Shared<'a> {
     /// [`PipelineError::Initialization`].
     fn spatial_start(&mut self) -> Result<MethodRun> {
         let m = self.opts.spatial_init.0;
-        self.spectral(m)
+        // ZoomOut continued from k_final to k is the same iteration as ZoomOut run to k: when
+        // no finished ZoomOut is at hand, run it to k at once (the point map at k_final, which
+        // no one asked for, is not computed; on the sub-sampled path neither are the samples
+        // twice)
+        let k = self
+            .opts
+            .spatial_zoomout_k
+            .min(self.src.basis.k())
+            .min(self.tgt.basis.k());
+        let have_zoomout = self
+            .spectral
+            .iter()
+            .any(|(key, _)| *key == (fmap::Method::ZoomOut, None));
+        let start = if m == fmap::Method::ZoomOut
+            && !have_zoomout
+            && k > self.opts.fmap.zoomout.k_final
+        {
+            self.spectral_to(m, Some(k))
+        } else {
+            self.spectral(m)
+        };
+        start
             .and_then(|init| {
                 if m == fmap::Method::ZoomOut {
                     continue_zoomout(
