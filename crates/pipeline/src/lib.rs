@@ -687,14 +687,12 @@ impl<'a> Shared<'a> {
             .spectral
             .iter()
             .any(|(key, _)| *key == (fmap::Method::ZoomOut, None));
-        let start = if m == fmap::Method::ZoomOut
-            && !have_zoomout
-            && k > self.opts.fmap.zoomout.k_final
-        {
-            self.spectral_to(m, Some(k))
-        } else {
-            self.spectral(m)
-        };
+        let start =
+            if m == fmap::Method::ZoomOut && !have_zoomout && k > self.opts.fmap.zoomout.k_final {
+                self.spectral_to(m, Some(k))
+            } else {
+                self.spectral(m)
+            };
         start
             .and_then(|init| {
                 if m == fmap::Method::ZoomOut {

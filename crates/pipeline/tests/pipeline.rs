@@ -151,6 +151,36 @@ fn spatial_from_the_pipeline_equals_coupling_directly() {
 }
 
 #[test]
+fn the_spatial_start_is_zoomout_continued_on_both_zoomout_paths() {
+    // spatial_start runs ZoomOut to spatial_zoomout_k at once when no ZoomOut is at hand: the
+    // same map as ZoomOut to k_final continued, at full resolution and sub-sampled
+    let p = pair();
+    for sampled in [false, true] {
+        let mut opts = small_opts();
+        opts.spatial_zoomout_k = 40;
+        if sampled {
+            opts.fmap.zoomout.sampled_above = 100;
+            opts.fmap.zoomout.n_samples = 300;
+        }
+        assert_eq!(
+            fmap::uses_sampled_zoomout(p.source.basis.n(), p.target.basis.n(), &opts.fmap.zoomout),
+            sampled
+        );
+        let zo = run_method(&p.source, &p.target, Method::ZoomOut, &opts, None).unwrap();
+        let cont = pipeline::continue_zoomout(&p.source, &p.target, &zo, 40, &opts.fmap).unwrap();
+        let start = pipeline::spatial_start(&p.source, &p.target, &opts).unwrap();
+        assert_eq!((zo.fmap.k_source(), start.fmap.k_source()), (30, 40));
+        assert_eq!(start.vertex_map, cont.vertex_map, "sampled: {sampled}");
+        assert_eq!(
+            max_abs_diff(&start.fmap.c, &cont.fmap.c),
+            0.0,
+            "sampled: {sampled}"
+        );
+        assert_ne!(start.vertex_map, zo.vertex_map);
+    }
+}
+
+#[test]
 fn continued_zoomout_is_zoomout_to_the_larger_size() {
     let p = pair();
     let opts = small_opts();
