@@ -545,6 +545,9 @@ type Solve = (
     f64,
 );
 
+/// A spectral run's method and the size ZoomOut ran to when it is not `fmap.zoomout.k_final`.
+type SpectralKey = (fmap::Method, Option<usize>);
+
 /// The stages several methods share, each computed at most once.
 struct Shared<'a> {
     src: &'a PreparedShape,
@@ -556,7 +559,7 @@ struct Shared<'a> {
     solves: Vec<(InitialSolve, Result<Solve>)>,
     /// Finished spectral runs (ZoomOut is used by `zoomout` and `spatial`), by method and the
     /// size ZoomOut was run to when it is not `fmap.zoomout.k_final`.
-    spectral: Vec<((fmap::Method, Option<usize>), Result<MethodRun>)>,
+    spectral: Vec<(SpectralKey, Result<MethodRun>)>,
     /// Seconds of the timed stages computed since the last [`Shared::take_computed`].
     computed: f64,
 }
