@@ -5,6 +5,7 @@
 # with one; checks that both write the same three map files.
 # Usage (from the repository root, ../shared beside it):
 #   scripts/time_ab_default.sh BIN_A BIN_B [RUNS_52K] [RUNS_5K] [OUT]
+# (OUT keeps the per-run lines; the runs' output folders are removed at the end)
 # Prints per run: pair, A|B, wall, eigen, search, ZoomOut, spatial stage, FISTA, extract (s),
 # peak resident (GiB); per pair "same" or "DIFF"; then per pair and binary the means.
 if [ $# -lt 2 ]; then
@@ -16,19 +17,21 @@ B=$2
 R52=${3:-2}
 R5=${4:-3}
 T=$(mktemp -d)
+trap 'rm -rf "$T"' EXIT
 OUT=${5:-$T/times.txt}
 D=../shared/data
 run() { # name src tgt threads mode
   local bin=$A
   [ "$5" = B ] && bin=$B
   rm -rf "${T:?}/$1_$5"
-  "$bin" --quiet match "$2" "$3" --threads "$4" --out "$T/$1_$5" < /dev/null || { echo "FAIL $1 $5"; return; }
+  "$bin" --quiet match "$2" "$3" --threads "$4" --out "$T/$1_$5" < /dev/null || { echo "FAIL $1 $5"; return 1; }
   python3 -c "
 import json;d=json.load(open('$T/$1_$5/report.json'));t=d['timings_s'];s=d['spatial_map']['timings']
-print('$1 $5', *[round(x,3) for x in (t['wall'],t['eigen'],t['init_search'],t['refine'],s['total'],s['optimize'],s['extract'],d['peak_resident_bytes']/2**30)])"
+print('$1 $5', *[round(x or 0,3) for x in (t['wall'],t['eigen'],t.get('init_search'),t['refine'],s['total'],s['optimize'],s['extract'],(d.get('peak_resident_bytes') or 0)/2**30)])"
 }
 same() {
   for f in map.txt map.bary map_one_to_one.txt; do
+    [ -e "$T/$1_A/$f" ] && [ -e "$T/$1_B/$f" ] || { echo "SKIP $1 (a run failed)"; return; }
     cmp -s "$T/$1_A/$f" "$T/$1_B/$f" || { echo "DIFF $1 $f"; return; }
   done
   echo "same $1"

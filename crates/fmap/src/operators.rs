@@ -116,9 +116,10 @@ pub fn orientation_operators(
                 ];
                 let pairs = [(a, b), (b, c), (c, a)];
                 for (e, &(i, j)) in pairs.iter().enumerate() {
-                    // W[i, j] += sij, W[j, i] += sji, W[i, i] -= sij, W[j, j] -= sji; i ≠ j,
-                    // so the two columns are updated one after the other (each entry gets the
-                    // same additions in the same order as in one interleaved loop)
+                    // W[i, j] += sij, W[j, i] += sji, W[i, i] -= sij, W[j, j] -= sji; the two
+                    // columns are updated one after the other: each entry gets the same
+                    // additions in the same order as in one interleaved loop (also for a
+                    // degenerate face with i = j, whose two terms are both s · 0)
                     let (s1, s2) = (sij[e] * sign, sji[e] * sign);
                     let (pi, pj) = (&phit[i * k..(i + 1) * k], &phit[j * k..(j + 1) * k]);
                     for ((y, &xi), &xj) in column(&mut yt, i).iter_mut().zip(pi).zip(pj) {

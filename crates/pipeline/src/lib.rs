@@ -562,6 +562,9 @@ struct Shared<'a> {
     spectral: Vec<(SpectralKey, Result<MethodRun>)>,
     /// Seconds of the timed stages computed since the last [`Shared::take_computed`].
     computed: f64,
+    /// Whether the `zoomout` method is also run on this pair (then the spatial start
+    /// continues its run instead of running ZoomOut to the larger size on its own).
+    zoomout_wanted: bool,
 }
 
 impl<'a> Shared<'a> {
@@ -575,6 +578,7 @@ impl<'a> Shared<'a> {
             solves: Vec::new(),
             spectral: Vec::new(),
             computed: 0.0,
+            zoomout_wanted: false,
         }
     }
 
@@ -678,9 +682,9 @@ impl<'a> Shared<'a> {
     fn spatial_start(&mut self) -> Result<MethodRun> {
         let m = self.opts.spatial_init.0;
         // ZoomOut continued from k_final to k is the same iteration as ZoomOut run to k: when
-        // no finished ZoomOut is at hand, run it to k at once (the point map at k_final, which
-        // no one asked for, is not computed; on the sub-sampled path neither are the samples
-        // twice)
+        // the `zoomout` method is not run on the pair as well, run ZoomOut to k at once (the
+        // point map at k_final, which no one asked for, is not computed; on the sub-sampled
+        // path neither are the samples twice)
         let k = self
             .opts
             .spatial_zoomout_k
@@ -690,14 +694,14 @@ impl<'a> Shared<'a> {
             .spectral
             .iter()
             .any(|(key, _)| *key == (fmap::Method::ZoomOut, None));
-        let start =
-            if m == fmap::Method::ZoomOut && !have_zoomout && k > self.opts.fmap.zoomout.k_final {
-                self.spectral_to(m, Some(k))
-            } else {
-                self.spectral(m)
-            };
-        start
-            .and_then(|init| {
+        let start = if m == fmap::Method::ZoomOut
+            && !have_zoomout
+            && !self.zoomout_wanted
+            && k > self.opts.fmap.zoomout.k_final
+        {
+            self.spectral_to(m, Some(k))
+        } else {
+            self.spectral(m).and_then(|init| {
                 if m == fmap::Method::ZoomOut {
                     continue_zoomout(
                         self.src,
@@ -710,10 +714,11 @@ impl<'a> Shared<'a> {
                     Ok(init)
                 }
             })
-            .map_err(|e| match e {
-                PipelineError::Fmap(e) => PipelineError::Initialization(e),
-                e => e,
-            })
+        };
+        start.map_err(|e| match e {
+            PipelineError::Fmap(e) => PipelineError::Initialization(e),
+            e => e,
+        })
     }
 
     fn run(&mut self, method: Method, progress: Option<Progress<'_>>) -> Result<MethodRun> {
@@ -765,6 +770,7 @@ pub fn run_methods(
     opts: &Options,
 ) -> Vec<(Method, Result<MethodRun>)> {
     let mut shared = Shared::new(src, tgt, opts);
+    shared.zoomout_wanted = methods.contains(&Method::ZoomOut);
     let mut spatial: Option<Result<MethodRun>> = None;
     methods
         .iter()

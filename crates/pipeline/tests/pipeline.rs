@@ -152,12 +152,17 @@ fn spatial_from_the_pipeline_equals_coupling_directly() {
 
 #[test]
 fn the_spatial_start_is_zoomout_continued_on_both_zoomout_paths() {
-    // spatial_start runs ZoomOut to spatial_zoomout_k at once when no ZoomOut is at hand: the
-    // same map as ZoomOut to k_final continued, at full resolution and sub-sampled
+    // spatial_start runs ZoomOut to spatial_zoomout_k at once when the zoomout method is not
+    // run as well: the same map as ZoomOut to k_final continued, at full resolution and
+    // sub-sampled, for a size the step reaches (40) and one it does not (38: both end at 35)
     let p = pair();
-    for sampled in [false, true] {
+    for (sampled, k) in [(false, 40), (true, 40), (false, 38)] {
         let mut opts = small_opts();
-        opts.spatial_zoomout_k = 40;
+        opts.spatial_zoomout_k = k;
+        // a search size above k_final: it must stay clamped to k_final (30), not to k
+        if let Some(so) = opts.fmap.search.as_mut() {
+            so.k_coarse = 40;
+        }
         if sampled {
             opts.fmap.zoomout.sampled_above = 100;
             opts.fmap.zoomout.n_samples = 300;
@@ -167,17 +172,49 @@ fn the_spatial_start_is_zoomout_continued_on_both_zoomout_paths() {
             sampled
         );
         let zo = run_method(&p.source, &p.target, Method::ZoomOut, &opts, None).unwrap();
-        let cont = pipeline::continue_zoomout(&p.source, &p.target, &zo, 40, &opts.fmap).unwrap();
+        let cont = pipeline::continue_zoomout(&p.source, &p.target, &zo, k, &opts.fmap).unwrap();
         let start = pipeline::spatial_start(&p.source, &p.target, &opts).unwrap();
-        assert_eq!((zo.fmap.k_source(), start.fmap.k_source()), (30, 40));
-        assert_eq!(start.vertex_map, cont.vertex_map, "sampled: {sampled}");
+        let end = 10 + (k - 10) / 5 * 5;
+        assert_eq!((zo.fmap.k_source(), start.fmap.k_source()), (30, end));
+        assert_eq!(
+            start.vertex_map, cont.vertex_map,
+            "sampled: {sampled}, k {k}"
+        );
         assert_eq!(
             max_abs_diff(&start.fmap.c, &cont.fmap.c),
             0.0,
-            "sampled: {sampled}"
+            "sampled: {sampled}, k {k}"
         );
         assert_ne!(start.vertex_map, zo.vertex_map);
     }
+}
+
+#[test]
+fn the_methods_share_zoomout_in_either_order() {
+    let p = pair();
+    let mut opts = small_opts();
+    opts.spatial_zoomout_k = 40;
+    let a = run_methods(
+        &p.source,
+        &p.target,
+        &[Method::ZoomOut, Method::Spatial],
+        &opts,
+    );
+    let b = run_methods(
+        &p.source,
+        &p.target,
+        &[Method::Spatial, Method::ZoomOut],
+        &opts,
+    );
+    for m in [Method::ZoomOut, Method::Spatial] {
+        let (ra, rb) = (ok(&a, m), ok(&b, m));
+        assert_eq!(ra.vertex_map, rb.vertex_map, "{m:?}");
+        assert_eq!(ra.points, rb.points, "{m:?}");
+        assert_eq!(max_abs_diff(&ra.fmap.c, &rb.fmap.c), 0.0, "{m:?}");
+    }
+    assert_eq!(ok(&a, Method::Spatial).fmap.k_source(), 40);
+    // the spatial map's ZoomOut stage includes the ZoomOut it continued
+    assert!(ok(&b, Method::Spatial).timings.refine >= ok(&b, Method::ZoomOut).timings.refine);
 }
 
 #[test]
