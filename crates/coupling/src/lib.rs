@@ -83,8 +83,9 @@ pub use error::{CouplingError, Result};
 pub use geometry::{GeodesicKernel, ShapeGeometry, SymCsr};
 pub use maps::{Assignment, SubVertexRule, assigned_vertex_map, sub_vertex_map, vertex_map};
 pub use pipeline::{
-    Constraints, InitOptions, Initialization, Problem, SpatialMap, SpatialMapOptions,
-    SpatialMapReport, StageTimings, SubVertexMethod, spatial_map, spectral_inverse_map,
+    Constraints, InitOptions, Initialization, LargeSupportFista, Problem, SpatialMap,
+    SpatialMapOptions, SpatialMapReport, StageTimings, SubVertexMethod, spatial_map,
+    spectral_inverse_map,
 };
 pub use readout::{project_onto_surface, spectral_sub_vertex_map};
 pub use support::{CountStats, Support, SupportOptions, SupportStats, build_support};

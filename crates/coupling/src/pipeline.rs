@@ -122,6 +122,40 @@ pub enum SubVertexMethod {
     Spectral,
 }
 
+/// FISTA's schedule on large supports ([`SpatialMapOptions::large_support`]): on a support of
+/// more than `above_entries` entries, `max_iter` and `lipschitz_shrink` replace those of
+/// [`SpatialMapOptions::fista`] (everything else of it is kept).
+///
+/// The cost of an iteration is one energy evaluation, O(nnz × kernel ball); on the 52k-vertex
+/// TOSCA pair david0 → david10 (0.9 M entries, two threads) 150 iterations take 17–19 s, half
+/// of the whole `match`. The default, 60 iterations with the faster step growth 0.8, costs
+/// half the energy evaluations (77 against 158 there) and raises that pair's sub-vertex error
+/// by 1.4 % (0.00771 → 0.00782; the same pair at 5k vertices: 0.0118). On 5k pairs the same
+/// schedule costs 0.1–0.2 % of the sub-vertex error and 0.5–1 % of the vertex map
+/// (docs/RESULTS.md, "FISTA's step schedule and iteration count"), which is why it is used on
+/// large supports only.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct LargeSupportFista {
+    /// Support entries (nnz of the coupling's pattern) above which the schedule applies.
+    pub above_entries: usize,
+    /// FISTA iterations on such supports.
+    pub max_iter: usize,
+    /// [`FistaOptions::lipschitz_shrink`] on such supports.
+    pub lipschitz_shrink: f64,
+}
+
+impl Default for LargeSupportFista {
+    /// Above 500 000 entries (the 12.5k-vertex SCAPE pairs have about 0.2 M, the 52k TOSCA
+    /// pair 0.9 M): 60 iterations, shrink 0.8.
+    fn default() -> Self {
+        Self {
+            above_entries: 500_000,
+            max_iter: 60,
+            lipschitz_shrink: 0.8,
+        }
+    }
+}
+
 /// Options of [`spatial_map`]. Every radius is relative to the mean edge length, so the cost per
 /// iteration is linear in the vertex count; the energy itself is area-normalized.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -201,6 +235,10 @@ pub struct SpatialMapOptions {
     /// stop mid-way, with coverage below ZoomOut's and errors above it on every pair tried
     /// (support radius 2.0; with 1.5, 100 iterations still lose 0.02–0.07 coverage).
     pub fista: FistaOptions,
+    /// FISTA's schedule on large supports (default [`LargeSupportFista::default`]: 60
+    /// iterations above 500 000 support entries); `None` (JSON `null`) keeps `fista` on every
+    /// support. Which one ran is in [`SpatialMapReport::fista_max_iter`].
+    pub large_support: Option<LargeSupportFista>,
     /// Transport projection options (default [`TransportOptions::default`]).
     pub transport: TransportOptions,
     /// Sub-vertex extraction (default [`SubVertexMethod::Spectral`]).
@@ -254,6 +292,7 @@ impl Default for SpatialMapOptions {
                 tol_f: 1e-7,
                 ..FistaOptions::default()
             },
+            large_support: Some(LargeSupportFista::default()),
             transport: TransportOptions::default(),
             sub_vertex: SubVertexMethod::Spectral,
             variance_exact_max: 128,
@@ -293,6 +332,10 @@ pub struct SpatialMapReport {
     pub energy: f64,
     /// FISTA iterations.
     pub iterations: usize,
+    /// The iteration limit FISTA ran with: [`SpatialMapOptions::fista`]'s, or
+    /// [`LargeSupportFista::max_iter`] on a large support.
+    #[serde(default)]
+    pub fista_max_iter: usize,
     /// Why FISTA stopped.
     pub stop: StopReason,
     /// The constraint set actually used ([`Constraints::Auto`] resolved).
@@ -934,11 +977,18 @@ pub fn spatial_map(
     let mut initial_energy = None;
     let mut res = None;
     let mut violation = 0.0;
+    let mut schedule = opts.fista;
+    if let Some(l) = opts.large_support
+        && pattern.nnz() > l.above_entries
+    {
+        schedule.max_iter = l.max_iter;
+        schedule.lipschitz_shrink = l.lipschitz_shrink;
+    }
     for stage in 0..stages {
-        let mut fopts = opts.fista;
+        let mut fopts = schedule;
         if stages > 1 {
             fopts.max_iter =
-                opts.fista.max_iter / stages + usize::from(stage < opts.fista.max_iter % stages);
+                schedule.max_iter / stages + usize::from(stage < schedule.max_iter % stages);
             problem.energy.set_weight(
                 "row_mass",
                 opts.gamma_rows * opts.row_growth.powi(stage as i32),
@@ -1058,6 +1108,7 @@ pub fn spatial_map(
         initial_energy: res.initial_energy,
         energy: res.energy,
         iterations: res.iterations,
+        fista_max_iter: schedule.max_iter,
         stop: res.stop,
         constraints,
         sub_vertex: readout,

@@ -295,3 +295,48 @@ fn the_moment_form_of_the_variance_also_repairs_the_map() {
     let free = spatial_map(&p.src, &p.tgt, &init, &no_variance, None).unwrap();
     assert_eq!(free.report.variance_moment_segments, [0, 0]);
 }
+
+/// On a support larger than `large_support.above_entries` FISTA runs the large-support
+/// schedule, which is the same as giving that schedule in `fista`; at or below it, `fista`.
+/// `null` in JSON turns the rule off.
+#[test]
+fn large_supports_run_their_own_fista_schedule() {
+    use coupling::LargeSupportFista;
+    let p = pair();
+    let c = Mat::<f64>::identity(4, 4);
+    let init = initialization(&p, &c);
+    let mut opts = options();
+    opts.fista.max_iter = 20;
+    let plain = spatial_map(&p.src, &p.tgt, &init, &opts, None).unwrap();
+    let nnz = plain.coupling.len();
+    assert_eq!(plain.report.fista_max_iter, 20);
+    let rule = |above_entries| LargeSupportFista {
+        above_entries,
+        max_iter: 7,
+        lipschitz_shrink: 0.8,
+    };
+    // at the threshold: the rule does not apply
+    opts.large_support = Some(rule(nnz));
+    let at = spatial_map(&p.src, &p.tgt, &init, &opts, None).unwrap();
+    assert_eq!(at.coupling, plain.coupling);
+    assert_eq!(at.report.fista_max_iter, 20);
+    // above it: the large-support schedule, exactly as if given in `fista`
+    opts.large_support = Some(rule(nnz - 1));
+    let large = spatial_map(&p.src, &p.tgt, &init, &opts, None).unwrap();
+    assert_eq!(large.report.fista_max_iter, 7);
+    assert!(large.report.iterations <= 7);
+    let mut direct = options();
+    direct.fista.max_iter = 7;
+    direct.fista.lipschitz_shrink = 0.8;
+    direct.large_support = None;
+    let d = spatial_map(&p.src, &p.tgt, &init, &direct, None).unwrap();
+    assert_eq!(large.coupling, d.coupling);
+    assert_eq!(large.sub_vertex_map, d.sub_vertex_map);
+    assert_ne!(large.coupling, plain.coupling);
+    let off: SpatialMapOptions = serde_json::from_str(r#"{"large_support": null}"#).unwrap();
+    assert_eq!(off.large_support, None);
+    assert_eq!(
+        SpatialMapOptions::default().large_support,
+        Some(LargeSupportFista::default())
+    );
+}

@@ -92,44 +92,50 @@ pub fn orientation_operators(
         .collect();
     let sign = if reversing { -1.0 } else { 1.0 };
     let phit = vertex_major(phi);
+    let arch = pulp::Arch::new();
     chunked(
         descr.ncols(),
         k,
         n,
         true,
+        // compiled for the best instruction set the processor has (pulp dispatches at run
+        // time): wider vectors, the same operations per entry (separate multiplies and adds,
+        // no fused multiply-add), so the same values
         |q, mut yt| {
-            for fg in &faces {
-                let [a, b, c] = fg.v;
-                let (fa, fb, fc) = (descr[(a, q)], descr[(b, q)], descr[(c, q)]);
-                let grad = add(scale(fg.g2, fb - fa), scale(fg.g3, fc - fa));
-                let rot = cross(fg.nrm, grad);
-                let [jc1, jc2, jc3] = fg.jc;
-                let sij = [
-                    dot(jc2, rot) / 3.0,
-                    dot(jc3, rot) / 3.0,
-                    dot(jc1, rot) / 3.0,
-                ];
-                let sji = [
-                    dot(jc1, rot) / 3.0,
-                    dot(jc2, rot) / 3.0,
-                    dot(jc3, rot) / 3.0,
-                ];
-                let pairs = [(a, b), (b, c), (c, a)];
-                for (e, &(i, j)) in pairs.iter().enumerate() {
-                    // W[i, j] += sij, W[j, i] += sji, W[i, i] -= sij, W[j, j] -= sji; the two
-                    // columns are updated one after the other: each entry gets the same
-                    // additions in the same order as in one interleaved loop (also for a
-                    // degenerate face with i = j, whose two terms are both s · 0)
-                    let (s1, s2) = (sij[e] * sign, sji[e] * sign);
-                    let (pi, pj) = (&phit[i * k..(i + 1) * k], &phit[j * k..(j + 1) * k]);
-                    for ((y, &xi), &xj) in column(&mut yt, i).iter_mut().zip(pi).zip(pj) {
-                        *y += s1 * (xj - xi);
-                    }
-                    for ((y, &xi), &xj) in column(&mut yt, j).iter_mut().zip(pi).zip(pj) {
-                        *y += s2 * (xi - xj);
+            arch.dispatch(|| {
+                for fg in &faces {
+                    let [a, b, c] = fg.v;
+                    let (fa, fb, fc) = (descr[(a, q)], descr[(b, q)], descr[(c, q)]);
+                    let grad = add(scale(fg.g2, fb - fa), scale(fg.g3, fc - fa));
+                    let rot = cross(fg.nrm, grad);
+                    let [jc1, jc2, jc3] = fg.jc;
+                    let sij = [
+                        dot(jc2, rot) / 3.0,
+                        dot(jc3, rot) / 3.0,
+                        dot(jc1, rot) / 3.0,
+                    ];
+                    let sji = [
+                        dot(jc1, rot) / 3.0,
+                        dot(jc2, rot) / 3.0,
+                        dot(jc3, rot) / 3.0,
+                    ];
+                    let pairs = [(a, b), (b, c), (c, a)];
+                    for (e, &(i, j)) in pairs.iter().enumerate() {
+                        // W[i, j] += sij, W[j, i] += sji, W[i, i] -= sij, W[j, j] -= sji; the two
+                        // columns are updated one after the other: each entry gets the same
+                        // additions in the same order as in one interleaved loop (also for a
+                        // degenerate face with i = j, whose two terms are both s · 0)
+                        let (s1, s2) = (sij[e] * sign, sji[e] * sign);
+                        let (pi, pj) = (&phit[i * k..(i + 1) * k], &phit[j * k..(j + 1) * k]);
+                        for ((y, &xi), &xj) in column(&mut yt, i).iter_mut().zip(pi).zip(pj) {
+                            *y += s1 * (xj - xi);
+                        }
+                        for ((y, &xi), &xj) in column(&mut yt, j).iter_mut().zip(pi).zip(pj) {
+                            *y += s2 * (xi - xj);
+                        }
                     }
                 }
-            }
+            })
         },
         phi.transpose(),
     )
@@ -145,6 +151,7 @@ fn vertex_major(phi: MatRef<'_, f64>) -> Vec<f64> {
     out
 }
 
+#[inline(always)]
 /// Column `i` of a block whose rows are contiguous (a row range of a column-major matrix), as
 /// a slice.
 fn column<'a>(m: &'a mut MatMut<'_, f64>, i: usize) -> &'a mut [f64] {
@@ -205,18 +212,23 @@ fn chunked(
     out
 }
 
+#[inline(always)]
 fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
     [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
 }
+#[inline(always)]
 fn add(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
     [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
 }
+#[inline(always)]
 fn scale(a: [f64; 3], s: f64) -> [f64; 3] {
     [a[0] * s, a[1] * s, a[2] * s]
 }
+#[inline(always)]
 fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
+#[inline(always)]
 fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
     [
         a[1] * b[2] - a[2] * b[1],
