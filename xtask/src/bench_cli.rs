@@ -77,6 +77,14 @@ pub struct Args {
     /// 0.1}}`).
     #[arg(long)]
     config: Option<PathBuf>,
+    /// A `match --spatial-options` JSON file passed to the `spatial` runs (e.g.
+    /// `{"large_support": null}`).
+    #[arg(long)]
+    spatial_options: Option<PathBuf>,
+    /// Only the pairs of this file (lines `source target`, names as in the benchmark's list,
+    /// whitespace-separated), in the list's order; applied before `--pairs`.
+    #[arg(long)]
+    pair_file: Option<PathBuf>,
     /// Score every ⌈n/N⌉-th source vertex of the truth (deterministic; 0 = all). The geodesic
     /// evaluation of a bad map on a 50k target takes minutes with all points.
     #[arg(long, default_value_t = 5000)]
@@ -260,8 +268,8 @@ fn restrict_to_largest(c: Correspondence, tgt: &TriMesh) -> (Correspondence, usi
     )
 }
 
-/// Runs `spatialmaps match` once (with `--config config` when given); returns (success,
-/// stderr, wall seconds).
+/// Runs `spatialmaps match` once (with `--config config` and, for `spatial`, `--spatial-options`
+/// when given); returns (success, stderr, wall seconds).
 #[allow(clippy::too_many_arguments)]
 fn run_match(
     bin: &Path,
@@ -272,6 +280,7 @@ fn run_match(
     threads: usize,
     repair: bool,
     config: Option<&Path>,
+    spatial_options: Option<&Path>,
 ) -> Result<(bool, String, f64)> {
     let mut cmd = Command::new(bin);
     cmd.arg("match")
@@ -289,6 +298,9 @@ fn run_match(
     }
     if let Some(c) = config {
         cmd.arg("--config").arg(c);
+    }
+    if let (Some(o), "spatial") = (spatial_options, method) {
+        cmd.arg("--spatial-options").arg(o);
     }
     let t0 = Instant::now();
     let out = cmd
@@ -329,6 +341,7 @@ fn run_one(
             a.threads,
             repair,
             a.config.as_deref(),
+            a.spatial_options.as_deref(),
         )
     };
     let (mut ok, mut stderr, mut wall) = run(false)?;
@@ -457,6 +470,20 @@ pub fn run(suite: Suite, a: Args) -> Result<()> {
         );
     }
     let mut pairs = pair_list(suite, &data)?;
+    if let Some(f) = &a.pair_file {
+        let text = std::fs::read_to_string(f).with_context(|| f.display().to_string())?;
+        let wanted: Vec<(String, String)> = text
+            .lines()
+            .filter_map(|l| {
+                let mut w = l.split_whitespace();
+                Some((w.next()?.to_string(), w.next()?.to_string()))
+            })
+            .collect();
+        if let Some((s, t)) = wanted.iter().find(|p| !pairs.contains(p)) {
+            bail!("{}: {s} {t} is not a pair of the benchmark", f.display());
+        }
+        pairs.retain(|p| wanted.contains(p));
+    }
     if let Some(n) = a.pairs {
         pairs.truncate(n);
     }

@@ -233,7 +233,10 @@ pub struct SpatialMapOptions {
     /// 50, 0.96 at 100, 0.91 at 125, 0.88 at 150) and so has coverage (cats, `SoftRows`:
     /// 0.22 at 0, 0.35 at 20, 0.59 at 60, 0.77 at 150, 0.79 at 300 iterations); 60 iterations
     /// stop mid-way, with coverage below ZoomOut's and errors above it on every pair tried
-    /// (support radius 2.0; with 1.5, 100 iterations still lose 0.02–0.07 coverage).
+    /// (support radius 2.0; with 1.5, 100 iterations still lose 0.02–0.07 coverage). Those
+    /// 60 grew the step at the default rate 0.95; the schedule of
+    /// [`SpatialMapOptions::large_support`] grows it at 0.8, which finds it in about 20
+    /// iterations.
     pub fista: FistaOptions,
     /// FISTA's schedule on large supports (default [`LargeSupportFista::default`]: 60
     /// iterations above 500 000 support entries); `None` (JSON `null`) keeps `fista` on every
