@@ -126,15 +126,19 @@ pub enum SubVertexMethod {
 /// more than `above_entries` entries, `max_iter` and `lipschitz_shrink` replace those of
 /// [`SpatialMapOptions::fista`] (everything else of it is kept).
 ///
-/// The cost of an iteration is one energy evaluation, O(nnz × kernel ball); on the 52k-vertex
-/// TOSCA pair david0 → david10 (0.9 M entries, two threads) 150 iterations take 17–19 s, half
-/// of the whole `match`. The default, 60 iterations with the faster step growth 0.8, costs
-/// half the energy evaluations (77 against 158 there) and raises that pair's sub-vertex error
-/// by 1.4 % (0.00771 → 0.00782; the same pair at 5k vertices: 0.0118). On 5k pairs the same
-/// schedule costs 0.1–0.2 % of the sub-vertex error and 0.5–1 % of the vertex map
-/// (docs/RESULTS.md, "FISTA's step schedule and iteration count"), which is why it is used on
-/// large supports only.
+/// The cost of an iteration is one energy evaluation (plus one per backtrack), O(nnz × kernel
+/// ball); on the 52k-vertex TOSCA pair david0 → david10 (0.9 M entries, two threads, a quiet
+/// machine) 150 iterations take 15.6 s, half of the whole `match`. The default, 60 iterations
+/// with the faster step growth 0.8, needs half the energy evaluations (77 against 158 there)
+/// and raises that pair's sub-vertex error by 1.4 % (0.00771 → 0.00782; the same pair at 5k
+/// vertices: 0.0117); on the large TOSCA and SHREC'19 pairs it applies to, +0.3 to +2.4 % of
+/// the sub-vertex error (docs/RESULTS.md, "FISTA's schedule on large supports"). On 5k pairs
+/// the same schedule costs 0.1–0.2 % of the sub-vertex error, 0.5–1 % of the vertex map and
+/// 0.05 of the arg-max map's coverage ("FISTA's step schedule and iteration count"), which is
+/// why it is used on large supports only. Fields left out of a JSON object keep these
+/// defaults.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct LargeSupportFista {
     /// Support entries (nnz of the coupling's pattern) above which the schedule applies.
     pub above_entries: usize,
@@ -233,10 +237,11 @@ pub struct SpatialMapOptions {
     /// 50, 0.96 at 100, 0.91 at 125, 0.88 at 150) and so has coverage (cats, `SoftRows`:
     /// 0.22 at 0, 0.35 at 20, 0.59 at 60, 0.77 at 150, 0.79 at 300 iterations); 60 iterations
     /// stop mid-way, with coverage below ZoomOut's and errors above it on every pair tried
-    /// (support radius 2.0; with 1.5, 100 iterations still lose 0.02–0.07 coverage). Those
-    /// 60 grew the step at the default rate 0.95; the schedule of
-    /// [`SpatialMapOptions::large_support`] grows it at 0.8, which finds it in about 20
-    /// iterations.
+    /// (support radius 2.0; with 1.5, 100 iterations still lose 0.02–0.07 coverage). On
+    /// supports above [`LargeSupportFista::above_entries`] its `max_iter` and
+    /// `lipschitz_shrink` are replaced by those of [`SpatialMapOptions::large_support`] (60 at
+    /// 0.8: the step is found in about 20 iterations instead of 90, and on 5k pairs the
+    /// arg-max coverage still drops by about 0.05).
     pub fista: FistaOptions,
     /// FISTA's schedule on large supports (default [`LargeSupportFista::default`]: 60
     /// iterations above 500 000 support entries); `None` (JSON `null`) keeps `fista` on every
@@ -335,8 +340,9 @@ pub struct SpatialMapReport {
     pub energy: f64,
     /// FISTA iterations.
     pub iterations: usize,
-    /// The iteration limit FISTA ran with: [`SpatialMapOptions::fista`]'s, or
-    /// [`LargeSupportFista::max_iter`] on a large support.
+    /// The iteration limit FISTA ran with (the total over the row stages):
+    /// [`SpatialMapOptions::fista`]'s, or [`LargeSupportFista::max_iter`] on a large support;
+    /// 0 in reports written before the field existed.
     #[serde(default)]
     pub fista_max_iter: usize,
     /// Why FISTA stopped.
@@ -591,6 +597,14 @@ fn validate(opts: &SpatialMapOptions) -> Result<()> {
         return bad(
             "row_stages/row_growth",
             "need >= 1 stage and a finite growth > 0",
+        );
+    }
+    if let Some(l) = opts.large_support
+        && (l.max_iter == 0 || !(l.lipschitz_shrink > 0.0 && l.lipschitz_shrink <= 1.0))
+    {
+        return bad(
+            "large_support",
+            "needs max_iter >= 1 and lipschitz_shrink in (0, 1]",
         );
     }
     if !(opts.init.floor > 0.0 && opts.init.floor.is_finite()) {

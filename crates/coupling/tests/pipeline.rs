@@ -333,8 +333,30 @@ fn large_supports_run_their_own_fista_schedule() {
     assert_eq!(large.coupling, d.coupling);
     assert_eq!(large.sub_vertex_map, d.sub_vertex_map);
     assert_ne!(large.coupling, plain.coupling);
+    // the shrink is part of the schedule: 7 iterations at the default 0.95 differ
+    direct.fista.lipschitz_shrink = SpatialMapOptions::default().fista.lipschitz_shrink;
+    let slow = spatial_map(&p.src, &p.tgt, &init, &direct, None).unwrap();
+    assert_ne!(slow.coupling, large.coupling);
     let off: SpatialMapOptions = serde_json::from_str(r#"{"large_support": null}"#).unwrap();
     assert_eq!(off.large_support, None);
+    let empty: SpatialMapOptions = serde_json::from_str("{}").unwrap();
+    assert_eq!(empty.large_support, Some(LargeSupportFista::default()));
+    let part: SpatialMapOptions =
+        serde_json::from_str(r#"{"large_support": {"max_iter": 90}}"#).unwrap();
+    assert_eq!(
+        part.large_support,
+        Some(LargeSupportFista {
+            max_iter: 90,
+            ..LargeSupportFista::default()
+        })
+    );
+    // a bad schedule is refused up front, on any pair
+    let mut bad = options();
+    bad.large_support = Some(LargeSupportFista {
+        lipschitz_shrink: 1.5,
+        ..LargeSupportFista::default()
+    });
+    assert!(spatial_map(&p.src, &p.tgt, &init, &bad, None).is_err());
     assert_eq!(
         SpatialMapOptions::default().large_support,
         Some(LargeSupportFista::default())
