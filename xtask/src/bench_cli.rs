@@ -472,13 +472,7 @@ pub fn run(suite: Suite, a: Args) -> Result<()> {
     let mut pairs = pair_list(suite, &data)?;
     if let Some(f) = &a.pair_file {
         let text = std::fs::read_to_string(f).with_context(|| f.display().to_string())?;
-        let wanted: Vec<(String, String)> = text
-            .lines()
-            .filter_map(|l| {
-                let mut w = l.split_whitespace();
-                Some((w.next()?.to_string(), w.next()?.to_string()))
-            })
-            .collect();
+        let wanted = parse_pairs(&text);
         if let Some((s, t)) = wanted.iter().find(|p| !pairs.contains(p)) {
             bail!("{}: {s} {t} is not a pair of the benchmark", f.display());
         }

@@ -151,9 +151,9 @@ fn vertex_major(phi: MatRef<'_, f64>) -> Vec<f64> {
     out
 }
 
-#[inline(always)]
 /// Column `i` of a block whose rows are contiguous (a row range of a column-major matrix), as
 /// a slice.
+#[inline(always)]
 fn column<'a>(m: &'a mut MatMut<'_, f64>, i: usize) -> &'a mut [f64] {
     m.as_mut()
         .col_mut(i)

@@ -632,14 +632,11 @@ impl<'a> Shared<'a> {
             let (matches, t_match) = self.matches()?;
             let (initial, solve, init_search, t_solve) = self.solve(m.initial_solve())?;
             let t = Instant::now();
-            let (fm, map) = match zoomout_k {
-                Some(k) => {
-                    let mut o = self.opts.fmap.clone();
-                    o.zoomout.k_final = k;
-                    fmap::refine_fmap(self.src, self.tgt, initial, m, &o)?
-                }
-                None => fmap::refine_fmap(self.src, self.tgt, initial, m, &self.opts.fmap)?,
-            };
+            let mut fmap_opts = std::borrow::Cow::Borrowed(&self.opts.fmap);
+            if let Some(k) = zoomout_k {
+                fmap_opts.to_mut().zoomout.k_final = k;
+            }
+            let (fm, map) = fmap::refine_fmap(self.src, self.tgt, initial, m, &fmap_opts)?;
             let t_refine = t.elapsed().as_secs_f64();
             self.computed += t_refine;
             let mut timings = fmap::Timings {
