@@ -99,6 +99,14 @@ pub struct Args {
     /// ZoomOut's size step, as `zoomout_step` in `match --config`.
     #[arg(long)]
     zoomout_step: Option<usize>,
+    /// Size the spatial map's ZoomOut start is continued to (default 150), as
+    /// `spatial_zoomout_k` in `match --config`.
+    #[arg(long)]
+    spatial_zoomout_k: Option<usize>,
+    /// Step of that continuation (default ZoomOut's step), as `spatial_zoomout_step` in `match
+    /// --config`.
+    #[arg(long)]
+    spatial_zoomout_step: Option<usize>,
 }
 
 fn default_methods() -> Vec<String> {
@@ -409,6 +417,12 @@ pub fn run(bench: Bench, a: Args) -> Result<()> {
     }
     if let Some(k) = a.zoomout_step {
         opts.fmap.zoomout.step = k;
+    }
+    if let Some(k) = a.spatial_zoomout_k {
+        opts.spatial_zoomout_k = k;
+    }
+    if a.spatial_zoomout_step.is_some() {
+        opts.spatial_zoomout_step = a.spatial_zoomout_step;
     }
     if let Some(path) = &a.search_options {
         let text = std::fs::read_to_string(path).with_context(|| path.display().to_string())?;

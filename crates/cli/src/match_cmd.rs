@@ -83,7 +83,8 @@ pub struct Args {
     /// zoomout_sampled_above (vertex count above which ZoomOut is sub-sampled, default 10000),
     /// zoomout_samples (default 3000), zoomout_local_cells (default 24), spatial_zoomout_k (the
     /// size the spatial map's ZoomOut start is continued to, default 150, for which the spatial
-    /// map computes 150 eigenpairs unless n_eigen is given; 0: none); and `search`, an object of
+    /// map computes 150 eigenpairs unless n_eigen is given; 0: none), spatial_zoomout_step (the
+    /// step of that continuation, default zoomout_step); and `search`, an object of
     /// the initialization search's options (`fmap::search::SearchOptions`, e.g.
     /// `{"search": {"lift_margin": 0, "extend_margin": 0, "anchor_margin": 0}}` for the first
     /// 66 runs only, or `{"search": {"reverse_margin": 0.1}}` to add the reverse search when the
@@ -408,6 +409,8 @@ struct Settings {
     fmap: fmap::PipelineOptions,
     /// `spatial_zoomout_k`, when given.
     spatial_zoomout_k: Option<usize>,
+    /// `spatial_zoomout_step`, when given.
+    spatial_zoomout_step: Option<usize>,
     /// Whether `n_eigen` was given (it is then kept: [`pipeline::Options::keep_n_eigen`]).
     n_eigen_given: bool,
 }
@@ -415,6 +418,7 @@ struct Settings {
 fn options(a: &Args) -> Result<Settings> {
     let mut o = fmap::PipelineOptions::default();
     let mut spatial_zoomout_k = None;
+    let mut spatial_zoomout_step = None;
     let mut n_eigen_given = false;
     if let Some(path) = &a.config {
         let text = std::fs::read_to_string(path).with_context(|| path.display().to_string())?;
@@ -448,6 +452,7 @@ fn options(a: &Args) -> Result<Settings> {
                 "zoomout_samples" => o.zoomout.n_samples = n,
                 "zoomout_local_cells" => o.zoomout.local_cells = n,
                 "spatial_zoomout_k" => spatial_zoomout_k = Some(n),
+                "spatial_zoomout_step" => spatial_zoomout_step = Some(n),
                 other => bail!("{}: unknown setting `{other}`", path.display()),
             }
         }
@@ -466,6 +471,7 @@ fn options(a: &Args) -> Result<Settings> {
     Ok(Settings {
         fmap: o,
         spatial_zoomout_k,
+        spatial_zoomout_step,
         n_eigen_given,
     })
 }
@@ -685,6 +691,9 @@ pub fn run(a: Args, quiet: bool) -> Result<()> {
     };
     if let Some(k) = settings.spatial_zoomout_k {
         popts.spatial_zoomout_k = k;
+    }
+    if settings.spatial_zoomout_step.is_some() {
+        popts.spatial_zoomout_step = settings.spatial_zoomout_step;
     }
     if settings.n_eigen_given {
         popts.keep_n_eigen();

@@ -149,6 +149,10 @@ pub struct Options {
     /// measured (docs/RESULTS.md), while the `zoomout` method itself keeps its 100 and its
     /// time. `0`: no continuation.
     pub spatial_zoomout_k: usize,
+    /// The size step of that continuation above ZoomOut's own `k_final` (`None`: ZoomOut's
+    /// step, [`fmap::ZoomOutOptions::step`]). A coarser step reaches a larger size for the
+    /// same number of point-map searches.
+    pub spatial_zoomout_step: Option<usize>,
 }
 
 impl Default for Options {
@@ -158,6 +162,7 @@ impl Default for Options {
             spatial: SpatialMapOptions::default(),
             spatial_init: SpatialInit::default(),
             spatial_zoomout_k: 150,
+            spatial_zoomout_step: None,
         }
     }
 }
@@ -272,6 +277,8 @@ pub struct ReportParameters {
     pub threads: usize,
     /// Size the spatial map's ZoomOut start is continued to ([`Options::spatial_zoomout_k`]).
     pub spatial_zoomout_k: usize,
+    /// Step of that continuation ([`Options::spatial_zoomout_step`], or ZoomOut's step).
+    pub spatial_zoomout_step: usize,
 }
 
 impl ReportParameters {
@@ -282,6 +289,7 @@ impl ReportParameters {
         ReportParameters {
             n_eigen: pair.source.basis.k().min(pair.target.basis.k()),
             spatial_zoomout_k: options.spatial_zoomout_k,
+            spatial_zoomout_step: options.spatial_zoomout_step.unwrap_or(opts.zoomout.step),
             k: opts.k,
             k_zoomout_start: opts.k_zoomout_start,
             zoomout_k_final: opts.zoomout.k_final,
@@ -691,21 +699,31 @@ impl<'a> Shared<'a> {
             .spectral
             .iter()
             .any(|(key, _)| *key == (fmap::Method::ZoomOut, None));
+        let step = self
+            .opts
+            .spatial_zoomout_step
+            .unwrap_or(self.opts.fmap.zoomout.step);
+        let same_step = step == self.opts.fmap.zoomout.step;
         let start = if m == fmap::Method::ZoomOut
             && !have_zoomout
             && !self.zoomout_wanted
+            && same_step
             && k > self.opts.fmap.zoomout.k_final
         {
             self.spectral_to(m, Some(k))
         } else {
             self.spectral(m).and_then(|init| {
                 if m == fmap::Method::ZoomOut {
+                    let mut fmap_opts = std::borrow::Cow::Borrowed(&self.opts.fmap);
+                    if !same_step {
+                        fmap_opts.to_mut().zoomout.step = step;
+                    }
                     continue_zoomout(
                         self.src,
                         self.tgt,
                         &init,
                         self.opts.spatial_zoomout_k,
-                        &self.opts.fmap,
+                        &fmap_opts,
                     )
                 } else {
                     Ok(init)

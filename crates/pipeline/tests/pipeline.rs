@@ -190,6 +190,41 @@ fn the_spatial_start_is_zoomout_continued_on_both_zoomout_paths() {
 }
 
 #[test]
+fn the_spatial_start_continues_with_its_own_step() {
+    // spatial_zoomout_step: ZoomOut to k_final (30) with its own step (5), then continued with
+    // the spatial step (10: 30 → 40 in one step, where step 5 goes through 35), whether the
+    // zoomout method runs on the pair as well or not
+    let p = pair();
+    let mut opts = small_opts();
+    opts.spatial_zoomout_k = 40;
+    opts.spatial_zoomout_step = Some(10);
+    let zo = run_method(&p.source, &p.target, Method::ZoomOut, &opts, None).unwrap();
+    let mut coarse = opts.fmap.clone();
+    coarse.zoomout.step = 10;
+    let cont = pipeline::continue_zoomout(&p.source, &p.target, &zo, 40, &coarse).unwrap();
+    let start = pipeline::spatial_start(&p.source, &p.target, &opts).unwrap();
+    assert_eq!(start.fmap.k_source(), 40);
+    assert_eq!(start.vertex_map, cont.vertex_map);
+    assert_eq!(max_abs_diff(&start.fmap.c, &cont.fmap.c), 0.0);
+    // the step matters: ZoomOut's own step to the same size gives another map
+    let mut fine = opts.clone();
+    fine.spatial_zoomout_step = None;
+    let start5 = pipeline::spatial_start(&p.source, &p.target, &fine).unwrap();
+    assert_eq!(start5.fmap.k_source(), 40);
+    assert!(max_abs_diff(&start5.fmap.c, &start.fmap.c) > 1e-6);
+    // with the zoomout method in the same run, the spatial map starts from the same map
+    let both = run_methods(
+        &p.source,
+        &p.target,
+        &[Method::Spatial, Method::ZoomOut],
+        &opts,
+    );
+    let alone = run_method(&p.source, &p.target, Method::Spatial, &opts, None).unwrap();
+    assert_eq!(ok(&both, Method::Spatial).points, alone.points);
+    assert_eq!(ok(&both, Method::ZoomOut).vertex_map, zo.vertex_map);
+}
+
+#[test]
 fn the_methods_share_zoomout_in_either_order() {
     let p = pair();
     let mut opts = small_opts();
