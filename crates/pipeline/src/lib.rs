@@ -143,7 +143,8 @@ pub struct Options {
     /// as [`fmap::Method::Idpc`]).
     pub spatial_init: SpatialInit,
     /// When the spatial map starts from ZoomOut, ZoomOut is first continued from its own
-    /// `k_final` to this size ([`continue_zoomout`], same step; clamped to the bases, so it
+    /// `k_final` to this size ([`continue_zoomout`], in steps of
+    /// [`Options::spatial_zoomout_step`]; clamped to the bases, so it
     /// needs that many eigenpairs: [`Options::n_eigen_for`]). Default 150: on every TOSCA_r
     /// test pair and resampled TOSCA pair the larger ZoomOut is the most accurate start
     /// measured (docs/RESULTS.md), while the `zoomout` method itself keeps its 100 and its
@@ -151,7 +152,11 @@ pub struct Options {
     pub spatial_zoomout_k: usize,
     /// The size step of that continuation above ZoomOut's own `k_final` (`None`: ZoomOut's
     /// step, [`fmap::ZoomOutOptions::step`]). A coarser step reaches a larger size for the
-    /// same number of point-map searches.
+    /// same number of point-map searches. The size reached is `k_final` plus a whole number of
+    /// steps, at most [`Options::spatial_zoomout_k`]. With a step other than ZoomOut's,
+    /// ZoomOut always runs to its `k_final` first and is continued from there (on the
+    /// sub-sampled path the samples are then drawn twice). `Some(0)` makes the spatial map
+    /// fail with [`PipelineError::Initialization`].
     pub spatial_zoomout_step: Option<usize>,
 }
 
@@ -203,8 +208,9 @@ impl Options {
 }
 
 /// ZoomOut continued from a finished ZoomOut run `run` to size `k_final` (clamped to the
-/// bases; the step and the sub-sampling rule of `fmap_opts.zoomout`): the same iteration, so
-/// the result is that of a ZoomOut to `k_final` from the start. `run` is returned unchanged
+/// bases; the step and the sub-sampling rule of `fmap_opts.zoomout`). With the run's own step
+/// this is the same iteration, so the result is that of a ZoomOut to `k_final` from the
+/// start; another step continues it in that step. `run` is returned unchanged
 /// when its map is already that large. Its `timings.refine` and the `fmap`, `vertex_map` and
 /// `points` are updated. Cost: the ZoomOut steps above the run's size, O(n m k) each.
 ///
@@ -686,10 +692,16 @@ impl<'a> Shared<'a> {
     /// [`PipelineError::Initialization`].
     fn spatial_start(&mut self) -> Result<MethodRun> {
         let m = self.opts.spatial_init.0;
-        // ZoomOut continued from k_final to k is the same iteration as ZoomOut run to k: when
-        // the `zoomout` method is not run on the pair as well, run ZoomOut to k at once (the
-        // point map at k_final, which no one asked for, is not computed; on the sub-sampled
-        // path neither are the samples twice)
+        if self.opts.spatial_zoomout_step == Some(0) {
+            return Err(PipelineError::Initialization(Arc::new(
+                FmapError::InvalidArgument("spatial_zoomout_step must be ≥ 1".into()),
+            )));
+        }
+        // ZoomOut continued from k_final to k in its own step is the same iteration as ZoomOut
+        // run to k: when the `zoomout` method is not run on the pair as well and the
+        // continuation keeps ZoomOut's step, run ZoomOut to k at once (the point map at
+        // k_final, which no one asked for, is not computed; on the sub-sampled path neither
+        // are the samples twice)
         let k = self
             .opts
             .spatial_zoomout_k

@@ -212,16 +212,38 @@ fn the_spatial_start_continues_with_its_own_step() {
     let start5 = pipeline::spatial_start(&p.source, &p.target, &fine).unwrap();
     assert_eq!(start5.fmap.k_source(), 40);
     assert!(max_abs_diff(&start5.fmap.c, &start.fmap.c) > 1e-6);
-    // with the zoomout method in the same run, the spatial map starts from the same map
-    let both = run_methods(
-        &p.source,
-        &p.target,
-        &[Method::Spatial, Method::ZoomOut],
-        &opts,
-    );
+    // ZoomOut's own step given explicitly is the default, byte for byte
+    let mut five = opts.clone();
+    five.spatial_zoomout_step = Some(5);
+    let start5b = pipeline::spatial_start(&p.source, &p.target, &five).unwrap();
+    assert_eq!(start5b.vertex_map, start5.vertex_map);
+    assert_eq!(max_abs_diff(&start5b.fmap.c, &start5.fmap.c), 0.0);
+    // with the zoomout method in the same run, in either order, the spatial map starts from
+    // the same map and ZoomOut's own map is unchanged
     let alone = run_method(&p.source, &p.target, Method::Spatial, &opts, None).unwrap();
-    assert_eq!(ok(&both, Method::Spatial).points, alone.points);
-    assert_eq!(ok(&both, Method::ZoomOut).vertex_map, zo.vertex_map);
+    for order in [
+        [Method::Spatial, Method::ZoomOut],
+        [Method::ZoomOut, Method::Spatial],
+    ] {
+        let both = run_methods(&p.source, &p.target, &order, &opts);
+        let sp = ok(&both, Method::Spatial);
+        assert_eq!(sp.points, alone.points, "{order:?}");
+        assert_eq!(sp.vertex_map, alone.vertex_map, "{order:?}");
+        // the spatial run carries its start's functional map: the continued one
+        assert_eq!(max_abs_diff(&sp.fmap.c, &cont.fmap.c), 0.0, "{order:?}");
+        assert_eq!(
+            ok(&both, Method::ZoomOut).vertex_map,
+            zo.vertex_map,
+            "{order:?}"
+        );
+    }
+    // a step of 0 is a typed error of the spatial map's start
+    let mut zero = opts.clone();
+    zero.spatial_zoomout_step = Some(0);
+    assert!(matches!(
+        run_method(&p.source, &p.target, Method::Spatial, &zero, None),
+        Err(PipelineError::Initialization(_))
+    ));
 }
 
 #[test]
