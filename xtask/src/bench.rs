@@ -421,12 +421,7 @@ pub fn run(bench: Bench, a: Args) -> Result<()> {
     if let Some(k) = a.spatial_zoomout_k {
         opts.spatial_zoomout_k = k;
     }
-    if let Some(s) = a.spatial_zoomout_step {
-        if s == 0 {
-            bail!("--spatial-zoomout-step must be ≥ 1");
-        }
-        opts.spatial_zoomout_step = Some(s);
-    }
+    opts.spatial_zoomout_step = a.spatial_zoomout_step;
     if let Some(path) = &a.search_options {
         let text = std::fs::read_to_string(path).with_context(|| path.display().to_string())?;
         opts.fmap.search = Some(

@@ -452,9 +452,6 @@ fn options(a: &Args) -> Result<Settings> {
                 "zoomout_samples" => o.zoomout.n_samples = n,
                 "zoomout_local_cells" => o.zoomout.local_cells = n,
                 "spatial_zoomout_k" => spatial_zoomout_k = Some(n),
-                "spatial_zoomout_step" if n == 0 => {
-                    bail!("{}: `spatial_zoomout_step` must be ≥ 1", path.display())
-                }
                 "spatial_zoomout_step" => spatial_zoomout_step = Some(n),
                 other => bail!("{}: unknown setting `{other}`", path.display()),
             }
@@ -695,9 +692,7 @@ pub fn run(a: Args, quiet: bool) -> Result<()> {
     if let Some(k) = settings.spatial_zoomout_k {
         popts.spatial_zoomout_k = k;
     }
-    if let Some(s) = settings.spatial_zoomout_step {
-        popts.spatial_zoomout_step = Some(s);
-    }
+    popts.spatial_zoomout_step = settings.spatial_zoomout_step;
     if settings.n_eigen_given {
         popts.keep_n_eigen();
     }

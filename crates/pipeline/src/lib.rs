@@ -173,6 +173,12 @@ impl Default for Options {
 }
 
 impl Options {
+    /// The step of the spatial start's continuation: [`Options::spatial_zoomout_step`], else
+    /// ZoomOut's own.
+    fn continuation_step(&self) -> usize {
+        self.spatial_zoomout_step.unwrap_or(self.fmap.zoomout.step)
+    }
+
     /// Keeps `fmap.n_eigen` as given (a user's explicit choice): caps
     /// [`Options::spatial_zoomout_k`] at it, so [`Options::n_eigen_for`] does not raise it and
     /// the spatial map's ZoomOut start is continued at most that far. O(1).
@@ -295,7 +301,7 @@ impl ReportParameters {
         ReportParameters {
             n_eigen: pair.source.basis.k().min(pair.target.basis.k()),
             spatial_zoomout_k: options.spatial_zoomout_k,
-            spatial_zoomout_step: options.spatial_zoomout_step.unwrap_or(opts.zoomout.step),
+            spatial_zoomout_step: options.continuation_step(),
             k: opts.k,
             k_zoomout_start: opts.k_zoomout_start,
             zoomout_k_final: opts.zoomout.k_final,
@@ -711,10 +717,7 @@ impl<'a> Shared<'a> {
             .spectral
             .iter()
             .any(|(key, _)| *key == (fmap::Method::ZoomOut, None));
-        let step = self
-            .opts
-            .spatial_zoomout_step
-            .unwrap_or(self.opts.fmap.zoomout.step);
+        let step = self.opts.continuation_step();
         let same_step = step == self.opts.fmap.zoomout.step;
         let start = if m == fmap::Method::ZoomOut
             && !have_zoomout
