@@ -99,6 +99,11 @@ pub struct Args {
     /// ZoomOut's size step, as `zoomout_step` in `match --config`.
     #[arg(long)]
     zoomout_step: Option<usize>,
+    /// ZoomOut's iterations from this size on are bijective (`fmap::ZoomOutOptions::bijective_from`;
+    /// default none), as `zoomout_bijective_from` in `match --config`. It applies to the
+    /// `zoomout` method and to the spatial map's start alike.
+    #[arg(long)]
+    zoomout_bijective_from: Option<usize>,
     /// Size the spatial map's ZoomOut start is continued to (default 150), as
     /// `spatial_zoomout_k` in `match --config`.
     #[arg(long)]
@@ -107,6 +112,10 @@ pub struct Args {
     /// --config`.
     #[arg(long)]
     spatial_zoomout_step: Option<usize>,
+    /// Whether that continuation is bijective (default true), as `spatial_zoomout_bijective`
+    /// in `match --config`.
+    #[arg(long)]
+    spatial_zoomout_bijective: Option<bool>,
 }
 
 fn default_methods() -> Vec<String> {
@@ -415,6 +424,9 @@ pub fn run(bench: Bench, a: Args) -> Result<()> {
     if let Some(k) = a.zoomout_k_final {
         opts.fmap.zoomout.k_final = k;
     }
+    if a.zoomout_bijective_from.is_some() {
+        opts.fmap.zoomout.bijective_from = a.zoomout_bijective_from;
+    }
     if let Some(k) = a.zoomout_step {
         opts.fmap.zoomout.step = k;
     }
@@ -422,6 +434,9 @@ pub fn run(bench: Bench, a: Args) -> Result<()> {
         opts.spatial_zoomout_k = k;
     }
     opts.spatial_zoomout_step = a.spatial_zoomout_step;
+    if let Some(b) = a.spatial_zoomout_bijective {
+        opts.spatial_zoomout_bijective = b;
+    }
     if let Some(path) = &a.search_options {
         let text = std::fs::read_to_string(path).with_context(|| path.display().to_string())?;
         opts.fmap.search = Some(

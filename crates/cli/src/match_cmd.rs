@@ -80,11 +80,14 @@ pub struct Args {
     #[arg(long, default_value_t = 1)]
     pub(crate) threads: usize,
     /// JSON file of pipeline settings: n_eigen, k, k_zoomout_start, zoomout_k_final, zoomout_step,
+    /// zoomout_bijective_from (ZoomOut's iterations from this size on also fit the inverse
+    /// point map, for `--method zoomout` and the spatial map's start alike; default none),
     /// zoomout_sampled_above (vertex count above which ZoomOut is sub-sampled, default 10000),
     /// zoomout_samples (default 3000), zoomout_local_cells (default 24), spatial_zoomout_k (the
     /// size the spatial map's ZoomOut start is continued to, default 150, for which the spatial
     /// map computes 150 eigenpairs unless n_eigen is given; 0: none), spatial_zoomout_step (the
-    /// step of that continuation, default zoomout_step); and `search`, an object of
+    /// step of that continuation, default zoomout_step), spatial_zoomout_bijective (true or
+    /// false, default true: the continuation also fits the inverse point map); and `search`, an object of
     /// the initialization search's options (`fmap::search::SearchOptions`, e.g.
     /// `{"search": {"lift_margin": 0, "extend_margin": 0, "anchor_margin": 0}}` for the first
     /// 66 runs only, or `{"search": {"reverse_margin": 0.1}}` to add the reverse search when the
@@ -411,6 +414,8 @@ struct Settings {
     spatial_zoomout_k: Option<usize>,
     /// `spatial_zoomout_step`, when given.
     spatial_zoomout_step: Option<usize>,
+    /// `spatial_zoomout_bijective`, when given.
+    spatial_zoomout_bijective: Option<bool>,
     /// Whether `n_eigen` was given (it is then kept: [`pipeline::Options::keep_n_eigen`]).
     n_eigen_given: bool,
 }
@@ -419,6 +424,7 @@ fn options(a: &Args) -> Result<Settings> {
     let mut o = fmap::PipelineOptions::default();
     let mut spatial_zoomout_k = None;
     let mut spatial_zoomout_step = None;
+    let mut spatial_zoomout_bijective = None;
     let mut n_eigen_given = false;
     if let Some(path) = &a.config {
         let text = std::fs::read_to_string(path).with_context(|| path.display().to_string())?;
@@ -436,6 +442,12 @@ fn options(a: &Args) -> Result<Settings> {
                 o.search = Some(so);
                 continue;
             }
+            if key == "spatial_zoomout_bijective" {
+                spatial_zoomout_bijective = Some(val.as_bool().with_context(|| {
+                    format!("{}: `{key}` must be true or false", path.display())
+                })?);
+                continue;
+            }
             let n = val.as_u64().with_context(|| {
                 format!("{}: `{key}` must be a positive integer", path.display())
             })? as usize;
@@ -448,6 +460,7 @@ fn options(a: &Args) -> Result<Settings> {
                 "k_zoomout_start" => o.k_zoomout_start = n,
                 "zoomout_k_final" => o.zoomout.k_final = n,
                 "zoomout_step" => o.zoomout.step = n,
+                "zoomout_bijective_from" => o.zoomout.bijective_from = Some(n),
                 "zoomout_sampled_above" => o.zoomout.sampled_above = n,
                 "zoomout_samples" => o.zoomout.n_samples = n,
                 "zoomout_local_cells" => o.zoomout.local_cells = n,
@@ -472,6 +485,7 @@ fn options(a: &Args) -> Result<Settings> {
         fmap: o,
         spatial_zoomout_k,
         spatial_zoomout_step,
+        spatial_zoomout_bijective,
         n_eigen_given,
     })
 }
@@ -693,6 +707,9 @@ pub fn run(a: Args, quiet: bool) -> Result<()> {
         popts.spatial_zoomout_k = k;
     }
     popts.spatial_zoomout_step = settings.spatial_zoomout_step;
+    if let Some(b) = settings.spatial_zoomout_bijective {
+        popts.spatial_zoomout_bijective = b;
+    }
     if settings.n_eigen_given {
         popts.keep_n_eigen();
     }

@@ -68,3 +68,44 @@ fn a_bad_search_object_is_refused_with_the_file_named() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("bad.json") && err.contains("search"), "{err}");
 }
+
+#[test]
+fn the_bijective_settings_reach_the_report_and_a_bad_one_is_refused() {
+    let (s, t, o, d) = pair_files("cfg_bij");
+    let c = d.join("c.json");
+    std::fs::write(
+        &c,
+        r#"{"spatial_zoomout_bijective": false, "zoomout_bijective_from": 50}"#,
+    )
+    .unwrap();
+    match_ok(
+        &s,
+        &t,
+        &o,
+        &["--config", c.to_str().unwrap(), "--method", "zoomout"],
+    );
+    let p = read_report(&o)["parameters"].clone();
+    assert_eq!(p["spatial_zoomout_bijective"], false);
+    assert_eq!(p["zoomout_bijective_from"], 50);
+    // the defaults: the continuation bijective, ZoomOut itself not
+    let o2 = d.join("out2");
+    match_ok(&s, &t, &o2, &["--method", "zoomout"]);
+    let p = read_report(&o2)["parameters"].clone();
+    assert_eq!(p["spatial_zoomout_bijective"], true);
+    assert!(p["zoomout_bijective_from"].is_null());
+    // a number where a boolean is expected: refused, the file and the key named
+    let bad = d.join("bad.json");
+    std::fs::write(&bad, r#"{"spatial_zoomout_bijective": 1}"#).unwrap();
+    let out = run_match(
+        &s,
+        &t,
+        &d.join("out3"),
+        &["--config", bad.to_str().unwrap()],
+    );
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("bad.json") && err.contains("spatial_zoomout_bijective"),
+        "{err}"
+    );
+}

@@ -57,8 +57,8 @@ pub use energy::{
 };
 pub use error::{FmapError, Result};
 pub use map::{
-    FunctionalMap, P2pRule, fmap_from_point_map, nearest_neighbors, nearest_neighbors_exhaustive,
-    nearest_orthogonal, point_map,
+    FunctionalMap, P2pRule, fmap_from_point_map, inverse_point_map, nearest_neighbors,
+    nearest_neighbors_exhaustive, nearest_orthogonal, point_map,
 };
 pub use matching::{MatcherOptions, game_theoretic_matches, replicator_dynamics};
 pub use pipeline::*;

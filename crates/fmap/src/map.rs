@@ -173,6 +173,36 @@ pub fn point_map(fm: &FunctionalMap, src: &Basis, tgt: &Basis, rule: P2pRule) ->
     }
 }
 
+/// The inverse point map `TARGET → SOURCE` (entry `j` = source vertex of target vertex `j`)
+/// read off `fm` under `rule` in the same embedding as [`point_map`]: [`P2pRule::PyFm`] sends
+/// target vertex `j` to the source vertex whose row of `Φ_src[:, :k_s]` is nearest to row `j`
+/// of `Φ_tgt[:, :k_t] · c`; [`P2pRule::Transport`] sends it to the source vertex whose
+/// pushed-forward row `Φ_src[i, :k_s] cᵀ` is nearest to `Φ_tgt[j, :k_t]`. Exact nearest
+/// neighbours ([`nearest_neighbors`]); cost O(n_src · n_tgt · k).
+///
+/// # Errors
+/// [`FmapError::InvalidArgument`] when `fm` is larger than the bases.
+pub fn inverse_point_map(
+    fm: &FunctionalMap,
+    src: &Basis,
+    tgt: &Basis,
+    rule: P2pRule,
+) -> Result<Vec<u32>> {
+    check_dims(fm, src, tgt)?;
+    let phi_s = src.vectors.as_ref().subcols(0, fm.k_source());
+    let phi_t = tgt.vectors.as_ref().subcols(0, fm.k_target());
+    match rule {
+        P2pRule::PyFm => {
+            let emb_t = mat_mul(phi_t, fm.c.as_ref());
+            nearest_neighbors(emb_t.as_ref(), phi_s)
+        }
+        P2pRule::Transport => {
+            let emb_s = mat_mul(phi_s, fm.c.as_ref().transpose());
+            nearest_neighbors(phi_t, emb_s.as_ref())
+        }
+    }
+}
+
 /// The functional map (`k_tgt × k_src`) of a point map `SOURCE → TARGET` (`map[i]` = target
 /// vertex of source vertex `i`): `c = Φ_tgt[map, :k_tgt]ᵀ M_src Φ_src[:, :k_src]`, the transpose
 /// of the M-orthonormal projection of the pulled-back target basis (pyFM `p2p_to_FM` with
@@ -246,6 +276,27 @@ pub(crate) fn fmap_from_point_map_weighted(
     FunctionalMap {
         c: mat_mul(g.as_ref().transpose(), weighted_src),
     }
+}
+
+/// The functional map (`k_tgt × k_src`) of an inverse point map `TARGET → SOURCE` (`inv[j]` =
+/// source vertex of target vertex `j`), with `M_tgt Φ_tgt[:, :k_tgt]` precomputed:
+/// `c = (M_tgt Φ_tgt)ᵀ Φ_src[inv, :k_src]`, the M-orthonormal projection of the source basis
+/// pushed forward through `inv` (unchecked; `weighted_tgt` is `n_tgt × k_tgt`).
+/// O(n_tgt · k_src · k_tgt).
+pub(crate) fn fmap_from_inverse_map_weighted(
+    inv: &[u32],
+    src: &Basis,
+    k_src: usize,
+    weighted_tgt: MatRef<'_, f64>,
+) -> Mat<f64> {
+    let mut g = Mat::<f64>::zeros(inv.len(), k_src);
+    for c in 0..k_src {
+        let col = src.vectors.col(c);
+        for (j, &i) in inv.iter().enumerate() {
+            g[(j, c)] = col[i as usize];
+        }
+    }
+    mat_mul(weighted_tgt.transpose(), g.as_ref())
 }
 
 /// The orthogonal matrix nearest to `c` in Frobenius norm (`U Vᵀ` from the SVD; for a

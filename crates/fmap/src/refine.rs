@@ -1,14 +1,15 @@
 //! Refinements of a functional map / point map: ICP (Ovsjanikov et al. 2012) and ZoomOut
 //! (Melzi et al. 2019), both as pyFM implements them.
 
+use faer::Mat;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use spectral::Basis;
 
 use crate::error::{FmapError, Result};
 use crate::map::{
-    FunctionalMap, P2pRule, fmap_from_point_map_weighted, mass_weighted, nearest_orthogonal,
-    point_map,
+    FunctionalMap, P2pRule, fmap_from_inverse_map_weighted, fmap_from_point_map_weighted,
+    inverse_point_map, mass_weighted, nearest_orthogonal, point_map,
 };
 
 /// ICP options.
@@ -81,6 +82,15 @@ pub struct ZoomOutOptions {
     /// point map searches ([`crate::local_nearest`]; default 24).
     #[serde(default = "default_local_cells")]
     pub local_cells: usize,
+    /// The iterations that start at this size or above are **bijective** (Ren et al. 2021,
+    /// "Discrete optimization for shape matching"): besides the point map they read off the
+    /// inverse point map (target → source, [`crate::inverse_point_map`], the same rule) and the
+    /// next map is the mean of the two fits, `C = ½ (Ψ[T]ᵀ M Φ + Ψᵀ M Φ[T⁻¹])` (on the
+    /// sub-sampled path the two least-squares fits on the samples). The final point map is the
+    /// forward one, as without. `None` (default): pyFM's ZoomOut. Each bijective iteration
+    /// searches two point maps instead of one.
+    #[serde(default)]
+    pub bijective_from: Option<usize>,
 }
 
 fn default_sampled_above() -> usize {
@@ -102,14 +112,16 @@ impl Default for ZoomOutOptions {
             sampled_above: default_sampled_above(),
             n_samples: default_n_samples(),
             local_cells: default_local_cells(),
+            bijective_from: None,
         }
     }
 }
 
 /// ZoomOut: from a `k × k` map, repeat "point map → functional map of size k + step" until
 /// `k_final`, then return the final map and its point map (pyFM `zoomout_refine` followed by
-/// `get_p2p`). Works for rectangular inputs too (both sizes grow by `step`).
-/// Cost: Σ_k O(n_src n_tgt k).
+/// `get_p2p`). Works for rectangular inputs too (both sizes grow by `step`). The iterations
+/// from [`ZoomOutOptions::bijective_from`] on also fit the inverse point map.
+/// Cost: Σ_k O(n_src n_tgt k), twice that for a bijective iteration.
 ///
 /// # Errors
 /// [`FmapError::InvalidArgument`] for `step = 0` or `k_final` larger than a basis.
@@ -135,12 +147,25 @@ pub fn zoomout(
         )));
     }
     let weighted_full = mass_weighted(src, ks_end);
+    let bijective = |k: usize| opts.bijective_from.is_some_and(|b| k >= b);
+    // the last iteration starts at the largest size: if it is not bijective, none is
+    let weighted_tgt =
+        (grow > 0 && bijective(ks_end.max(kt_end) - opts.step)).then(|| mass_weighted(tgt, kt_end));
     let mut cur = fm.clone();
     for _ in 0..grow {
         let map = point_map(&cur, src, tgt, opts.rule)?;
+        let inv = if bijective(ks.max(kt)) {
+            Some(inverse_point_map(&cur, src, tgt, opts.rule)?)
+        } else {
+            None
+        };
         ks += opts.step;
         kt += opts.step;
         cur = fmap_from_point_map_weighted(&map, weighted_full.as_ref().subcols(0, ks), tgt, kt);
+        if let (Some(inv), Some(wt)) = (inv, weighted_tgt.as_ref()) {
+            let back = fmap_from_inverse_map_weighted(&inv, src, ks, wt.as_ref().subcols(0, kt));
+            cur.c = Mat::from_fn(kt, ks, |i, j| 0.5 * (cur.c[(i, j)] + back[(i, j)]));
+        }
     }
     let map = point_map(&cur, src, tgt, opts.rule)?;
     Ok((cur, map))

@@ -28,7 +28,9 @@ use crate::error::{FmapError, Result};
 use crate::map::{FunctionalMap, mat_mul, nearest_neighbors};
 use crate::refine::{ZoomOutOptions, zoomout};
 use crate::search::farthest_points_with_owner;
-use crate::search::sampled::{MapWeights, Pinv, Sampled, sampled_zoomout};
+use crate::search::sampled::{
+    MapWeights, Pinv, Sampled, fit, inverse_sample_map, sample_map, sampled_zoomout,
+};
 
 /// Farthest-point samples of a mesh with their Voronoi cells and sample neighbourhoods: the
 /// structure of [`local_nearest`].
@@ -207,7 +209,8 @@ pub fn zoomout_auto(
 /// `opts.step` up to `opts.k_final` exactly as [`zoomout`] does, but each point map is searched
 /// among `opts.n_samples` farthest-point samples per shape (pyFM's rule) and each map is the
 /// least-squares fit `C = (Φ_s⁺ Ψ[map])ᵀ` on the source samples; the final map's point map is
-/// computed at full resolution by [`local_nearest`] around the final sample map. Cost:
+/// computed at full resolution by [`local_nearest`] around the final sample map. The steps from
+/// [`ZoomOutOptions::bijective_from`] on also fit the inverse sample map. Cost:
 /// O(n s) sampling, O(s² k) per iteration, O(n c k) for the final map (c ≈ `local_cells` ×
 /// the mean cell size): linear in the vertex count.
 ///
@@ -260,17 +263,27 @@ pub fn zoomout_sampled(
     let s_src = Sampled::basis_only(ss.ids.clone(), rows_at(bs, &ss.ids));
     let s_tgt = Sampled::basis_only(ts.ids.clone(), rows_at(bt, &ts.ids));
     let mut pinv = Pinv::new();
-    let (c, sample_map) = sampled_zoomout(
-        fm.c.as_ref(),
-        &s_src,
-        &s_tgt,
-        &mut pinv,
-        k_end,
-        0,
-        opts.step,
-        MapWeights::default(),
-        None,
-    )?;
+    let (c, sample_map) = match opts.bijective_from {
+        Some(from) if from < k_end => bijective_sampled_zoomout(
+            fm.c.clone(),
+            (&s_src, &s_tgt),
+            &mut pinv,
+            k_end,
+            opts.step,
+            from,
+        )?,
+        _ => sampled_zoomout(
+            fm.c.as_ref(),
+            &s_src,
+            &s_tgt,
+            &mut pinv,
+            k_end,
+            0,
+            opts.step,
+            MapWeights::default(),
+            None,
+        )?,
+    };
     let k = c.k_source();
     // pyFM's rule at full resolution: source vertex i → the target vertex whose pulled-back
     // delta (Ψ C)[j] is nearest to Φ[i]
@@ -283,6 +296,39 @@ pub fn zoomout_sampled(
         &sample_map,
     )?;
     Ok((c, map))
+}
+
+/// The sampled ZoomOut iteration of [`zoomout_sampled`] whose steps from size `from` on are
+/// bijective ([`ZoomOutOptions::bijective_from`]): the next map is the mean of the
+/// least-squares fit of the sample map on the source samples and the transposed fit of the
+/// inverse sample map on the target samples (`Ψ_s C ≈ Φ_s[T⁻¹]`). Returns the map at `k_end`
+/// and its sample point map. O(s² k) per step, twice that for a bijective one.
+fn bijective_sampled_zoomout(
+    mut c: Mat<f64>,
+    (src, tgt): (&Sampled, &Sampled),
+    pinv_src: &mut Pinv,
+    k_end: usize,
+    step: usize,
+    from: usize,
+) -> Result<(FunctionalMap, Vec<u32>)> {
+    let mut pinv_tgt = Pinv::new();
+    let mut k = c.ncols();
+    while k < k_end {
+        let map = sample_map(c.as_ref(), src, tgt, MapWeights::default())?;
+        let inv = if k >= from {
+            Some(inverse_sample_map(c.as_ref(), src, tgt)?)
+        } else {
+            None
+        };
+        k = (k + step).min(k_end);
+        c = fit(&map, src, tgt, pinv_src, k)?;
+        if let Some(inv) = inv {
+            let back = fit(&inv, tgt, src, &mut pinv_tgt, k)?;
+            c = Mat::from_fn(k, k, |i, j| 0.5 * (c[(i, j)] + back[(j, i)]));
+        }
+    }
+    let map = sample_map(c.as_ref(), src, tgt, MapWeights::default())?;
+    Ok((FunctionalMap::new(c), map))
 }
 
 /// The inverse point map of `c` (`k_t × k_s`) by the spatial map's rule

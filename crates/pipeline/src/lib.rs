@@ -158,6 +158,12 @@ pub struct Options {
     /// sub-sampled path the samples are then drawn twice). `Some(0)` makes the spatial map
     /// fail with [`PipelineError::Initialization`].
     pub spatial_zoomout_step: Option<usize>,
+    /// Whether that continuation is bijective (default `true`): its iterations also fit the
+    /// inverse point map ([`fmap::ZoomOutOptions::bijective_from`] set to the size the
+    /// continuation starts at, ZoomOut's `k_final`), the `zoomout` method itself staying
+    /// pyFM's. Measured on every pair of the four benchmark sets (docs/RESULTS.md): the spatial
+    /// map's mean error falls on each, for twice the point-map searches of the continued steps.
+    pub spatial_zoomout_bijective: bool,
 }
 
 impl Default for Options {
@@ -168,6 +174,7 @@ impl Default for Options {
             spatial_init: SpatialInit::default(),
             spatial_zoomout_k: 150,
             spatial_zoomout_step: None,
+            spatial_zoomout_bijective: true,
         }
     }
 }
@@ -177,6 +184,18 @@ impl Options {
     /// ZoomOut's own.
     fn continuation_step(&self) -> usize {
         self.spatial_zoomout_step.unwrap_or(self.fmap.zoomout.step)
+    }
+
+    /// [`fmap::ZoomOutOptions::bijective_from`] of the spatial start's ZoomOut, whose
+    /// continuation starts at `from`: the options' own, lowered to `from` when
+    /// [`Options::spatial_zoomout_bijective`] is set.
+    fn continuation_bijective_from(&self, from: usize) -> Option<usize> {
+        let own = self.fmap.zoomout.bijective_from;
+        if self.spatial_zoomout_bijective {
+            Some(own.map_or(from, |b| b.min(from)))
+        } else {
+            own
+        }
     }
 
     /// Keeps `fmap.n_eigen` as given (a user's explicit choice): caps
@@ -277,6 +296,9 @@ pub struct ReportParameters {
     pub zoomout_k_final: usize,
     /// ZoomOut's size step.
     pub zoomout_step: usize,
+    /// The size from which ZoomOut's iterations are bijective
+    /// ([`fmap::ZoomOutOptions::bijective_from`]; `None`: none, pyFM's ZoomOut).
+    pub zoomout_bijective_from: Option<usize>,
     /// Vertex count above which ZoomOut is sub-sampled.
     pub zoomout_sampled_above: usize,
     /// Farthest-point samples of the sub-sampled ZoomOut.
@@ -291,6 +313,8 @@ pub struct ReportParameters {
     pub spatial_zoomout_k: usize,
     /// Step of that continuation ([`Options::spatial_zoomout_step`], or ZoomOut's step).
     pub spatial_zoomout_step: usize,
+    /// Whether that continuation is bijective ([`Options::spatial_zoomout_bijective`]).
+    pub spatial_zoomout_bijective: bool,
 }
 
 impl ReportParameters {
@@ -302,10 +326,12 @@ impl ReportParameters {
             n_eigen: pair.source.basis.k().min(pair.target.basis.k()),
             spatial_zoomout_k: options.spatial_zoomout_k,
             spatial_zoomout_step: options.continuation_step(),
+            spatial_zoomout_bijective: options.spatial_zoomout_bijective,
             k: opts.k,
             k_zoomout_start: opts.k_zoomout_start,
             zoomout_k_final: opts.zoomout.k_final,
             zoomout_step: opts.zoomout.step,
+            zoomout_bijective_from: opts.zoomout.bijective_from,
             zoomout_sampled_above: opts.zoomout.sampled_above,
             zoomout_samples: opts.zoomout.n_samples,
             zoomout_local_cells: opts.zoomout.local_cells,
@@ -654,7 +680,12 @@ impl<'a> Shared<'a> {
             let t = Instant::now();
             let mut fmap_opts = std::borrow::Cow::Borrowed(&self.opts.fmap);
             if let Some(k) = zoomout_k {
-                fmap_opts.to_mut().zoomout.k_final = k;
+                // the spatial start: ZoomOut to k at once, the steps above ZoomOut's own
+                // k_final being its continuation
+                let from = self.opts.fmap.zoomout.k_final;
+                let zo = &mut fmap_opts.to_mut().zoomout;
+                zo.k_final = k;
+                zo.bijective_from = self.opts.continuation_bijective_from(from);
             }
             let (fm, map) = fmap::refine_fmap(self.src, self.tgt, initial, m, &fmap_opts)?;
             let t_refine = t.elapsed().as_secs_f64();
@@ -732,6 +763,11 @@ impl<'a> Shared<'a> {
                     let mut fmap_opts = std::borrow::Cow::Borrowed(&self.opts.fmap);
                     if !same_step {
                         fmap_opts.to_mut().zoomout.step = step;
+                    }
+                    let from = init.fmap.k_source().max(init.fmap.k_target());
+                    let bijective_from = self.opts.continuation_bijective_from(from);
+                    if bijective_from != fmap_opts.zoomout.bijective_from {
+                        fmap_opts.to_mut().zoomout.bijective_from = bijective_from;
                     }
                     continue_zoomout(
                         self.src,

@@ -101,9 +101,11 @@ fn spatial_from_the_pipeline_equals_coupling_directly() {
     let sp = ok(&runs, Method::Spatial);
     let zo = ok(&runs, Method::ZoomOut);
     // the direct computation: ZoomOut to the continuation's size (`spatial_zoomout_k`,
-    // clamped to the 40 eigenpairs of the pair), then the coupling
+    // clamped to the 40 eigenpairs of the pair; bijective above ZoomOut's k_final, 30), then
+    // the coupling
     let mut to40 = opts.fmap.clone();
     to40.zoomout.k_final = 40;
+    to40.zoomout.bijective_from = Some(30);
     let (fm, map, ..) =
         fmap::match_prepared(&p.source, &p.target, fmap::Method::ZoomOut, &to40).unwrap();
     let init = coupling::Initialization {
@@ -133,7 +135,9 @@ fn spatial_from_the_pipeline_equals_coupling_directly() {
     assert!(sp.spatial_seconds.unwrap() > 0.0);
     assert!(sp.seconds() > zo.seconds());
     // and spatial_from on the continued ZoomOut run is the same map again
-    let start = pipeline::continue_zoomout(&p.source, &p.target, zo, 150, &opts.fmap).unwrap();
+    let mut bij = opts.fmap.clone();
+    bij.zoomout.bijective_from = Some(30);
+    let start = pipeline::continue_zoomout(&p.source, &p.target, zo, 150, &bij).unwrap();
     assert_eq!(start.vertex_map, map);
     let start2 = pipeline::spatial_start(&p.source, &p.target, &opts).unwrap();
     assert_eq!(start2.vertex_map, map);
@@ -172,7 +176,10 @@ fn the_spatial_start_is_zoomout_continued_on_both_zoomout_paths() {
             sampled
         );
         let zo = run_method(&p.source, &p.target, Method::ZoomOut, &opts, None).unwrap();
-        let cont = pipeline::continue_zoomout(&p.source, &p.target, &zo, k, &opts.fmap).unwrap();
+        // the continuation is bijective from ZoomOut's k_final on (the default)
+        let mut bij = opts.fmap.clone();
+        bij.zoomout.bijective_from = Some(30);
+        let cont = pipeline::continue_zoomout(&p.source, &p.target, &zo, k, &bij).unwrap();
         let start = pipeline::spatial_start(&p.source, &p.target, &opts).unwrap();
         let end = 10 + (k - 10) / 5 * 5;
         assert_eq!((zo.fmap.k_source(), start.fmap.k_source()), (30, end));
@@ -201,6 +208,7 @@ fn the_spatial_start_continues_with_its_own_step() {
     let zo = run_method(&p.source, &p.target, Method::ZoomOut, &opts, None).unwrap();
     let mut coarse = opts.fmap.clone();
     coarse.zoomout.step = 10;
+    coarse.zoomout.bijective_from = Some(30);
     let cont = pipeline::continue_zoomout(&p.source, &p.target, &zo, 40, &coarse).unwrap();
     let start = pipeline::spatial_start(&p.source, &p.target, &opts).unwrap();
     assert_eq!(start.fmap.k_source(), 40);
@@ -244,6 +252,45 @@ fn the_spatial_start_continues_with_its_own_step() {
         run_method(&p.source, &p.target, Method::Spatial, &zero, None),
         Err(PipelineError::Initialization(_))
     ));
+}
+
+#[test]
+fn the_bijective_continuation_is_selectable_and_leaves_zoomout_alone() {
+    // spatial_zoomout_bijective (default true): the continuation above k_final (30 → 40) also
+    // fits the inverse point map; off, it is pyFM's ZoomOut continued; the zoomout method is
+    // pyFM's either way
+    let p = pair();
+    let mut opts = small_opts();
+    opts.spatial_zoomout_k = 40;
+    assert!(opts.spatial_zoomout_bijective);
+    let zo = run_method(&p.source, &p.target, Method::ZoomOut, &opts, None).unwrap();
+    let plain = pipeline::continue_zoomout(&p.source, &p.target, &zo, 40, &opts.fmap).unwrap();
+    let mut off = opts.clone();
+    off.spatial_zoomout_bijective = false;
+    let start_off = pipeline::spatial_start(&p.source, &p.target, &off).unwrap();
+    assert_eq!(start_off.vertex_map, plain.vertex_map);
+    assert_eq!(max_abs_diff(&start_off.fmap.c, &plain.fmap.c), 0.0);
+    let start_on = pipeline::spatial_start(&p.source, &p.target, &opts).unwrap();
+    assert!(max_abs_diff(&start_on.fmap.c, &plain.fmap.c) > 1e-6);
+    for o in [&opts, &off] {
+        let both = run_methods(&p.source, &p.target, &[Method::ZoomOut, Method::Spatial], o);
+        assert_eq!(ok(&both, Method::ZoomOut).vertex_map, zo.vertex_map);
+        let params = pipeline::ReportParameters::new(o, p, 1);
+        assert_eq!(
+            params.spatial_zoomout_bijective,
+            o.spatial_zoomout_bijective
+        );
+    }
+    // a bijective threshold of the user's own below k_final is kept for the continuation
+    let mut early = off.clone();
+    early.fmap.zoomout.bijective_from = Some(20);
+    let mut early_fmap = off.fmap.clone();
+    early_fmap.zoomout.bijective_from = Some(20);
+    let zo20 = run_method(&p.source, &p.target, Method::ZoomOut, &early, None).unwrap();
+    let cont20 = pipeline::continue_zoomout(&p.source, &p.target, &zo20, 40, &early_fmap).unwrap();
+    let start20 = pipeline::spatial_start(&p.source, &p.target, &early).unwrap();
+    assert_eq!(max_abs_diff(&start20.fmap.c, &cont20.fmap.c), 0.0);
+    assert!(max_abs_diff(&zo20.fmap.c, &zo.fmap.c) > 1e-6);
 }
 
 #[test]

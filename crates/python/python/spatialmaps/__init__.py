@@ -210,8 +210,8 @@ def match(v1: ArrayLike, f1: ArrayLike, v2: ArrayLike, f2: ArrayLike,
     n_eigen, k_zoomout_start, zoomout_k_final, zoomout_step : int, optional
         The settings of ``--config`` (defaults 128, 20, 100, 5); ``n_eigen`` is raised to the
         largest map size if needed. ``method="spatial"`` continues its ZoomOut start to
-        k = 150 and so computes 150 eigenpairs unless ``n_eigen`` is given (the continuation
-        is then clamped to it).
+        k = 150, bijectively (each step also fits the inverse point map), and so computes 150
+        eigenpairs unless ``n_eigen`` is given (the continuation is then clamped to it).
     landmarks : array_like, optional
         ``(k, 2)`` pairs (source vertex, target vertex) used in every functional-map solve.
     auto_landmarks : bool
