@@ -194,7 +194,7 @@ fn run_size(size: &str, data: &std::path::Path, baseline: bool) -> Result<Row> {
             &pair.target,
             &zo,
             opts.spatial_zoomout_k,
-            &opts.fmap,
+            &opts.continuation_options(&zo),
         )?)
     })?;
     let (sm, sp_stage) = measured("spatial map", || {

@@ -82,13 +82,15 @@ pub struct ZoomOutOptions {
     /// point map searches ([`crate::local_nearest`]; default 24).
     #[serde(default = "default_local_cells")]
     pub local_cells: usize,
-    /// The iterations that start at this size or above are **bijective** (Ren et al. 2021,
-    /// "Discrete optimization for shape matching"): besides the point map they read off the
-    /// inverse point map (target → source, [`crate::inverse_point_map`], the same rule) and the
-    /// next map is the mean of the two fits, `C = ½ (Ψ[T]ᵀ M Φ + Ψᵀ M Φ[T⁻¹])` (on the
-    /// sub-sampled path the two least-squares fits on the samples). The final point map is the
-    /// forward one, as without. `None` (default): pyFM's ZoomOut. Each bijective iteration
-    /// searches two point maps instead of one.
+    /// The iterations that start at this size or above (the larger of the map's two sizes) are
+    /// **bijective** (Ren et al. 2021, "Discrete optimization for shape matching"): besides the
+    /// point map `T` they read off the inverse point map `T⁻¹` (target → source,
+    /// [`crate::inverse_point_map`], the same rule) and the next map is the mean of the two
+    /// fits, `C = ½ (Ψ[T]ᵀ M_src Φ + Ψᵀ M_tgt Φ[T⁻¹])`. On the sub-sampled path (which always
+    /// uses pyFM's rule) they are the two least-squares fits on the samples, `Φ_s Cᵀ ≈ Ψ_s[T]`
+    /// and `Ψ_s C ≈ Φ_s[T⁻¹]`. The final point map is the forward one, as without. `None`
+    /// (default): pyFM's ZoomOut. Each bijective iteration searches two point maps instead of
+    /// one.
     #[serde(default)]
     pub bijective_from: Option<usize>,
 }

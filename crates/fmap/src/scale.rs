@@ -372,3 +372,73 @@ pub fn inverse_point_map_sampled(
     let guess = nearest_neighbors(ps.as_ref(), xs.as_ref())?;
     local_nearest(psi, x.as_ref(), &ts, &ss, &guess)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use faer::linalg::solvers::SolveLstsq;
+
+    /// Deterministic values in (−1, 1).
+    fn lcg(seed: &mut u64) -> f64 {
+        *seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((*seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+    }
+
+    /// The least-squares solution of `a x = b` by QR (independent of [`Pinv`]'s normal
+    /// equations).
+    fn lstsq(a: MatRef<'_, f64>, b: MatRef<'_, f64>) -> Mat<f64> {
+        a.qr().solve_lstsq(b)
+    }
+
+    #[test]
+    fn a_sampled_bijective_step_is_the_mean_of_the_two_least_squares_fits() {
+        // unstructured sample bases (60 source, 50 target samples, 12 columns) and a start
+        // far from orthogonal: the forward and inverse fits differ, and a transposition or
+        // a swapped role would show
+        let mut seed = 3;
+        let phi = Mat::from_fn(60, 12, |_, _| lcg(&mut seed));
+        let psi = Mat::from_fn(50, 12, |_, _| lcg(&mut seed));
+        let c0 = Mat::from_fn(8, 8, |i, j| {
+            f64::from(u8::from(i == j)) + 0.4 * lcg(&mut seed)
+        });
+        let src = Sampled::basis_only((0..60).collect(), phi.clone());
+        let tgt = Sampled::basis_only((0..50).collect(), psi.clone());
+        let (k0, k1) = (8, 11);
+        let mut pinv = Pinv::new();
+        let (c, map) =
+            bijective_sampled_zoomout(c0.clone(), (&src, &tgt), &mut pinv, k1, 3, k0).unwrap();
+        // by hand: T from Φ_s against Ψ_t C, T⁻¹ the other way, in the same embedding
+        let emb = mat_mul(psi.as_ref().subcols(0, k0), c0.as_ref());
+        let fwd =
+            crate::nearest_neighbors_exhaustive(phi.as_ref().subcols(0, k0), emb.as_ref()).unwrap();
+        let inv =
+            crate::nearest_neighbors_exhaustive(emb.as_ref(), phi.as_ref().subcols(0, k0)).unwrap();
+        // forward: Φ_s Cᵀ ≈ Ψ_t[T]; inverse: Ψ_t C ≈ Φ_s[T⁻¹] (both k1 × k1)
+        let psi_t = Mat::from_fn(60, k1, |i, j| psi[(fwd[i] as usize, j)]);
+        let c_fwd = lstsq(phi.as_ref().subcols(0, k1), psi_t.as_ref());
+        let phi_inv = Mat::from_fn(50, k1, |i, j| phi[(inv[i] as usize, j)]);
+        let c_inv = lstsq(psi.as_ref().subcols(0, k1), phi_inv.as_ref());
+        let mut worst = 0.0f64;
+        let mut gap = 0.0f64;
+        for a in 0..k1 {
+            for b in 0..k1 {
+                let want = 0.5 * (c_fwd[(b, a)] + c_inv[(a, b)]);
+                worst = worst.max((c.c[(a, b)] - want).abs());
+                gap = gap.max((c_fwd[(b, a)] - c_inv[(a, b)]).abs());
+            }
+        }
+        assert!(worst < 1e-10, "largest deviation {worst:e}");
+        assert!(
+            gap > 1e-2,
+            "the two fits agree ({gap:e}): the test would not see a swap"
+        );
+        // the sample map returned is the forward map of the returned functional map
+        let emb1 = mat_mul(psi.as_ref().subcols(0, k1), c.c.as_ref());
+        let want_map =
+            crate::nearest_neighbors_exhaustive(phi.as_ref().subcols(0, k1), emb1.as_ref())
+                .unwrap();
+        assert_eq!(map, want_map);
+    }
+}

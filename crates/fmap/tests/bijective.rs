@@ -10,7 +10,7 @@ use common::{blob, permuted_copy};
 use faer::Mat;
 use fmap::{
     FunctionalMap, P2pRule, PipelineOptions, PreparedShape, ZoomOutOptions, fmap_from_point_map,
-    inverse_point_map, point_map, zoomout, zoomout_sampled,
+    inverse_point_map, nearest_neighbors_exhaustive, point_map, zoomout, zoomout_sampled,
 };
 
 fn prepared(m: &meshio::TriMesh) -> PreparedShape {
@@ -65,6 +65,29 @@ fn the_inverse_point_map_inverts_a_known_correspondence_under_both_rules() {
     // a map larger than the bases is a typed error
     let big = FunctionalMap::new(Mat::zeros(41, 41));
     assert!(inverse_point_map(&big, &s.basis, &t.basis, P2pRule::PyFm).is_err());
+}
+
+#[test]
+fn the_inverse_point_map_is_the_nearest_neighbour_of_each_rule() {
+    // a rectangular, far-from-orthogonal map (15 × 20): the two rules are different searches
+    let (s, t, perm) = pair();
+    let full = perturbed_truth(&s, &t, &perm, 20, 0.3);
+    let fm = FunctionalMap::new(full.c.as_ref().subrows(0, 15).to_owned());
+    let phi = s.basis.vectors.as_ref().subcols(0, 20);
+    let psi = t.basis.vectors.as_ref().subcols(0, 15);
+    let pulled = psi * fm.c.as_ref(); // Ψ C: target deltas pulled back (n_t × 20)
+    let pushed = phi * fm.c.as_ref().transpose(); // Φ Cᵀ: source deltas pushed (n_s × 15)
+    let pyfm = inverse_point_map(&fm, &s.basis, &t.basis, P2pRule::PyFm).unwrap();
+    let transport = inverse_point_map(&fm, &s.basis, &t.basis, P2pRule::Transport).unwrap();
+    assert_eq!(
+        pyfm,
+        nearest_neighbors_exhaustive(pulled.as_ref(), phi).unwrap()
+    );
+    assert_eq!(
+        transport,
+        nearest_neighbors_exhaustive(psi, pushed.as_ref()).unwrap()
+    );
+    assert_ne!(pyfm, transport);
 }
 
 #[test]
@@ -167,9 +190,10 @@ fn the_sampled_bijective_zoomout_recovers_a_known_map() {
     let n = perm.len() as f64;
     assert!(hits(&m_plain) as f64 > 0.99 * n, "{}", hits(&m_plain));
     assert!(hits(&m_bij) as f64 > 0.99 * n, "{}", hits(&m_bij));
-    // a threshold at the final size: no step is bijective, the plain run bit for bit
+    // a threshold above the last step's start (25) but below the final size: the bijective
+    // loop runs and no step is bijective, so it is the plain run bit for bit
     let never = ZoomOutOptions {
-        bijective_from: Some(30),
+        bijective_from: Some(26),
         ..plain.clone()
     };
     let (c_never, m_never) = zoomout_sampled(&fm, src, tgt, &never).unwrap();

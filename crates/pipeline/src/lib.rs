@@ -159,10 +159,13 @@ pub struct Options {
     /// fail with [`PipelineError::Initialization`].
     pub spatial_zoomout_step: Option<usize>,
     /// Whether that continuation is bijective (default `true`): its iterations also fit the
-    /// inverse point map ([`fmap::ZoomOutOptions::bijective_from`] set to the size the
-    /// continuation starts at, ZoomOut's `k_final`), the `zoomout` method itself staying
-    /// pyFM's. Measured on every pair of the four benchmark sets (docs/RESULTS.md): the spatial
-    /// map's mean error falls on each, for twice the point-map searches of the continued steps.
+    /// inverse point map ([`fmap::ZoomOutOptions::bijective_from`] lowered to the size the
+    /// continuation starts at, the size ZoomOut reaches at its `k_final`), the `zoomout`
+    /// method itself staying pyFM's. Measured (docs/RESULTS.md, "The continuation made
+    /// bijective"): on every pair of the four 3k–5k benchmark sets (exact ZoomOut) the spatial
+    /// map's mean error falls on each; on the nine TOSCA full-resolution pairs (4k–52k, eight
+    /// of them on the sub-sampled path) the mean is unchanged, pairs moving by up to ±6 %. The
+    /// continued steps search twice the point maps.
     pub spatial_zoomout_bijective: bool,
 }
 
@@ -184,6 +187,21 @@ impl Options {
     /// ZoomOut's own.
     fn continuation_step(&self) -> usize {
         self.spatial_zoomout_step.unwrap_or(self.fmap.zoomout.step)
+    }
+
+    /// The spectral options with which the spatial start continues the ZoomOut run `run`
+    /// ([`continue_zoomout`]): ZoomOut's step replaced by the continuation's
+    /// ([`Options::spatial_zoomout_step`]) and [`fmap::ZoomOutOptions::bijective_from`] by the
+    /// continuation's (the run's size when [`Options::spatial_zoomout_bijective`] is set, or
+    /// the options' own threshold if that is lower). `continue_zoomout(src, tgt, &run, k,
+    /// &opts.continuation_options(&run))` is the start [`spatial_start`] returns. O(1) besides
+    /// the clone.
+    pub fn continuation_options(&self, run: &MethodRun) -> PipelineOptions {
+        let mut o = self.fmap.clone();
+        o.zoomout.step = self.continuation_step();
+        o.zoomout.bijective_from =
+            self.continuation_bijective_from(run.fmap.k_source().max(run.fmap.k_target()));
+        o
     }
 
     /// [`fmap::ZoomOutOptions::bijective_from`] of the spatial start's ZoomOut, whose
@@ -233,7 +251,9 @@ impl Options {
 }
 
 /// ZoomOut continued from a finished ZoomOut run `run` to size `k_final` (clamped to the
-/// bases; the step and the sub-sampling rule of `fmap_opts.zoomout`). With the run's own step
+/// bases; the step, the sub-sampling rule and the bijective threshold of `fmap_opts.zoomout`:
+/// the spatial map's start passes [`Options::continuation_options`], which makes it
+/// bijective by default). With the run's own step
 /// this is the same iteration, so the result is that of a ZoomOut to `k_final` from the
 /// start; another step continues it in that step. `run` is returned unchanged
 /// when its map is already that large. Its `timings.refine` and the `fmap`, `vertex_map` and
@@ -680,9 +700,11 @@ impl<'a> Shared<'a> {
             let t = Instant::now();
             let mut fmap_opts = std::borrow::Cow::Borrowed(&self.opts.fmap);
             if let Some(k) = zoomout_k {
-                // the spatial start: ZoomOut to k at once, the steps above ZoomOut's own
-                // k_final being its continuation
-                let from = self.opts.fmap.zoomout.k_final;
+                // the spatial start: ZoomOut to k at once, the steps above the size ZoomOut
+                // to its own k_final reaches being its continuation
+                let own = &self.opts.fmap.zoomout;
+                let k0 = initial.k_source().max(initial.k_target());
+                let from = k0 + own.k_final.saturating_sub(k0) / own.step.max(1) * own.step;
                 let zo = &mut fmap_opts.to_mut().zoomout;
                 zo.k_final = k;
                 zo.bijective_from = self.opts.continuation_bijective_from(from);
@@ -760,21 +782,12 @@ impl<'a> Shared<'a> {
         } else {
             self.spectral(m).and_then(|init| {
                 if m == fmap::Method::ZoomOut {
-                    let mut fmap_opts = std::borrow::Cow::Borrowed(&self.opts.fmap);
-                    if !same_step {
-                        fmap_opts.to_mut().zoomout.step = step;
-                    }
-                    let from = init.fmap.k_source().max(init.fmap.k_target());
-                    let bijective_from = self.opts.continuation_bijective_from(from);
-                    if bijective_from != fmap_opts.zoomout.bijective_from {
-                        fmap_opts.to_mut().zoomout.bijective_from = bijective_from;
-                    }
                     continue_zoomout(
                         self.src,
                         self.tgt,
                         &init,
                         self.opts.spatial_zoomout_k,
-                        &fmap_opts,
+                        &self.opts.continuation_options(&init),
                     )
                 } else {
                     Ok(init)

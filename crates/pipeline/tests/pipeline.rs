@@ -272,6 +272,15 @@ fn the_bijective_continuation_is_selectable_and_leaves_zoomout_alone() {
     assert_eq!(max_abs_diff(&start_off.fmap.c, &plain.fmap.c), 0.0);
     let start_on = pipeline::spatial_start(&p.source, &p.target, &opts).unwrap();
     assert!(max_abs_diff(&start_on.fmap.c, &plain.fmap.c) > 1e-6);
+    // the public form of the start's continuation gives the start
+    for o in [&opts, &off] {
+        let via =
+            pipeline::continue_zoomout(&p.source, &p.target, &zo, 40, &o.continuation_options(&zo))
+                .unwrap();
+        let start = pipeline::spatial_start(&p.source, &p.target, o).unwrap();
+        assert_eq!(max_abs_diff(&via.fmap.c, &start.fmap.c), 0.0);
+        assert_eq!(via.vertex_map, start.vertex_map);
+    }
     for o in [&opts, &off] {
         let both = run_methods(&p.source, &p.target, &[Method::ZoomOut, Method::Spatial], o);
         assert_eq!(ok(&both, Method::ZoomOut).vertex_map, zo.vertex_map);
@@ -291,6 +300,30 @@ fn the_bijective_continuation_is_selectable_and_leaves_zoomout_alone() {
     let start20 = pipeline::spatial_start(&p.source, &p.target, &early).unwrap();
     assert_eq!(max_abs_diff(&start20.fmap.c, &cont20.fmap.c), 0.0);
     assert!(max_abs_diff(&zo20.fmap.c, &zo.fmap.c) > 1e-6);
+    // a step that does not land on k_final (ZoomOut in steps of 3 ends below 30, and is
+    // continued from there): the start run at once and the zoomout run continued are the same
+    // bijective iteration
+    let mut odd = opts.clone();
+    odd.fmap.zoomout.step = 3;
+    let at_once = pipeline::spatial_start(&p.source, &p.target, &odd).unwrap();
+    let zo3 = run_method(&p.source, &p.target, Method::ZoomOut, &odd, None).unwrap();
+    let end = zo3.fmap.k_source();
+    assert!(end < 30, "{end}");
+    let mut bij3 = odd.fmap.clone();
+    bij3.zoomout.bijective_from = Some(end);
+    let cont3 = pipeline::continue_zoomout(&p.source, &p.target, &zo3, 40, &bij3).unwrap();
+    assert_eq!(at_once.fmap.k_source(), end + (40 - end) / 3 * 3);
+    assert_eq!(max_abs_diff(&at_once.fmap.c, &cont3.fmap.c), 0.0);
+    let both = run_methods(
+        &p.source,
+        &p.target,
+        &[Method::ZoomOut, Method::Spatial],
+        &odd,
+    );
+    assert_eq!(
+        max_abs_diff(&ok(&both, Method::Spatial).fmap.c, &cont3.fmap.c),
+        0.0
+    );
 }
 
 #[test]
