@@ -74,6 +74,8 @@
 mod error;
 mod geometry;
 mod maps;
+mod options;
+mod output;
 mod pipeline;
 mod readout;
 mod support;
@@ -82,11 +84,11 @@ mod terms;
 pub use error::{CouplingError, Result};
 pub use geometry::{GeodesicKernel, ShapeGeometry, SymCsr};
 pub use maps::{Assignment, SubVertexRule, assigned_vertex_map, sub_vertex_map, vertex_map};
-pub use pipeline::{
-    Constraints, InitOptions, Initialization, LargeSupportFista, Problem, SpatialMap,
-    SpatialMapOptions, SpatialMapReport, StageTimings, SubVertexMethod, spatial_map,
-    spectral_inverse_map,
+pub use options::{
+    Constraints, InitOptions, Initialization, LargeSupportFista, SpatialMapOptions, SubVertexMethod,
 };
+pub use output::{SpatialMap, SpatialMapReport, StageTimings};
+pub use pipeline::{Problem, spatial_map, spectral_inverse_map};
 pub use readout::{project_onto_surface, spectral_sub_vertex_map};
 pub use support::{CountStats, Support, SupportOptions, SupportStats, build_support};
 pub use terms::{DataTerm, DistortionTerm, Energy, HingeTerm, Term, VarianceSide, VarianceTerm};
