@@ -7,11 +7,9 @@ use faer::{Accum, Mat, MatRef, Par};
 use meshio::TriMesh;
 
 use crate::error::{Result, SpectralError};
-use crate::lanczos::{
-    EigStats, KsParams, ShiftInvert, SymbolicAnalysis, check_mass, count_below, krylov_schur,
-    sym_eig,
-};
+use crate::lanczos::{EigStats, KsParams, krylov_schur, sym_eig};
 use crate::laplacian::{Laplacian, LaplacianKind};
+use crate::shift_invert::{ShiftInvert, SymbolicAnalysis, check_mass, count_below};
 
 /// Relative margin below λ_k of the inertia shift τ (eigenvalues in `[τ, λ_k]` are not checked).
 const INERTIA_MARGIN: f64 = 1e-6;

@@ -43,6 +43,7 @@ pub mod intrinsic;
 mod lanczos;
 mod laplacian;
 mod rng;
+mod shift_invert;
 
 pub use chiral::chiral_descriptors;
 pub use descriptors::{HksOptions, WksOptions, hks, hks_landmarks, wks, wks_landmarks};
@@ -50,10 +51,11 @@ pub use distances::biharmonic_embedding;
 pub use eigs::{Basis, EigMethod, EigOptions, EigSolver, basis, eigs, residuals};
 pub use error::{Result, SpectralError};
 pub use intrinsic::{RobustOptions, RobustReport};
-pub use lanczos::{EigStats, ShiftInvert, SymbolicAnalysis};
+pub use lanczos::EigStats;
 pub use laplacian::{
     DEGENERATE_FACE_RATIO, Laplacian, LaplacianDiagnostics, LaplacianKind, diagnose, needs_robust,
 };
+pub use shift_invert::{ShiftInvert, SymbolicAnalysis};
 
 /// The examples of the crate's README, run as doctests.
 #[cfg(doctest)]
