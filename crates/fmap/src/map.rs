@@ -158,19 +158,27 @@ fn check_dims(fm: &FunctionalMap, src: &Basis, tgt: &Basis) -> Result<()> {
 /// # Errors
 /// [`FmapError::InvalidArgument`] when `fm` is larger than the bases.
 pub fn point_map(fm: &FunctionalMap, src: &Basis, tgt: &Basis, rule: P2pRule) -> Result<Vec<u32>> {
+    let (s, t) = rule_embeddings(fm, src, tgt, rule)?;
+    nearest_neighbors(s.as_ref(), t.as_ref())
+}
+
+/// The two point sets a point map of `fm` under `rule` is a nearest-neighbour search between:
+/// the source side (`n_src × d`) and the target side (`n_tgt × d`) — `Φ_src[:, :k_s]` and
+/// `Φ_tgt[:, :k_t] c` for [`P2pRule::PyFm`], `Φ_src[:, :k_s] cᵀ` and `Φ_tgt[:, :k_t]` for
+/// [`P2pRule::Transport`]. O(n k_s k_t).
+fn rule_embeddings(
+    fm: &FunctionalMap,
+    src: &Basis,
+    tgt: &Basis,
+    rule: P2pRule,
+) -> Result<(Mat<f64>, Mat<f64>)> {
     check_dims(fm, src, tgt)?;
     let phi_s = src.vectors.as_ref().subcols(0, fm.k_source());
     let phi_t = tgt.vectors.as_ref().subcols(0, fm.k_target());
-    match rule {
-        P2pRule::PyFm => {
-            let emb_t = mat_mul(phi_t, fm.c.as_ref());
-            nearest_neighbors(phi_s, emb_t.as_ref())
-        }
-        P2pRule::Transport => {
-            let emb_s = mat_mul(phi_s, fm.c.as_ref().transpose());
-            nearest_neighbors(emb_s.as_ref(), phi_t)
-        }
-    }
+    Ok(match rule {
+        P2pRule::PyFm => (phi_s.to_owned(), mat_mul(phi_t, fm.c.as_ref())),
+        P2pRule::Transport => (mat_mul(phi_s, fm.c.as_ref().transpose()), phi_t.to_owned()),
+    })
 }
 
 /// The inverse point map `TARGET → SOURCE` (entry `j` = source vertex of target vertex `j`)
@@ -188,19 +196,8 @@ pub fn inverse_point_map(
     tgt: &Basis,
     rule: P2pRule,
 ) -> Result<Vec<u32>> {
-    check_dims(fm, src, tgt)?;
-    let phi_s = src.vectors.as_ref().subcols(0, fm.k_source());
-    let phi_t = tgt.vectors.as_ref().subcols(0, fm.k_target());
-    match rule {
-        P2pRule::PyFm => {
-            let emb_t = mat_mul(phi_t, fm.c.as_ref());
-            nearest_neighbors(emb_t.as_ref(), phi_s)
-        }
-        P2pRule::Transport => {
-            let emb_s = mat_mul(phi_s, fm.c.as_ref().transpose());
-            nearest_neighbors(phi_t, emb_s.as_ref())
-        }
-    }
+    let (s, t) = rule_embeddings(fm, src, tgt, rule)?;
+    nearest_neighbors(t.as_ref(), s.as_ref())
 }
 
 /// The functional map (`k_tgt × k_src`) of a point map `SOURCE → TARGET` (`map[i]` = target
