@@ -391,7 +391,8 @@ fn evaluate(
 /// Matches two meshes; a dict of arrays and the report (a JSON string).
 #[pyfunction]
 #[pyo3(signature = (v1, f1, v2, f2, method, k=None, n_eigen=None, k_zoomout_start=None,
-    zoomout_k_final=None, zoomout_step=None, landmarks=None, auto_landmarks=false,
+    zoomout_k_final=None, zoomout_step=None, spatial_zoomout_k=None, spatial_zoomout_step=None,
+    spatial_zoomout_bijective=None, landmarks=None, auto_landmarks=false,
     partial=false, spatial_options=None, on_bad_mesh="refuse", threads=1))]
 fn match_meshes<'py>(
     py: Python<'py>,
@@ -405,6 +406,9 @@ fn match_meshes<'py>(
     k_zoomout_start: Option<usize>,
     zoomout_k_final: Option<usize>,
     zoomout_step: Option<usize>,
+    spatial_zoomout_k: Option<usize>,
+    spatial_zoomout_step: Option<usize>,
+    spatial_zoomout_bijective: Option<bool>,
     landmarks: Option<PyReadonlyArray2<'py, i64>>,
     auto_landmarks: bool,
     partial: bool,
@@ -435,6 +439,9 @@ fn match_meshes<'py>(
         k_zoomout_start,
         zoomout_k_final,
         zoomout_step,
+        spatial_zoomout_k,
+        spatial_zoomout_step,
+        spatial_zoomout_bijective,
         landmarks,
         auto_landmarks,
         partial,

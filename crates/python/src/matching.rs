@@ -50,6 +50,12 @@ pub struct Request {
     pub zoomout_k_final: Option<usize>,
     /// ZoomOut step (`zoomout_step`).
     pub zoomout_step: Option<usize>,
+    /// Size the spatial map's ZoomOut start is continued to (`spatial_zoomout_k`).
+    pub spatial_zoomout_k: Option<usize>,
+    /// Step of that continuation (`spatial_zoomout_step`).
+    pub spatial_zoomout_step: Option<usize>,
+    /// Whether that continuation is bijective (`spatial_zoomout_bijective`).
+    pub spatial_zoomout_bijective: Option<bool>,
     /// Landmark pairs (source vertex, target vertex), 0-based input ids (`--landmarks`).
     pub landmarks: Option<Vec<(i64, i64)>>,
     /// `--auto-landmarks`.
@@ -287,6 +293,14 @@ pub fn run(src: TriMesh, tgt: TriMesh, r: &Request) -> Result<Output> {
         fmap: fmap_options(r),
         ..Default::default()
     };
+    // as `match --config`: the continuation's settings first, then an explicit n_eigen caps it
+    if let Some(k) = r.spatial_zoomout_k {
+        popts.spatial_zoomout_k = k;
+    }
+    popts.spatial_zoomout_step = r.spatial_zoomout_step;
+    if let Some(b) = r.spatial_zoomout_bijective {
+        popts.spatial_zoomout_bijective = b;
+    }
     if r.n_eigen.is_some() {
         // an explicit n_eigen is kept (the spatial map's ZoomOut start is continued at most
         // that far)

@@ -70,6 +70,30 @@ def test_match_gives_the_cli_maps_and_report(cli, pair, method):
         assert r.one_to_one is None and r.soft_map is None
 
 
+def test_the_spatial_start_settings_give_the_cli_maps(cli, pair):
+    # the continuation's settings of --config, as keyword arguments: pyFM's continuation to 35
+    # in steps of 5, not the default bijective one
+    d, (v1, f1, v2, f2), _ = pair
+    settings = dict(SMALL, spatial_zoomout_k=35, spatial_zoomout_step=5,
+                    spatial_zoomout_bijective=False)
+    cfg = d / "config_start.json"
+    cfg.write_text(json.dumps(settings))
+    out = d / "cli-start"
+    cli("--quiet", "match", d / "src.off", d / "tgt.off", "--out", out, "--config", cfg)
+    r = sm.match(v1, f1, v2, f2, **settings)
+    report = json.loads((out / "report.json").read_text())
+    assert r.report["parameters"] == report["parameters"]
+    assert report["parameters"]["spatial_zoomout_bijective"] is False
+    assert report["parameters"]["spatial_zoomout_k"] == 35
+    faces, bary = read_bary(out / "map.bary")
+    assert np.array_equal(r.faces, faces)
+    assert np.array_equal(r.bary, bary)
+    # and the default (bijective) start gives another sub-vertex map
+    default = sm.match(v1, f1, v2, f2, spatial_zoomout_k=35, **SMALL)
+    assert default.report["parameters"]["spatial_zoomout_bijective"] is True
+    assert not np.array_equal(default.bary, r.bary)
+
+
 def test_evaluate_gives_the_cli_figures(cli, pair):
     d, (v1, f1, v2, f2), truth = pair
     out = d / "cli-spatial-eval"

@@ -187,6 +187,8 @@ def match(v1: ArrayLike, f1: ArrayLike, v2: ArrayLike, f2: ArrayLike,
           method: str = "spatial", *, k: Optional[int] = None,
           n_eigen: Optional[int] = None, k_zoomout_start: Optional[int] = None,
           zoomout_k_final: Optional[int] = None, zoomout_step: Optional[int] = None,
+          spatial_zoomout_k: Optional[int] = None, spatial_zoomout_step: Optional[int] = None,
+          spatial_zoomout_bijective: Optional[bool] = None,
           landmarks: Optional[ArrayLike] = None, auto_landmarks: bool = False,
           partial: bool = False, spatial_options: Optional[dict] = None,
           on_bad_mesh: str = "refuse", threads: int = 1) -> Result:
@@ -212,6 +214,12 @@ def match(v1: ArrayLike, f1: ArrayLike, v2: ArrayLike, f2: ArrayLike,
         largest map size if needed. ``method="spatial"`` continues its ZoomOut start to
         k = 150, bijectively (each step also fits the inverse point map), and so computes 150
         eigenpairs unless ``n_eigen`` is given (the continuation is then clamped to it).
+    spatial_zoomout_k, spatial_zoomout_step : int, optional
+        The size that continuation reaches (default 150; 0: none) and its step (default
+        ``zoomout_step``), the ``--config`` keys of the same names.
+    spatial_zoomout_bijective : bool, optional
+        Whether the continuation also fits the inverse point map (default True; False: pyFM's
+        ZoomOut continued), the ``--config`` key of the same name.
     landmarks : array_like, optional
         ``(k, 2)`` pairs (source vertex, target vertex) used in every functional-map solve.
     auto_landmarks : bool
@@ -259,7 +267,11 @@ def match(v1: ArrayLike, f1: ArrayLike, v2: ArrayLike, f2: ArrayLike,
         _vertices(v1, "source vertices"), _faces(f1, "source faces"),
         _vertices(v2, "target vertices"), _faces(f2, "target faces"),
         str(method), k=k, n_eigen=n_eigen, k_zoomout_start=k_zoomout_start,
-        zoomout_k_final=zoomout_k_final, zoomout_step=zoomout_step, landmarks=lm,
+        zoomout_k_final=zoomout_k_final, zoomout_step=zoomout_step,
+        spatial_zoomout_k=spatial_zoomout_k, spatial_zoomout_step=spatial_zoomout_step,
+        spatial_zoomout_bijective=(None if spatial_zoomout_bijective is None
+                                   else bool(spatial_zoomout_bijective)),
+        landmarks=lm,
         auto_landmarks=bool(auto_landmarks), partial=bool(partial),
         spatial_options=spatial_json, on_bad_mesh=str(on_bad_mesh), threads=int(threads))
     soft = None
