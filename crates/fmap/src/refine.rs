@@ -105,6 +105,23 @@ fn default_local_cells() -> usize {
     24
 }
 
+impl ZoomOutOptions {
+    /// The larger size ZoomOut reaches from a map whose larger size is `start`: `start` plus
+    /// the whole number of steps that fit below [`ZoomOutOptions::k_final`] (`start` itself
+    /// when `k_final ≤ start` or `step = 0`). O(1).
+    pub fn reached_size(&self, start: usize) -> usize {
+        start + self.growth_steps(start) * self.step
+    }
+
+    /// The number of ZoomOut iterations from a map whose larger size is `start`.
+    fn growth_steps(&self, start: usize) -> usize {
+        self.k_final
+            .saturating_sub(start)
+            .checked_div(self.step)
+            .unwrap_or(0)
+    }
+}
+
 impl Default for ZoomOutOptions {
     fn default() -> Self {
         ZoomOutOptions {
@@ -139,7 +156,7 @@ pub fn zoomout(
         ));
     }
     let (mut ks, mut kt) = (fm.k_source(), fm.k_target());
-    let grow = opts.k_final.saturating_sub(ks.max(kt)) / opts.step;
+    let grow = opts.growth_steps(ks.max(kt));
     let (ks_end, kt_end) = (ks + grow * opts.step, kt + grow * opts.step);
     if ks_end > src.k() || kt_end > tgt.k() {
         return Err(FmapError::InvalidArgument(format!(
@@ -150,9 +167,8 @@ pub fn zoomout(
     }
     let weighted_full = mass_weighted(src, ks_end);
     let bijective = |k: usize| opts.bijective_from.is_some_and(|b| k >= b);
-    // the last iteration starts at the largest size: if it is not bijective, none is
-    let weighted_tgt =
-        (grow > 0 && bijective(ks_end.max(kt_end) - opts.step)).then(|| mass_weighted(tgt, kt_end));
+    // `M_tgt Ψ`, formed at the first bijective iteration
+    let mut weighted_tgt: Option<Mat<f64>> = None;
     let mut cur = fm.clone();
     for _ in 0..grow {
         let map = point_map(&cur, src, tgt, opts.rule)?;
@@ -164,7 +180,8 @@ pub fn zoomout(
         ks += opts.step;
         kt += opts.step;
         cur = fmap_from_point_map_weighted(&map, weighted_full.as_ref().subcols(0, ks), tgt, kt);
-        if let (Some(inv), Some(wt)) = (inv, weighted_tgt.as_ref()) {
+        if let Some(inv) = inv {
+            let wt = weighted_tgt.get_or_insert_with(|| mass_weighted(tgt, kt_end));
             let back = fmap_from_inverse_map_weighted(&inv, src, ks, wt.as_ref().subcols(0, kt));
             cur.c = Mat::from_fn(kt, ks, |i, j| 0.5 * (cur.c[(i, j)] + back[(i, j)]));
         }

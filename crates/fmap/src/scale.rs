@@ -238,8 +238,7 @@ pub fn zoomout_sampled(
             fm.k_target()
         )));
     }
-    let grow = opts.k_final.saturating_sub(k0) / opts.step;
-    let k_end = k0 + grow * opts.step;
+    let k_end = opts.reached_size(k0);
     if k_end > bs.k() || k_end > bt.k() || ms.n_vertices() != bs.n() || mt.n_vertices() != bt.n() {
         return Err(FmapError::InvalidArgument(format!(
             "sampled zoomout to {k_end} on bases of {} and {} eigenpairs over {} and {} \

@@ -702,9 +702,8 @@ impl<'a> Shared<'a> {
             if let Some(k) = zoomout_k {
                 // the spatial start: ZoomOut to k at once, the steps above the size ZoomOut
                 // to its own k_final reaches being its continuation
-                let own = &self.opts.fmap.zoomout;
-                let k0 = initial.k_source().max(initial.k_target());
-                let from = k0 + own.k_final.saturating_sub(k0) / own.step.max(1) * own.step;
+                let from = (self.opts.fmap.zoomout)
+                    .reached_size(initial.k_source().max(initial.k_target()));
                 let zo = &mut fmap_opts.to_mut().zoomout;
                 zo.k_final = k;
                 zo.bijective_from = self.opts.continuation_bijective_from(from);
