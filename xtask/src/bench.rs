@@ -116,6 +116,10 @@ pub struct Args {
     /// in `match --config`.
     #[arg(long)]
     spatial_zoomout_bijective: Option<bool>,
+    /// Weight of the WKS descriptors in that continuation's point maps (default 1; 0: none),
+    /// as `spatial_zoomout_descriptors` in `match --config`.
+    #[arg(long)]
+    spatial_zoomout_descriptors: Option<f64>,
 }
 
 fn default_methods() -> Vec<String> {
@@ -436,6 +440,13 @@ pub fn run(bench: Bench, a: Args) -> Result<()> {
     opts.spatial_zoomout_step = a.spatial_zoomout_step;
     if let Some(b) = a.spatial_zoomout_bijective {
         opts.spatial_zoomout_bijective = b;
+    }
+    if let Some(w) = a.spatial_zoomout_descriptors {
+        anyhow::ensure!(
+            w.is_finite() && w >= 0.0,
+            "--spatial-zoomout-descriptors must be a number ≥ 0, got {w}"
+        );
+        opts.spatial_zoomout_descriptors = w;
     }
     if let Some(path) = &a.search_options {
         let text = std::fs::read_to_string(path).with_context(|| path.display().to_string())?;

@@ -87,7 +87,9 @@ pub struct Args {
     /// size the spatial map's ZoomOut start is continued to, default 150, for which the spatial
     /// map computes 150 eigenpairs unless n_eigen is given; 0: none), spatial_zoomout_step (the
     /// step of that continuation, default zoomout_step), spatial_zoomout_bijective (true or
-    /// false, default true: the continuation also fits the inverse point map); and `search`, an object of
+    /// false, default true: the continuation also fits the inverse point map),
+    /// spatial_zoomout_descriptors (the weight of the WKS descriptors in that continuation's
+    /// point maps, default 1; 0: the embedding only); and `search`, an object of
     /// the initialization search's options (`fmap::search::SearchOptions`, e.g.
     /// `{"search": {"lift_margin": 0, "extend_margin": 0, "anchor_margin": 0}}` for the first
     /// 66 runs only, or `{"search": {"reverse_margin": 0.1}}` to add the reverse search when the
@@ -416,6 +418,8 @@ struct Settings {
     spatial_zoomout_step: Option<usize>,
     /// `spatial_zoomout_bijective`, when given.
     spatial_zoomout_bijective: Option<bool>,
+    /// `spatial_zoomout_descriptors`, when given.
+    spatial_zoomout_descriptors: Option<f64>,
     /// Whether `n_eigen` was given (it is then kept: [`pipeline::Options::keep_n_eigen`]).
     n_eigen_given: bool,
 }
@@ -425,6 +429,7 @@ fn options(a: &Args) -> Result<Settings> {
     let mut spatial_zoomout_k = None;
     let mut spatial_zoomout_step = None;
     let mut spatial_zoomout_bijective = None;
+    let mut spatial_zoomout_descriptors = None;
     let mut n_eigen_given = false;
     if let Some(path) = &a.config {
         let text = std::fs::read_to_string(path).with_context(|| path.display().to_string())?;
@@ -445,6 +450,13 @@ fn options(a: &Args) -> Result<Settings> {
             if key == "spatial_zoomout_bijective" {
                 spatial_zoomout_bijective = Some(val.as_bool().with_context(|| {
                     format!("{}: `{key}` must be true or false", path.display())
+                })?);
+                continue;
+            }
+            if key == "spatial_zoomout_descriptors" {
+                let w = val.as_f64().filter(|w| w.is_finite() && *w >= 0.0);
+                spatial_zoomout_descriptors = Some(w.with_context(|| {
+                    format!("{}: `{key}` must be a number ≥ 0", path.display())
                 })?);
                 continue;
             }
@@ -486,6 +498,7 @@ fn options(a: &Args) -> Result<Settings> {
         spatial_zoomout_k,
         spatial_zoomout_step,
         spatial_zoomout_bijective,
+        spatial_zoomout_descriptors,
         n_eigen_given,
     })
 }
@@ -709,6 +722,9 @@ pub fn run(a: Args, quiet: bool) -> Result<()> {
     popts.spatial_zoomout_step = settings.spatial_zoomout_step;
     if let Some(b) = settings.spatial_zoomout_bijective {
         popts.spatial_zoomout_bijective = b;
+    }
+    if let Some(w) = settings.spatial_zoomout_descriptors {
+        popts.spatial_zoomout_descriptors = w;
     }
     if settings.n_eigen_given {
         popts.keep_n_eigen();

@@ -109,3 +109,41 @@ fn the_bijective_settings_reach_the_report_and_a_bad_one_is_refused() {
         "{err}"
     );
 }
+
+#[test]
+fn the_descriptor_weight_reaches_the_report_changes_the_map_and_a_bad_one_is_refused() {
+    let (s, t, o, d) = pair_files("cfg_descr");
+    // the default: weight 1
+    match_ok(&s, &t, &o, &[]);
+    let r = read_report(&o);
+    assert_eq!(r["parameters"]["spatial_zoomout_descriptors"], 1.0);
+    let c = d.join("c.json");
+    std::fs::write(&c, r#"{"spatial_zoomout_descriptors": 0}"#).unwrap();
+    let o2 = d.join("out2");
+    match_ok(&s, &t, &o2, &["--config", c.to_str().unwrap()]);
+    assert_eq!(
+        read_report(&o2)["parameters"]["spatial_zoomout_descriptors"],
+        0.0
+    );
+    let map = |dir: &std::path::Path| std::fs::read_to_string(dir.join("map.txt")).unwrap();
+    assert_ne!(map(&o), map(&o2));
+    for text in [
+        r#"{"spatial_zoomout_descriptors": -1}"#,
+        r#"{"spatial_zoomout_descriptors": "one"}"#,
+    ] {
+        let bad = d.join("bad.json");
+        std::fs::write(&bad, text).unwrap();
+        let out = run_match(
+            &s,
+            &t,
+            &d.join("out3"),
+            &["--config", bad.to_str().unwrap()],
+        );
+        assert_eq!(out.status.code(), Some(1), "{text}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            err.contains("bad.json") && err.contains("spatial_zoomout_descriptors"),
+            "{err}"
+        );
+    }
+}

@@ -62,10 +62,13 @@ pub use map::{
 };
 pub use matching::{MatcherOptions, game_theoretic_matches, replicator_dynamics};
 pub use pipeline::*;
-pub use refine::{CpdOptions, IcpOptions, ZoomOutOptions, cpd, icp, zoomout};
+pub use refine::{
+    CpdOptions, DescriptorGuide, IcpOptions, ZoomOutOptions, cpd, icp, zoomout,
+    zoomout_with_descriptors,
+};
 pub use scale::{
     Sampling, inverse_point_map_sampled, local_nearest, uses_sampled_zoomout, zoomout_auto,
-    zoomout_sampled,
+    zoomout_auto_with_descriptors, zoomout_sampled,
 };
 
 /// The examples of the crate's README, run as doctests.

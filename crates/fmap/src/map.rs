@@ -200,6 +200,41 @@ pub fn inverse_point_map(
     nearest_neighbors(t.as_ref(), s.as_ref())
 }
 
+/// The point map of `fm` under `rule` and, with `inverse`, its inverse point map (as
+/// [`point_map`] and [`inverse_point_map`], from one embedding), the nearest-neighbour
+/// searches in the joint space of the embedding and the `extra` columns when given (`extra.0`
+/// appended to the source side, `extra.1` to the target side, rows of the source and target
+/// vertices; the caller checks their shapes). O(n_src · n_tgt · (k + d)) per search.
+pub(crate) fn point_maps(
+    fm: &FunctionalMap,
+    src: &Basis,
+    tgt: &Basis,
+    rule: P2pRule,
+    extra: Option<(MatRef<'_, f64>, MatRef<'_, f64>)>,
+    inverse: bool,
+) -> Result<(Vec<u32>, Option<Vec<u32>>)> {
+    let (mut s, mut t) = rule_embeddings(fm, src, tgt, rule)?;
+    if let Some((es, et)) = extra {
+        s = hcat(s.as_ref(), es);
+        t = hcat(t.as_ref(), et);
+    }
+    let map = nearest_neighbors(s.as_ref(), t.as_ref())?;
+    let inv = if inverse {
+        Some(nearest_neighbors(t.as_ref(), s.as_ref())?)
+    } else {
+        None
+    };
+    Ok((map, inv))
+}
+
+/// `[a | b]`: the columns of `a` followed by those of `b` (`b` has `a`'s row count).
+fn hcat(a: MatRef<'_, f64>, b: MatRef<'_, f64>) -> Mat<f64> {
+    let k = a.ncols();
+    Mat::from_fn(a.nrows(), k + b.ncols(), |i, j| {
+        if j < k { a[(i, j)] } else { b[(i, j - k)] }
+    })
+}
+
 /// The functional map (`k_tgt × k_src`) of a point map `SOURCE → TARGET` (`map[i]` = target
 /// vertex of source vertex `i`): `c = Φ_tgt[map, :k_tgt]ᵀ M_src Φ_src[:, :k_src]`, the transpose
 /// of the M-orthonormal projection of the pulled-back target basis (pyFM `p2p_to_FM` with

@@ -13,7 +13,7 @@ use crate::error::{FmapError, Result};
 use crate::map::{FunctionalMap, P2pRule, point_map};
 use crate::matching::{MatcherOptions, game_theoretic_matches};
 use crate::refine::{CpdOptions, IcpOptions, ZoomOutOptions, cpd, icp};
-use crate::scale::zoomout_auto;
+use crate::scale::zoomout_auto_with_descriptors;
 use crate::search::{SearchOptions, SearchReport, search};
 
 /// A shape prepared for matching: its unit-area copy, eigenbasis and descriptors.
@@ -509,8 +509,9 @@ pub fn initial_fmap_searched(
 
 /// Finishes `method` from its initial functional map `initial` (from [`initial_fmap`] with
 /// [`Method::initial_solve`]): the point map for [`Method::Fm`] / [`Method::Idpc`] (the map is
-/// returned unchanged), [`icp`], [`cpd`] or [`zoomout_auto`] (sub-sampled above
-/// [`ZoomOutOptions::sampled_above`] vertices) otherwise. Returns the final
+/// returned unchanged), [`icp`], [`cpd`] or [`zoomout_auto`](crate::zoomout_auto) (sub-sampled above
+/// [`ZoomOutOptions::sampled_above`] vertices; with the shapes' descriptors for a
+/// [`ZoomOutOptions::descriptor_guide`], [`zoomout_auto_with_descriptors`]) otherwise. Returns the final
 /// functional map and the point map (`map[i]` = target vertex of source vertex `i`).
 ///
 /// `match_prepared(s, t, method, opts)` is exactly `sparse_matches`, `initial_fmap` and this.
@@ -530,10 +531,11 @@ pub fn refine_fmap(
             Ok((initial, map))
         }
         Method::FmIcp => icp(&initial, &src.basis, &tgt.basis, &opts.icp),
-        Method::ZoomOut => zoomout_auto(
+        Method::ZoomOut => zoomout_auto_with_descriptors(
             &initial,
             (&src.mesh, &src.basis),
             (&tgt.mesh, &tgt.basis),
+            Some((src.descriptors.as_ref(), tgt.descriptors.as_ref())),
             &opts.zoomout,
         ),
         Method::Cpd => cpd(&initial, &src.basis, &tgt.basis, opts.rule, &opts.cpd),

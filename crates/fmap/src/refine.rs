@@ -1,7 +1,7 @@
 //! Refinements of a functional map / point map: ICP (Ovsjanikov et al. 2012) and ZoomOut
 //! (Melzi et al. 2019), both as pyFM implements them.
 
-use faer::Mat;
+use faer::{Mat, MatRef};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use spectral::Basis;
@@ -9,7 +9,7 @@ use spectral::Basis;
 use crate::error::{FmapError, Result};
 use crate::map::{
     FunctionalMap, P2pRule, fmap_from_inverse_map_weighted, fmap_from_point_map_weighted,
-    inverse_point_map, mass_weighted, nearest_orthogonal, point_map,
+    mass_weighted, nearest_orthogonal, point_map, point_maps,
 };
 
 /// ICP options.
@@ -93,6 +93,31 @@ pub struct ZoomOutOptions {
     /// one.
     #[serde(default)]
     pub bijective_from: Option<usize>,
+    /// Descriptors in the point-map searches from a size on ([`DescriptorGuide`]; `None`,
+    /// the default: the embedding only, pyFM's ZoomOut). Only [`zoomout_with_descriptors`]
+    /// (and [`crate::zoomout_auto_with_descriptors`] on its exact path) can follow it: it needs
+    /// the two shapes' descriptors, and [`zoomout`] refuses it.
+    #[serde(default)]
+    pub descriptor_guide: Option<DescriptorGuide>,
+}
+
+/// Descriptor-guided point maps in ZoomOut: every point-map search of an iteration that starts
+/// at size [`DescriptorGuide::from`] or above (the larger of the map's two sizes), and the
+/// final one when ZoomOut ends there, is a nearest-neighbour search in the joint space of the
+/// rule's spectral embedding and the two shapes' descriptors (`n × d` each, the same `d`
+/// columns on both shapes), the descriptor rows scaled by `weight · √(k_end / d)` on both
+/// sides, `k_end` the larger size ZoomOut ends at. For M-orthonormal bases on unit-area shapes
+/// and descriptor columns of unit mass norm (the pipeline's WKS), the descriptor block then
+/// weighs `weight²` times the final spectral embedding in every distance. The fitted maps are
+/// ZoomOut's; the descriptors only steer which vertex each point map picks where the embedding
+/// leaves it ambiguous. Measured: docs/RESULTS.md, "Descriptors in the continuation".
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DescriptorGuide {
+    /// The size from which the point maps are guided.
+    pub from: usize,
+    /// The weight of the descriptor block (see above; `0` guides nothing, though the searches
+    /// then run in the larger space).
+    pub weight: f64,
 }
 
 fn default_sampled_above() -> usize {
@@ -132,6 +157,7 @@ impl Default for ZoomOutOptions {
             n_samples: default_n_samples(),
             local_cells: default_local_cells(),
             bijective_from: None,
+            descriptor_guide: None,
         }
     }
 }
@@ -143,11 +169,30 @@ impl Default for ZoomOutOptions {
 /// Cost: Σ_k O(n_src n_tgt k), twice that for a bijective iteration.
 ///
 /// # Errors
-/// [`FmapError::InvalidArgument`] for `step = 0` or `k_final` larger than a basis.
+/// [`FmapError::InvalidArgument`] for `step = 0`, `k_final` larger than a basis, or a
+/// [`ZoomOutOptions::descriptor_guide`] (use [`zoomout_with_descriptors`]).
 pub fn zoomout(
     fm: &FunctionalMap,
     src: &Basis,
     tgt: &Basis,
+    opts: &ZoomOutOptions,
+) -> Result<(FunctionalMap, Vec<u32>)> {
+    zoomout_with_descriptors(fm, src, tgt, None, opts)
+}
+
+/// [`zoomout`] whose point maps follow [`ZoomOutOptions::descriptor_guide`] with
+/// `descriptors = Some((source, target))` (`n_src × d` and `n_tgt × d`). Without a guide in
+/// `opts` the descriptors are not read and this is [`zoomout`], bit for bit. Cost: as
+/// [`zoomout`] with `d` more columns in the guided searches.
+///
+/// # Errors
+/// As [`zoomout`]; [`FmapError::InvalidArgument`] when a guide is set and `descriptors` is
+/// `None` or of the wrong shape.
+pub fn zoomout_with_descriptors(
+    fm: &FunctionalMap,
+    src: &Basis,
+    tgt: &Basis,
+    descriptors: Option<(MatRef<'_, f64>, MatRef<'_, f64>)>,
     opts: &ZoomOutOptions,
 ) -> Result<(FunctionalMap, Vec<u32>)> {
     if opts.step == 0 {
@@ -165,18 +210,19 @@ pub fn zoomout(
             tgt.k()
         )));
     }
+    let guide = guide_blocks(opts, descriptors, src, tgt, ks_end.max(kt_end))?;
+    let guided = |k: usize| match (&guide, opts.descriptor_guide) {
+        (Some((s, t)), Some(g)) if k >= g.from => Some((s.as_ref(), t.as_ref())),
+        _ => None,
+    };
     let weighted_full = mass_weighted(src, ks_end);
     let bijective = |k: usize| opts.bijective_from.is_some_and(|b| k >= b);
     // `M_tgt Ψ`, formed at the first bijective iteration
     let mut weighted_tgt: Option<Mat<f64>> = None;
     let mut cur = fm.clone();
     for _ in 0..grow {
-        let map = point_map(&cur, src, tgt, opts.rule)?;
-        let inv = if bijective(ks.max(kt)) {
-            Some(inverse_point_map(&cur, src, tgt, opts.rule)?)
-        } else {
-            None
-        };
+        let k = ks.max(kt);
+        let (map, inv) = point_maps(&cur, src, tgt, opts.rule, guided(k), bijective(k))?;
         ks += opts.step;
         kt += opts.step;
         cur = fmap_from_point_map_weighted(&map, weighted_full.as_ref().subcols(0, ks), tgt, kt);
@@ -186,8 +232,50 @@ pub fn zoomout(
             cur.c = Mat::from_fn(kt, ks, |i, j| 0.5 * (cur.c[(i, j)] + back[(i, j)]));
         }
     }
-    let map = point_map(&cur, src, tgt, opts.rule)?;
+    let (map, _) = point_maps(&cur, src, tgt, opts.rule, guided(ks.max(kt)), false)?;
     Ok((cur, map))
+}
+
+/// The scaled descriptor blocks of [`ZoomOutOptions::descriptor_guide`] (`None` without a
+/// guide), checked against the bases.
+fn guide_blocks(
+    opts: &ZoomOutOptions,
+    descriptors: Option<(MatRef<'_, f64>, MatRef<'_, f64>)>,
+    src: &Basis,
+    tgt: &Basis,
+    k_end: usize,
+) -> Result<Option<(Mat<f64>, Mat<f64>)>> {
+    let Some(g) = opts.descriptor_guide else {
+        return Ok(None);
+    };
+    let Some((ds, dt)) = descriptors else {
+        return Err(FmapError::InvalidArgument(
+            "zoomout: a descriptor guide needs the shapes' descriptors \
+             (zoomout_with_descriptors)"
+                .into(),
+        ));
+    };
+    let d = ds.ncols();
+    if d == 0 || dt.ncols() != d || ds.nrows() != src.n() || dt.nrows() != tgt.n() {
+        return Err(FmapError::InvalidArgument(format!(
+            "zoomout: descriptors {}×{} and {}×{} for shapes of {} and {} vertices",
+            ds.nrows(),
+            ds.ncols(),
+            dt.nrows(),
+            dt.ncols(),
+            src.n(),
+            tgt.n()
+        )));
+    }
+    if !g.weight.is_finite() || g.weight < 0.0 {
+        return Err(FmapError::InvalidArgument(format!(
+            "zoomout: the descriptor weight must be finite and ≥ 0, got {}",
+            g.weight
+        )));
+    }
+    let scale = g.weight * (k_end as f64 / d as f64).sqrt();
+    let scaled = |m: MatRef<'_, f64>| Mat::from_fn(m.nrows(), d, |i, j| scale * m[(i, j)]);
+    Ok(Some((scaled(ds), scaled(dt))))
 }
 
 /// Options of the coherent point drift refinement ([`cpd`]).

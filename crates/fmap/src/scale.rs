@@ -26,7 +26,7 @@ use spectral::Basis;
 
 use crate::error::{FmapError, Result};
 use crate::map::{FunctionalMap, mat_mul, nearest_neighbors};
-use crate::refine::{ZoomOutOptions, zoomout};
+use crate::refine::{ZoomOutOptions, zoomout, zoomout_with_descriptors};
 use crate::search::farthest_points_with_owner;
 use crate::search::sampled::{
     MapWeights, Pinv, Sampled, fit, inverse_sample_map, sample_map, sampled_zoomout,
@@ -202,6 +202,31 @@ pub fn zoomout_auto(
         zoomout_sampled(fm, src, tgt, opts)
     } else {
         zoomout(fm, src.1, tgt.1, opts)
+    }
+}
+
+/// [`zoomout_auto`] with the shapes' descriptors for a [`ZoomOutOptions::descriptor_guide`]:
+/// the exact path is [`zoomout_with_descriptors`]; the sub-sampled path
+/// ([`zoomout_sampled`]) does not read the descriptors and ignores the guide (its searches
+/// are among farthest-point samples; the guide is measured at 3k–5k vertices only).
+///
+/// # Errors
+/// As [`zoomout_with_descriptors`] / [`zoomout_sampled`].
+pub fn zoomout_auto_with_descriptors(
+    fm: &FunctionalMap,
+    src: (&TriMesh, &Basis),
+    tgt: (&TriMesh, &Basis),
+    descriptors: Option<(MatRef<'_, f64>, MatRef<'_, f64>)>,
+    opts: &ZoomOutOptions,
+) -> Result<(FunctionalMap, Vec<u32>)> {
+    if uses_sampled_zoomout(src.1.n(), tgt.1.n(), opts) && fm.k_source() == fm.k_target() {
+        let unguided = ZoomOutOptions {
+            descriptor_guide: None,
+            ..opts.clone()
+        };
+        zoomout_sampled(fm, src, tgt, &unguided)
+    } else {
+        zoomout_with_descriptors(fm, src.1, tgt.1, descriptors, opts)
     }
 }
 

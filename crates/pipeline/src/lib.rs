@@ -167,6 +167,13 @@ pub struct Options {
     /// of them on the sub-sampled path) the mean is unchanged, pairs moving by up to ±6 %. The
     /// continued steps search twice the point maps.
     pub spatial_zoomout_bijective: bool,
+    /// The weight of the WKS descriptors in the point maps of that continuation (default 1;
+    /// `0`: the embedding only): [`fmap::ZoomOutOptions::descriptor_guide`] from the size the
+    /// continuation starts at, the descriptor block weighing this squared times the final
+    /// embedding ([`fmap::DescriptorGuide`]). On the sub-sampled path (above
+    /// [`fmap::ZoomOutOptions::sampled_above`] vertices) the continuation is not guided.
+    /// Measured: docs/RESULTS.md, "Descriptors in the continuation".
+    pub spatial_zoomout_descriptors: f64,
 }
 
 impl Default for Options {
@@ -178,6 +185,7 @@ impl Default for Options {
             spatial_zoomout_k: 150,
             spatial_zoomout_step: None,
             spatial_zoomout_bijective: true,
+            spatial_zoomout_descriptors: 1.0,
         }
     }
 }
@@ -191,17 +199,35 @@ impl Options {
 
     /// The spectral options with which the spatial start continues the ZoomOut run `run`
     /// ([`continue_zoomout`]): ZoomOut's step replaced by the continuation's
-    /// ([`Options::spatial_zoomout_step`]) and [`fmap::ZoomOutOptions::bijective_from`] by the
+    /// ([`Options::spatial_zoomout_step`]), [`fmap::ZoomOutOptions::bijective_from`] by the
     /// continuation's (the run's size when [`Options::spatial_zoomout_bijective`] is set, or
-    /// the options' own threshold if that is lower). `continue_zoomout(src, tgt, &run, k,
+    /// the options' own threshold if that is lower) and
+    /// [`fmap::ZoomOutOptions::descriptor_guide`] by the continuation's (from the run's size,
+    /// [`Options::spatial_zoomout_descriptors`]; the options' own when that is 0).
+    /// `continue_zoomout(src, tgt, &run, k,
     /// &opts.continuation_options(&run))` is the start [`spatial_start`] returns. O(1) besides
     /// the clone.
     pub fn continuation_options(&self, run: &MethodRun) -> PipelineOptions {
         let mut o = self.fmap.clone();
         o.zoomout.step = self.continuation_step();
-        o.zoomout.bijective_from =
-            self.continuation_bijective_from(run.fmap.k_source().max(run.fmap.k_target()));
+        let from = run.fmap.k_source().max(run.fmap.k_target());
+        o.zoomout.bijective_from = self.continuation_bijective_from(from);
+        o.zoomout.descriptor_guide = self.continuation_guide(from);
         o
+    }
+
+    /// [`fmap::ZoomOutOptions::descriptor_guide`] of the spatial start's ZoomOut, whose
+    /// continuation starts at `from`: guided from `from` with
+    /// [`Options::spatial_zoomout_descriptors`], or the options' own guide when that is 0.
+    fn continuation_guide(&self, from: usize) -> Option<fmap::DescriptorGuide> {
+        if self.spatial_zoomout_descriptors > 0.0 {
+            Some(fmap::DescriptorGuide {
+                from,
+                weight: self.spatial_zoomout_descriptors,
+            })
+        } else {
+            self.fmap.zoomout.descriptor_guide
+        }
     }
 
     /// [`fmap::ZoomOutOptions::bijective_from`] of the spatial start's ZoomOut, whose
@@ -277,10 +303,11 @@ pub fn continue_zoomout(
         k_final: k,
         ..fmap_opts.zoomout.clone()
     };
-    let (fm, map) = fmap::zoomout_auto(
+    let (fm, map) = fmap::zoomout_auto_with_descriptors(
         &run.fmap,
         (&src.mesh, &src.basis),
         (&tgt.mesh, &tgt.basis),
+        Some((src.descriptors.as_ref(), tgt.descriptors.as_ref())),
         &zo,
     )?;
     let mut out = run.clone();
@@ -335,6 +362,9 @@ pub struct ReportParameters {
     pub spatial_zoomout_step: usize,
     /// Whether that continuation is bijective ([`Options::spatial_zoomout_bijective`]).
     pub spatial_zoomout_bijective: bool,
+    /// The descriptors' weight in that continuation's point maps
+    /// ([`Options::spatial_zoomout_descriptors`]; 0: none).
+    pub spatial_zoomout_descriptors: f64,
 }
 
 impl ReportParameters {
@@ -347,6 +377,7 @@ impl ReportParameters {
             spatial_zoomout_k: options.spatial_zoomout_k,
             spatial_zoomout_step: options.continuation_step(),
             spatial_zoomout_bijective: options.spatial_zoomout_bijective,
+            spatial_zoomout_descriptors: options.spatial_zoomout_descriptors,
             k: opts.k,
             k_zoomout_start: opts.k_zoomout_start,
             zoomout_k_final: opts.zoomout.k_final,
@@ -707,6 +738,7 @@ impl<'a> Shared<'a> {
                 let zo = &mut fmap_opts.to_mut().zoomout;
                 zo.k_final = k;
                 zo.bijective_from = self.opts.continuation_bijective_from(from);
+                zo.descriptor_guide = self.opts.continuation_guide(from);
             }
             let (fm, map) = fmap::refine_fmap(self.src, self.tgt, initial, m, &fmap_opts)?;
             let t_refine = t.elapsed().as_secs_f64();

@@ -101,11 +101,15 @@ fn spatial_from_the_pipeline_equals_coupling_directly() {
     let sp = ok(&runs, Method::Spatial);
     let zo = ok(&runs, Method::ZoomOut);
     // the direct computation: ZoomOut to the continuation's size (`spatial_zoomout_k`,
-    // clamped to the 40 eigenpairs of the pair; bijective above ZoomOut's k_final, 30), then
-    // the coupling
+    // clamped to the 40 eigenpairs of the pair; bijective and guided by the descriptors above
+    // ZoomOut's k_final, 30), then the coupling
     let mut to40 = opts.fmap.clone();
     to40.zoomout.k_final = 40;
     to40.zoomout.bijective_from = Some(30);
+    to40.zoomout.descriptor_guide = Some(fmap::DescriptorGuide {
+        from: 30,
+        weight: 1.0,
+    });
     let (fm, map, ..) =
         fmap::match_prepared(&p.source, &p.target, fmap::Method::ZoomOut, &to40).unwrap();
     let init = coupling::Initialization {
@@ -137,6 +141,7 @@ fn spatial_from_the_pipeline_equals_coupling_directly() {
     // and spatial_from on the continued ZoomOut run is the same map again
     let mut bij = opts.fmap.clone();
     bij.zoomout.bijective_from = Some(30);
+    bij.zoomout.descriptor_guide = to40.zoomout.descriptor_guide;
     let start = pipeline::continue_zoomout(&p.source, &p.target, zo, 150, &bij).unwrap();
     assert_eq!(start.vertex_map, map);
     let start2 = pipeline::spatial_start(&p.source, &p.target, &opts).unwrap();
@@ -176,9 +181,14 @@ fn the_spatial_start_is_zoomout_continued_on_both_zoomout_paths() {
             sampled
         );
         let zo = run_method(&p.source, &p.target, Method::ZoomOut, &opts, None).unwrap();
-        // the continuation is bijective from ZoomOut's k_final on (the default)
+        // the continuation is bijective and guided from ZoomOut's k_final on (the default;
+        // the sub-sampled path ignores the guide)
         let mut bij = opts.fmap.clone();
         bij.zoomout.bijective_from = Some(30);
+        bij.zoomout.descriptor_guide = Some(fmap::DescriptorGuide {
+            from: 30,
+            weight: 1.0,
+        });
         let cont = pipeline::continue_zoomout(&p.source, &p.target, &zo, k, &bij).unwrap();
         let start = pipeline::spatial_start(&p.source, &p.target, &opts).unwrap();
         let end = 10 + (k - 10) / 5 * 5;
@@ -209,6 +219,10 @@ fn the_spatial_start_continues_with_its_own_step() {
     let mut coarse = opts.fmap.clone();
     coarse.zoomout.step = 10;
     coarse.zoomout.bijective_from = Some(30);
+    coarse.zoomout.descriptor_guide = Some(fmap::DescriptorGuide {
+        from: 30,
+        weight: 1.0,
+    });
     let cont = pipeline::continue_zoomout(&p.source, &p.target, &zo, 40, &coarse).unwrap();
     let start = pipeline::spatial_start(&p.source, &p.target, &opts).unwrap();
     assert_eq!(start.fmap.k_source(), 40);
@@ -263,6 +277,8 @@ fn the_bijective_continuation_is_selectable_and_leaves_zoomout_alone() {
     let mut opts = small_opts();
     opts.spatial_zoomout_k = 40;
     assert!(opts.spatial_zoomout_bijective);
+    // the bijective switch alone (the descriptor guide: the next test)
+    opts.spatial_zoomout_descriptors = 0.0;
     let zo = run_method(&p.source, &p.target, Method::ZoomOut, &opts, None).unwrap();
     let plain = pipeline::continue_zoomout(&p.source, &p.target, &zo, 40, &opts.fmap).unwrap();
     let mut off = opts.clone();
@@ -324,6 +340,66 @@ fn the_bijective_continuation_is_selectable_and_leaves_zoomout_alone() {
         max_abs_diff(&ok(&both, Method::Spatial).fmap.c, &cont3.fmap.c),
         0.0
     );
+}
+
+#[test]
+fn the_guided_continuation_is_selectable_and_leaves_zoomout_alone() {
+    // spatial_zoomout_descriptors (default 1): the continuation above k_final (30 → 40) runs
+    // its point maps in the joint space of the embedding and the WKS descriptors; 0: the
+    // embedding only; the zoomout method is unguided either way
+    let p = pair();
+    let mut opts = small_opts();
+    opts.spatial_zoomout_k = 40;
+    assert_eq!(opts.spatial_zoomout_descriptors, 1.0);
+    let mut off = opts.clone();
+    off.spatial_zoomout_descriptors = 0.0;
+    let zo = run_method(&p.source, &p.target, Method::ZoomOut, &opts, None).unwrap();
+    let zo_off = run_method(&p.source, &p.target, Method::ZoomOut, &off, None).unwrap();
+    assert_eq!(zo.vertex_map, zo_off.vertex_map);
+    assert_eq!(max_abs_diff(&zo.fmap.c, &zo_off.fmap.c), 0.0);
+    let on = pipeline::spatial_start(&p.source, &p.target, &opts).unwrap();
+    let unguided = pipeline::spatial_start(&p.source, &p.target, &off).unwrap();
+    assert_ne!(on.vertex_map, unguided.vertex_map);
+    // the guide starts where the continuation does, with the options' weight
+    let cont = opts.continuation_options(&zo);
+    assert_eq!(
+        cont.zoomout.descriptor_guide,
+        Some(fmap::DescriptorGuide {
+            from: 30,
+            weight: 1.0
+        })
+    );
+    assert_eq!(off.continuation_options(&zo).zoomout.descriptor_guide, None);
+    // run at once (spatial alone) or continued from the zoomout run: the same iteration
+    for o in [&opts, &off] {
+        let via =
+            pipeline::continue_zoomout(&p.source, &p.target, &zo, 40, &o.continuation_options(&zo))
+                .unwrap();
+        let start = pipeline::spatial_start(&p.source, &p.target, o).unwrap();
+        assert_eq!(max_abs_diff(&via.fmap.c, &start.fmap.c), 0.0);
+        assert_eq!(via.vertex_map, start.vertex_map);
+        let both = run_methods(&p.source, &p.target, &[Method::ZoomOut, Method::Spatial], o);
+        assert_eq!(ok(&both, Method::ZoomOut).vertex_map, zo.vertex_map);
+        assert_eq!(
+            pipeline::ReportParameters::new(o, p, 1).spatial_zoomout_descriptors,
+            o.spatial_zoomout_descriptors
+        );
+    }
+    // a step that does not land on k_final: guided from the size ZoomOut reaches
+    let mut odd = opts.clone();
+    odd.fmap.zoomout.step = 3;
+    let at_once = pipeline::spatial_start(&p.source, &p.target, &odd).unwrap();
+    let zo3 = run_method(&p.source, &p.target, Method::ZoomOut, &odd, None).unwrap();
+    let cont3 = pipeline::continue_zoomout(
+        &p.source,
+        &p.target,
+        &zo3,
+        40,
+        &odd.continuation_options(&zo3),
+    )
+    .unwrap();
+    assert_eq!(max_abs_diff(&at_once.fmap.c, &cont3.fmap.c), 0.0);
+    assert_eq!(at_once.vertex_map, cont3.vertex_map);
 }
 
 #[test]
