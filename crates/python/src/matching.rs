@@ -56,6 +56,9 @@ pub struct Request {
     pub spatial_zoomout_step: Option<usize>,
     /// Whether that continuation is bijective (`spatial_zoomout_bijective`).
     pub spatial_zoomout_bijective: Option<bool>,
+    /// The descriptors' weight in that continuation's point maps
+    /// (`spatial_zoomout_descriptors`; finite and ≥ 0).
+    pub spatial_zoomout_descriptors: Option<f64>,
     /// Landmark pairs (source vertex, target vertex), 0-based input ids (`--landmarks`).
     pub landmarks: Option<Vec<(i64, i64)>>,
     /// `--auto-landmarks`.
@@ -300,6 +303,14 @@ pub fn run(src: TriMesh, tgt: TriMesh, r: &Request) -> Result<Output> {
     popts.spatial_zoomout_step = r.spatial_zoomout_step;
     if let Some(b) = r.spatial_zoomout_bijective {
         popts.spatial_zoomout_bijective = b;
+    }
+    if let Some(w) = r.spatial_zoomout_descriptors {
+        if !(w.is_finite() && w >= 0.0) {
+            return Err(Error::input(format!(
+                "spatial_zoomout_descriptors must be a number ≥ 0, got {w}"
+            )));
+        }
+        popts.spatial_zoomout_descriptors = w;
     }
     if r.n_eigen.is_some() {
         // an explicit n_eigen is kept (the spatial map's ZoomOut start is continued at most

@@ -189,6 +189,7 @@ def match(v1: ArrayLike, f1: ArrayLike, v2: ArrayLike, f2: ArrayLike,
           zoomout_k_final: Optional[int] = None, zoomout_step: Optional[int] = None,
           spatial_zoomout_k: Optional[int] = None, spatial_zoomout_step: Optional[int] = None,
           spatial_zoomout_bijective: Optional[bool] = None,
+          spatial_zoomout_descriptors: Optional[float] = None,
           landmarks: Optional[ArrayLike] = None, auto_landmarks: bool = False,
           partial: bool = False, spatial_options: Optional[dict] = None,
           on_bad_mesh: str = "refuse", threads: int = 1) -> Result:
@@ -220,6 +221,9 @@ def match(v1: ArrayLike, f1: ArrayLike, v2: ArrayLike, f2: ArrayLike,
     spatial_zoomout_bijective : bool, optional
         Whether the continuation also fits the inverse point map (default True; False: pyFM's
         ZoomOut continued), the ``--config`` key of the same name.
+    spatial_zoomout_descriptors : float, optional
+        The weight of the WKS descriptors in the continuation's point maps (default 1; 0: the
+        spectral embedding only), the ``--config`` key of the same name.
     landmarks : array_like, optional
         ``(k, 2)`` pairs (source vertex, target vertex) used in every functional-map solve.
     auto_landmarks : bool
@@ -271,6 +275,8 @@ def match(v1: ArrayLike, f1: ArrayLike, v2: ArrayLike, f2: ArrayLike,
         spatial_zoomout_k=spatial_zoomout_k, spatial_zoomout_step=spatial_zoomout_step,
         spatial_zoomout_bijective=(None if spatial_zoomout_bijective is None
                                    else bool(spatial_zoomout_bijective)),
+        spatial_zoomout_descriptors=(None if spatial_zoomout_descriptors is None
+                                     else float(spatial_zoomout_descriptors)),
         landmarks=lm,
         auto_landmarks=bool(auto_landmarks), partial=bool(partial),
         spatial_options=spatial_json, on_bad_mesh=str(on_bad_mesh), threads=int(threads))
