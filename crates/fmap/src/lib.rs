@@ -68,7 +68,7 @@ pub use refine::{
 };
 pub use scale::{
     Sampling, inverse_point_map_sampled, local_nearest, uses_sampled_zoomout, zoomout_auto,
-    zoomout_auto_with_descriptors, zoomout_sampled,
+    zoomout_auto_with_descriptors, zoomout_sampled, zoomout_sampled_with_descriptors,
 };
 
 /// The examples of the crate's README, run as doctests.

@@ -94,9 +94,10 @@ pub struct ZoomOutOptions {
     #[serde(default)]
     pub bijective_from: Option<usize>,
     /// Descriptors in the point-map searches from a size on ([`DescriptorGuide`]; `None`,
-    /// the default: the embedding only, pyFM's ZoomOut). Only [`zoomout_with_descriptors`]
-    /// (and [`crate::zoomout_auto_with_descriptors`] on its exact path) can follow it: it needs
-    /// the two shapes' descriptors, and [`zoomout`] refuses it.
+    /// the default: the embedding only, pyFM's ZoomOut). Only [`zoomout_with_descriptors`],
+    /// [`crate::zoomout_sampled_with_descriptors`] and [`crate::zoomout_auto_with_descriptors`]
+    /// can follow it: it needs the two shapes' descriptors, and [`zoomout`] and
+    /// [`crate::zoomout_sampled`] refuse it.
     #[serde(default)]
     pub descriptor_guide: Option<DescriptorGuide>,
 }
@@ -107,8 +108,9 @@ pub struct ZoomOutOptions {
 /// rule's spectral embedding and the two shapes' descriptors (`n × d` each, the same `d`
 /// columns on both shapes), the descriptor rows scaled by `weight · √(k_end / d)` on both
 /// sides, `k_end` the larger size ZoomOut ends at. For M-orthonormal bases on unit-area shapes
-/// and descriptor columns of unit mass norm (the pipeline's WKS), the descriptor block then
-/// weighs `weight²` times the final spectral embedding in every distance. The fitted maps are
+/// and descriptor columns of unit mass norm (the pipeline's WKS), the descriptor block's
+/// mass-weighted mean squared row norm is then `weight²` times the final spectral
+/// embedding's (on the pulled-back side, for a near-orthonormal map). The fitted maps are
 /// ZoomOut's; the descriptors only steer which vertex each point map picks where the embedding
 /// leaves it ambiguous. Measured: docs/RESULTS.md, "Descriptors in the continuation".
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -187,7 +189,7 @@ pub fn zoomout(
 ///
 /// # Errors
 /// As [`zoomout`]; [`FmapError::InvalidArgument`] when a guide is set and `descriptors` is
-/// `None` or of the wrong shape.
+/// `None` or of the wrong shape, or its weight is negative or not finite.
 pub fn zoomout_with_descriptors(
     fm: &FunctionalMap,
     src: &Basis,
@@ -238,7 +240,7 @@ pub fn zoomout_with_descriptors(
 
 /// The scaled descriptor blocks of [`ZoomOutOptions::descriptor_guide`] (`None` without a
 /// guide), checked against the bases.
-fn guide_blocks(
+pub(crate) fn guide_blocks(
     opts: &ZoomOutOptions,
     descriptors: Option<(MatRef<'_, f64>, MatRef<'_, f64>)>,
     src: &Basis,

@@ -26,7 +26,7 @@ use spectral::Basis;
 
 use crate::error::{FmapError, Result};
 use crate::map::{FunctionalMap, mat_mul, nearest_neighbors};
-use crate::refine::{ZoomOutOptions, zoomout, zoomout_with_descriptors};
+use crate::refine::{ZoomOutOptions, guide_blocks, zoomout, zoomout_with_descriptors};
 use crate::search::farthest_points_with_owner;
 use crate::search::sampled::{
     MapWeights, Pinv, Sampled, fit, inverse_sample_map, sample_map, sampled_zoomout,
@@ -206,12 +206,11 @@ pub fn zoomout_auto(
 }
 
 /// [`zoomout_auto`] with the shapes' descriptors for a [`ZoomOutOptions::descriptor_guide`]:
-/// the exact path is [`zoomout_with_descriptors`]; the sub-sampled path
-/// ([`zoomout_sampled`]) does not read the descriptors and ignores the guide (its searches
-/// are among farthest-point samples; the guide is measured at 3k–5k vertices only).
+/// [`zoomout_with_descriptors`] on the exact path, [`zoomout_sampled_with_descriptors`] on the
+/// sub-sampled one.
 ///
 /// # Errors
-/// As [`zoomout_with_descriptors`] / [`zoomout_sampled`].
+/// As those two.
 pub fn zoomout_auto_with_descriptors(
     fm: &FunctionalMap,
     src: (&TriMesh, &Basis),
@@ -220,11 +219,7 @@ pub fn zoomout_auto_with_descriptors(
     opts: &ZoomOutOptions,
 ) -> Result<(FunctionalMap, Vec<u32>)> {
     if uses_sampled_zoomout(src.1.n(), tgt.1.n(), opts) && fm.k_source() == fm.k_target() {
-        let unguided = ZoomOutOptions {
-            descriptor_guide: None,
-            ..opts.clone()
-        };
-        zoomout_sampled(fm, src, tgt, &unguided)
+        zoomout_sampled_with_descriptors(fm, src, tgt, descriptors, opts)
     } else {
         zoomout_with_descriptors(fm, src.1, tgt.1, descriptors, opts)
     }
@@ -240,13 +235,34 @@ pub fn zoomout_auto_with_descriptors(
 /// the mean cell size): linear in the vertex count.
 ///
 /// # Errors
-/// [`FmapError::InvalidArgument`] for a non-square map, `step = 0`, a size beyond the bases
-/// or fewer than 8 samples; [`FmapError::LinearAlgebra`] when the sample basis is
+/// [`FmapError::InvalidArgument`] for a non-square map, `step = 0`, a size beyond the bases,
+/// fewer than 8 samples or a [`ZoomOutOptions::descriptor_guide`] (use
+/// [`zoomout_sampled_with_descriptors`]); [`FmapError::LinearAlgebra`] when the sample basis is
 /// rank-deficient (too few samples for `k_final`).
 pub fn zoomout_sampled(
     fm: &FunctionalMap,
     src: (&TriMesh, &Basis),
     tgt: (&TriMesh, &Basis),
+    opts: &ZoomOutOptions,
+) -> Result<(FunctionalMap, Vec<u32>)> {
+    zoomout_sampled_with_descriptors(fm, src, tgt, None, opts)
+}
+
+/// [`zoomout_sampled`] whose point maps follow [`ZoomOutOptions::descriptor_guide`] (the
+/// sub-sampled form of [`crate::zoomout_with_descriptors`]): the sample point maps (and inverse
+/// maps) of the steps from the guide's size on, and the final full-resolution point map when
+/// ZoomOut ends there, are searched in the joint space of the embedding and the descriptor
+/// rows scaled as [`crate::DescriptorGuide`] says. Without a guide in `opts` the descriptors
+/// are not read and this is [`zoomout_sampled`], bit for bit.
+///
+/// # Errors
+/// As [`zoomout_sampled`]; [`FmapError::InvalidArgument`] when a guide is set and
+/// `descriptors` is `None` or of the wrong shape, or the weight is negative or not finite.
+pub fn zoomout_sampled_with_descriptors(
+    fm: &FunctionalMap,
+    src: (&TriMesh, &Basis),
+    tgt: (&TriMesh, &Basis),
+    descriptors: Option<(MatRef<'_, f64>, MatRef<'_, f64>)>,
     opts: &ZoomOutOptions,
 ) -> Result<(FunctionalMap, Vec<u32>)> {
     let (ms, bs) = src;
@@ -282,21 +298,34 @@ pub fn zoomout_sampled(
             opts.n_samples
         )));
     }
+    let guide = guide_blocks(opts, descriptors, bs, bt, k_end)?;
+    // the size from which the guide applies (none: never)
+    let guide_from = opts
+        .descriptor_guide
+        .filter(|_| guide.is_some())
+        .map(|g| g.from);
     let ss = Sampling::new(ms, opts.n_samples, opts.local_cells);
     let ts = Sampling::new(mt, opts.n_samples, opts.local_cells);
-    let s_src = Sampled::basis_only(ss.ids.clone(), rows_at(bs, &ss.ids));
-    let s_tgt = Sampled::basis_only(ts.ids.clone(), rows_at(bt, &ts.ids));
+    let mut s_src = Sampled::basis_only(ss.ids.clone(), rows_at(bs, &ss.ids));
+    let mut s_tgt = Sampled::basis_only(ts.ids.clone(), rows_at(bt, &ts.ids));
+    if let Some((ds, dt)) = &guide {
+        s_src.descr = Mat::from_fn(ss.len(), ds.ncols(), |i, c| ds[(ss.ids[i] as usize, c)]);
+        s_tgt.descr = Mat::from_fn(ts.len(), dt.ncols(), |i, c| dt[(ts.ids[i] as usize, c)]);
+    }
     let mut pinv = Pinv::new();
-    let (c, sample_map) = match opts.bijective_from {
-        Some(from) if from < k_end => bijective_sampled_zoomout(
+    let bijective = opts.bijective_from.filter(|&b| b < k_end);
+    let guided = guide_from.filter(|&g| g <= k_end);
+    let (c, sample_map) = if bijective.is_some() || guided.is_some() {
+        thresholded_sampled_zoomout(
             fm.c.clone(),
             (&s_src, &s_tgt),
             &mut pinv,
-            k_end,
-            opts.step,
-            from,
-        )?,
-        _ => sampled_zoomout(
+            (k_end, opts.step),
+            bijective,
+            guided,
+        )?
+    } else {
+        sampled_zoomout(
             fm.c.as_ref(),
             &s_src,
             &s_tgt,
@@ -306,41 +335,65 @@ pub fn zoomout_sampled(
             opts.step,
             MapWeights::default(),
             None,
-        )?,
+        )?
     };
     let k = c.k_source();
     // pyFM's rule at full resolution: source vertex i → the target vertex whose pulled-back
-    // delta (Ψ C)[j] is nearest to Φ[i]
+    // delta (Ψ C)[j] is nearest to Φ[i] (with the descriptor rows appended when guided)
     let emb_t = mat_mul(bt.vectors.as_ref().subcols(0, k), c.c.as_ref());
-    let map = local_nearest(
-        bs.vectors.as_ref().subcols(0, k),
-        emb_t.as_ref(),
-        &ss,
-        &ts,
-        &sample_map,
-    )?;
+    let phi_s = bs.vectors.as_ref().subcols(0, k);
+    let map = match (&guide, guided) {
+        (Some((ds, dt)), Some(g)) if k >= g => local_nearest(
+            hcat(phi_s, ds.as_ref()).as_ref(),
+            hcat(emb_t.as_ref(), dt.as_ref()).as_ref(),
+            &ss,
+            &ts,
+            &sample_map,
+        )?,
+        _ => local_nearest(phi_s, emb_t.as_ref(), &ss, &ts, &sample_map)?,
+    };
     Ok((c, map))
 }
 
-/// The sampled ZoomOut iteration of [`zoomout_sampled`] whose steps from size `from` on are
-/// bijective ([`ZoomOutOptions::bijective_from`]): the next map is the mean of the
-/// least-squares fit of the sample map on the source samples and the transposed fit of the
-/// inverse sample map on the target samples (`Ψ_s C ≈ Φ_s[T⁻¹]`). Returns the map at `k_end`
-/// and its sample point map. O(s² k) per step, twice that for a bijective one.
-fn bijective_sampled_zoomout(
+/// `[a | b]`: the columns of `a` followed by those of `b` (same rows).
+fn hcat(a: MatRef<'_, f64>, b: MatRef<'_, f64>) -> Mat<f64> {
+    let k = a.ncols();
+    Mat::from_fn(a.nrows(), k + b.ncols(), |i, j| {
+        if j < k { a[(i, j)] } else { b[(i, j - k)] }
+    })
+}
+
+/// The sampled ZoomOut iteration of [`zoomout_sampled`] with thresholds: the steps from size
+/// `bijective` on are bijective ([`ZoomOutOptions::bijective_from`]: the next map is the mean
+/// of the least-squares fit of the sample map on the source samples and the transposed fit of
+/// the inverse sample map on the target samples, `Ψ_s C ≈ Φ_s[T⁻¹]`), and the point maps of
+/// the steps from size `guided` on, and the final sample map when `k_end` is at least that, are
+/// searched with the samples' (already scaled) descriptor rows appended
+/// ([`ZoomOutOptions::descriptor_guide`]). Returns the map at `k_end` and its sample point map.
+/// O(s² k) per step, twice that for a bijective one.
+fn thresholded_sampled_zoomout(
     mut c: Mat<f64>,
     (src, tgt): (&Sampled, &Sampled),
     pinv_src: &mut Pinv,
-    k_end: usize,
-    step: usize,
-    from: usize,
+    (k_end, step): (usize, usize),
+    bijective: Option<usize>,
+    guided: Option<usize>,
 ) -> Result<(FunctionalMap, Vec<u32>)> {
+    let weights = |k: usize| MapWeights {
+        descr: if guided.is_some_and(|g| k >= g) {
+            1.0
+        } else {
+            0.0
+        },
+        chiral: 0.0,
+    };
     let mut pinv_tgt = Pinv::new();
     let mut k = c.ncols();
     while k < k_end {
-        let map = sample_map(c.as_ref(), src, tgt, MapWeights::default())?;
-        let inv = if k >= from {
-            Some(inverse_sample_map(c.as_ref(), src, tgt)?)
+        let w = weights(k);
+        let map = sample_map(c.as_ref(), src, tgt, w)?;
+        let inv = if bijective.is_some_and(|b| k >= b) {
+            Some(inverse_sample_map(c.as_ref(), src, tgt, w)?)
         } else {
             None
         };
@@ -351,7 +404,7 @@ fn bijective_sampled_zoomout(
             c = Mat::from_fn(k, k, |i, j| 0.5 * (c[(i, j)] + back[(j, i)]));
         }
     }
-    let map = sample_map(c.as_ref(), src, tgt, MapWeights::default())?;
+    let map = sample_map(c.as_ref(), src, tgt, weights(k))?;
     Ok((FunctionalMap::new(c), map))
 }
 
@@ -431,8 +484,15 @@ mod tests {
         let tgt = Sampled::basis_only((0..50).collect(), psi.clone());
         let (k0, k1) = (8, 11);
         let mut pinv = Pinv::new();
-        let (c, map) =
-            bijective_sampled_zoomout(c0.clone(), (&src, &tgt), &mut pinv, k1, 3, k0).unwrap();
+        let (c, map) = thresholded_sampled_zoomout(
+            c0.clone(),
+            (&src, &tgt),
+            &mut pinv,
+            (k1, 3),
+            Some(k0),
+            None,
+        )
+        .unwrap();
         // by hand: T from Φ_s against Ψ_t C, T⁻¹ the other way, in the same embedding
         let emb = mat_mul(psi.as_ref().subcols(0, k0), c0.as_ref());
         let fwd =
@@ -464,5 +524,66 @@ mod tests {
             crate::nearest_neighbors_exhaustive(phi.as_ref().subcols(0, k1), emb1.as_ref())
                 .unwrap();
         assert_eq!(map, want_map);
+    }
+
+    #[test]
+    fn a_sampled_guided_step_searches_the_joint_space() {
+        // descriptor rows (already scaled) appended to both sides of the sample searches from
+        // the guide's size on: one bijective and guided step against the joint brute force
+        let mut seed = 5;
+        let phi = Mat::from_fn(60, 12, |_, _| lcg(&mut seed));
+        let psi = Mat::from_fn(50, 12, |_, _| lcg(&mut seed));
+        let c0 = Mat::from_fn(8, 8, |i, j| {
+            f64::from(u8::from(i == j)) + 0.4 * lcg(&mut seed)
+        });
+        let mut src = Sampled::basis_only((0..60).collect(), phi.clone());
+        let mut tgt = Sampled::basis_only((0..50).collect(), psi.clone());
+        src.descr = Mat::from_fn(60, 3, |_, _| lcg(&mut seed));
+        tgt.descr = Mat::from_fn(50, 3, |_, _| lcg(&mut seed));
+        let (k0, k1) = (8, 11);
+        let run = |guided: Option<usize>| {
+            let mut pinv = Pinv::new();
+            thresholded_sampled_zoomout(
+                c0.clone(),
+                (&src, &tgt),
+                &mut pinv,
+                (k1, 3),
+                Some(k0),
+                guided,
+            )
+            .unwrap()
+        };
+        let (c, map) = run(Some(k0));
+        let joint = |a: MatRef<'_, f64>, d: &Mat<f64>| hcat(a, d.as_ref());
+        let emb = mat_mul(psi.as_ref().subcols(0, k0), c0.as_ref());
+        let q = joint(phi.as_ref().subcols(0, k0), &src.descr);
+        let d = joint(emb.as_ref(), &tgt.descr);
+        let fwd = crate::nearest_neighbors_exhaustive(q.as_ref(), d.as_ref()).unwrap();
+        let inv = crate::nearest_neighbors_exhaustive(d.as_ref(), q.as_ref()).unwrap();
+        let psi_t = Mat::from_fn(60, k1, |i, j| psi[(fwd[i] as usize, j)]);
+        let c_fwd = lstsq(phi.as_ref().subcols(0, k1), psi_t.as_ref());
+        let phi_inv = Mat::from_fn(50, k1, |i, j| phi[(inv[i] as usize, j)]);
+        let c_inv = lstsq(psi.as_ref().subcols(0, k1), phi_inv.as_ref());
+        let mut worst = 0.0f64;
+        for a in 0..k1 {
+            for b in 0..k1 {
+                let want = 0.5 * (c_fwd[(b, a)] + c_inv[(a, b)]);
+                worst = worst.max((c.c[(a, b)] - want).abs());
+            }
+        }
+        assert!(worst < 1e-10, "largest deviation {worst:e}");
+        let emb1 = mat_mul(psi.as_ref().subcols(0, k1), c.c.as_ref());
+        let want_map = crate::nearest_neighbors_exhaustive(
+            joint(phi.as_ref().subcols(0, k1), &src.descr).as_ref(),
+            joint(emb1.as_ref(), &tgt.descr).as_ref(),
+        )
+        .unwrap();
+        assert_eq!(map, want_map);
+        // the guide changes the run; a guide beyond k_end is the unguided run, bit for bit
+        let (c_plain, map_plain) = run(None);
+        assert!(c_plain.c != c.c || map_plain != map);
+        let (c_late, map_late) = run(Some(k1 + 1));
+        assert_eq!(c_late.c, c_plain.c);
+        assert_eq!(map_late, map_plain);
     }
 }

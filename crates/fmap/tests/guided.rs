@@ -4,7 +4,7 @@
 //! descriptors that encode the correspondence steer a start the embedding alone cannot
 //! recover; a guide from beyond the last point map changes nothing, bit for bit; a guide
 //! without descriptors, with descriptors of the wrong shape or a negative weight is a typed
-//! error; the sub-sampled path ignores the guide.
+//! error; the sub-sampled path follows the guide too.
 
 mod common;
 
@@ -13,7 +13,7 @@ use faer::Mat;
 use fmap::{
     DescriptorGuide, FunctionalMap, PipelineOptions, PreparedShape, ZoomOutOptions,
     fmap_from_point_map, nearest_neighbors_exhaustive, zoomout, zoomout_auto_with_descriptors,
-    zoomout_sampled, zoomout_with_descriptors,
+    zoomout_sampled, zoomout_sampled_with_descriptors, zoomout_with_descriptors,
 };
 
 fn prepared(m: &meshio::TriMesh) -> PreparedShape {
@@ -217,9 +217,19 @@ fn a_guide_needs_descriptors_of_the_shapes_and_a_weight_of_at_least_zero() {
 }
 
 #[test]
-fn the_sampled_path_ignores_the_guide() {
+fn the_sampled_path_follows_the_guide() {
     let (s, t, perm) = pair();
-    let fm = perturbed_truth(&s, &t, &perm, 10, 0.05);
+    // a start the sampled embedding alone gets partly wrong; descriptors equal on
+    // corresponding vertices
+    let fm = perturbed_truth(&s, &t, &perm, 10, 0.8);
+    let mut rng = Lcg(11);
+    let ds = Mat::from_fn(s.basis.n(), 6, |_, _| rng.uniform() - 0.5);
+    let mut dt = Mat::zeros(t.basis.n(), 6);
+    for (i, &j) in perm.iter().enumerate() {
+        for c in 0..6 {
+            dt[(j as usize, c)] = ds[(i, c)];
+        }
+    }
     let plain = ZoomOutOptions {
         k_final: 20,
         step: 5,
@@ -231,15 +241,35 @@ fn the_sampled_path_ignores_the_guide() {
     let guided = ZoomOutOptions {
         descriptor_guide: Some(DescriptorGuide {
             from: 10,
-            weight: 1.0,
+            weight: 3.0,
         }),
         ..plain.clone()
     };
     let src = (&s.mesh, &s.basis);
     let tgt = (&t.mesh, &t.basis);
-    let descr = Some((s.descriptors.as_ref(), t.descriptors.as_ref()));
+    let descr = Some((ds.as_ref(), dt.as_ref()));
+    let hits = |m: &[u32]| m.iter().zip(&perm).filter(|(a, b)| a == b).count();
+    let (_, m_plain) = zoomout_sampled(&fm, src, tgt, &plain).unwrap();
+    let (_, m_guided) = zoomout_auto_with_descriptors(&fm, src, tgt, descr, &guided).unwrap();
+    assert_eq!(hits(&m_guided), perm.len());
+    assert!(
+        hits(&m_plain) < perm.len() * 9 / 10,
+        "the start should defeat the embedding alone: {} of {}",
+        hits(&m_plain),
+        perm.len()
+    );
+    // a guide from beyond the final size: the unguided run, bit for bit; and the guide
+    // without descriptors is refused
+    let late = ZoomOutOptions {
+        descriptor_guide: Some(DescriptorGuide {
+            from: 21,
+            weight: 3.0,
+        }),
+        ..plain.clone()
+    };
     let (c0, m0) = zoomout_sampled(&fm, src, tgt, &plain).unwrap();
-    let (c1, m1) = zoomout_auto_with_descriptors(&fm, src, tgt, descr, &guided).unwrap();
+    let (c1, m1) = zoomout_sampled_with_descriptors(&fm, src, tgt, descr, &late).unwrap();
     assert_eq!(c0.c, c1.c);
     assert_eq!(m0, m1);
+    assert!(zoomout_sampled(&fm, src, tgt, &guided).is_err());
 }

@@ -169,10 +169,11 @@ pub struct Options {
     pub spatial_zoomout_bijective: bool,
     /// The weight of the WKS descriptors in the point maps of that continuation (default 1;
     /// `0`: the embedding only): [`fmap::ZoomOutOptions::descriptor_guide`] from the size the
-    /// continuation starts at, the descriptor block weighing this squared times the final
-    /// embedding ([`fmap::DescriptorGuide`]). On the sub-sampled path (above
-    /// [`fmap::ZoomOutOptions::sampled_above`] vertices) the continuation is not guided.
-    /// Measured: docs/RESULTS.md, "Descriptors in the continuation".
+    /// continuation starts at, the descriptor block weighing (in mean squared norm) this
+    /// squared times the final embedding ([`fmap::DescriptorGuide`]), on the exact and the
+    /// sub-sampled path alike. A negative or non-finite weight makes the spatial map fail with
+    /// [`PipelineError::Initialization`]. Measured: docs/RESULTS.md, "Descriptors in the
+    /// continuation".
     pub spatial_zoomout_descriptors: f64,
 }
 
@@ -220,7 +221,8 @@ impl Options {
     /// continuation starts at `from`: guided from `from` with
     /// [`Options::spatial_zoomout_descriptors`], or the options' own guide when that is 0.
     fn continuation_guide(&self, from: usize) -> Option<fmap::DescriptorGuide> {
-        if self.spatial_zoomout_descriptors > 0.0 {
+        // a negative or NaN weight is passed on, for ZoomOut to refuse
+        if self.spatial_zoomout_descriptors != 0.0 {
             Some(fmap::DescriptorGuide {
                 from,
                 weight: self.spatial_zoomout_descriptors,
@@ -277,9 +279,9 @@ impl Options {
 }
 
 /// ZoomOut continued from a finished ZoomOut run `run` to size `k_final` (clamped to the
-/// bases; the step, the sub-sampling rule and the bijective threshold of `fmap_opts.zoomout`:
-/// the spatial map's start passes [`Options::continuation_options`], which makes it
-/// bijective by default). With the run's own step
+/// bases; the step, the sub-sampling rule, the bijective threshold and the descriptor guide of
+/// `fmap_opts.zoomout`, the guide with the shapes' WKS descriptors: the spatial map's start
+/// passes [`Options::continuation_options`], which makes it bijective and guided by default). With the run's own step
 /// this is the same iteration, so the result is that of a ZoomOut to `k_final` from the
 /// start; another step continues it in that step. `run` is returned unchanged
 /// when its map is already that large. Its `timings.refine` and the `fmap`, `vertex_map` and
@@ -363,7 +365,9 @@ pub struct ReportParameters {
     /// Whether that continuation is bijective ([`Options::spatial_zoomout_bijective`]).
     pub spatial_zoomout_bijective: bool,
     /// The descriptors' weight in that continuation's point maps
-    /// ([`Options::spatial_zoomout_descriptors`]; 0: none).
+    /// ([`Options::spatial_zoomout_descriptors`]; 0: none). The option as set: it acts only
+    /// where a continuation runs (the spatial map from ZoomOut, `spatial_zoomout_k` above
+    /// ZoomOut's size).
     pub spatial_zoomout_descriptors: f64,
 }
 
@@ -802,7 +806,11 @@ impl<'a> Shared<'a> {
             .iter()
             .any(|(key, _)| *key == (fmap::Method::ZoomOut, None));
         let step = self.opts.continuation_step();
-        let same_step = step == self.opts.fmap.zoomout.step;
+        // a descriptor guide of the user's own is scaled by the size each ZoomOut call ends at
+        // (fmap::DescriptorGuide): ZoomOut to k at once would scale it otherwise than the
+        // k_final run continued, so the start is always the continued run then
+        let same_step = step == self.opts.fmap.zoomout.step
+            && self.opts.fmap.zoomout.descriptor_guide.is_none();
         let start = if m == fmap::Method::ZoomOut
             && !have_zoomout
             && !self.zoomout_wanted

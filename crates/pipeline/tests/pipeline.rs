@@ -182,7 +182,7 @@ fn the_spatial_start_is_zoomout_continued_on_both_zoomout_paths() {
         );
         let zo = run_method(&p.source, &p.target, Method::ZoomOut, &opts, None).unwrap();
         // the continuation is bijective and guided from ZoomOut's k_final on (the default;
-        // the sub-sampled path ignores the guide)
+        // on the sub-sampled path too)
         let mut bij = opts.fmap.clone();
         bij.zoomout.bijective_from = Some(30);
         bij.zoomout.descriptor_guide = Some(fmap::DescriptorGuide {
@@ -400,6 +400,36 @@ fn the_guided_continuation_is_selectable_and_leaves_zoomout_alone() {
     .unwrap();
     assert_eq!(max_abs_diff(&at_once.fmap.c, &cont3.fmap.c), 0.0);
     assert_eq!(at_once.vertex_map, cont3.vertex_map);
+    // a guide of the user's own on ZoomOut itself: the spatial map alone and beside the
+    // zoomout method start from the same map
+    let mut own = opts.clone();
+    own.fmap.zoomout.descriptor_guide = Some(fmap::DescriptorGuide {
+        from: 20,
+        weight: 0.5,
+    });
+    let alone = run_methods(&p.source, &p.target, &[Method::Spatial], &own);
+    let beside = run_methods(
+        &p.source,
+        &p.target,
+        &[Method::ZoomOut, Method::Spatial],
+        &own,
+    );
+    assert_eq!(
+        max_abs_diff(
+            &ok(&alone, Method::Spatial).fmap.c,
+            &ok(&beside, Method::Spatial).fmap.c
+        ),
+        0.0
+    );
+    // a negative or non-finite weight: the spatial map's start fails, typed
+    for w in [-1.0, f64::NAN, f64::INFINITY] {
+        let mut bad = opts.clone();
+        bad.spatial_zoomout_descriptors = w;
+        assert!(matches!(
+            pipeline::spatial_start(&p.source, &p.target, &bad),
+            Err(pipeline::PipelineError::Initialization(_))
+        ));
+    }
 }
 
 #[test]

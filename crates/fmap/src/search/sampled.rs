@@ -358,8 +358,20 @@ pub(crate) fn sample_map(
     if w.descr <= 0.0 && w.chiral <= 0.0 {
         return nearest_neighbors(src.phi.as_ref().subcols(0, ks), emb.as_ref());
     }
-    // a block whose weight is zero adds nothing to any distance: it is left out (the exact
-    // distances, hence the map, are the same; the search is cheaper)
+    let (query, data) = joint_rows(src, tgt, ks, emb.as_ref(), w);
+    nearest_neighbors(query.as_ref(), data.as_ref())
+}
+
+/// The rows of [`sample_map`]'s joint search: the source samples' `Φ_s[:, :ks]` and the target
+/// samples' pulled-back deltas `emb`, each followed by the descriptor and chiral blocks scaled
+/// by their weights (a block of weight zero is left out: it adds nothing to any distance).
+fn joint_rows(
+    src: &Sampled,
+    tgt: &Sampled,
+    ks: usize,
+    emb: MatRef<'_, f64>,
+    w: MapWeights,
+) -> (Mat<f64>, Mat<f64>) {
     let q = if w.descr != 0.0 { src.descr.ncols() } else { 0 };
     let p = if w.chiral != 0.0 {
         src.chiral.ncols()
@@ -381,7 +393,7 @@ pub(crate) fn sample_map(
     let data = Mat::from_fn(tgt.len(), ks + q + p, |i, j| {
         row(&|i, j| emb[(i, j)], tgt, i, j)
     });
-    nearest_neighbors(query.as_ref(), data.as_ref())
+    (query, data)
 }
 
 /// Weights of the descriptors in the sampled point-map search (0 and 0: the embedding only).
@@ -394,15 +406,20 @@ pub(crate) struct MapWeights {
 }
 
 /// The inverse sample map of `c`: target sample `j` goes to the source sample nearest to its
-/// pulled-back delta.
+/// pulled-back delta; with descriptor or chiral weights, in [`sample_map`]'s joint space.
 pub(crate) fn inverse_sample_map(
     c: MatRef<'_, f64>,
     src: &Sampled,
     tgt: &Sampled,
+    w: MapWeights,
 ) -> Result<Vec<u32>> {
     let (kt, ks) = (c.nrows(), c.ncols());
     let emb = mat_mul(tgt.phi.as_ref().subcols(0, kt), c);
-    nearest_neighbors(emb.as_ref(), src.phi.as_ref().subcols(0, ks))
+    if w.descr <= 0.0 && w.chiral <= 0.0 {
+        return nearest_neighbors(emb.as_ref(), src.phi.as_ref().subcols(0, ks));
+    }
+    let (query, data) = joint_rows(src, tgt, ks, emb.as_ref(), w);
+    nearest_neighbors(data.as_ref(), query.as_ref())
 }
 
 /// The outcomes of earlier [`sampled_zoomout`] runs between one pair of sample sets, keyed

@@ -213,7 +213,8 @@ def match(v1: ArrayLike, f1: ArrayLike, v2: ArrayLike, f2: ArrayLike,
     n_eigen, k_zoomout_start, zoomout_k_final, zoomout_step : int, optional
         The settings of ``--config`` (defaults 128, 20, 100, 5); ``n_eigen`` is raised to the
         largest map size if needed. ``method="spatial"`` continues its ZoomOut start to
-        k = 150, bijectively (each step also fits the inverse point map), and so computes 150
+        k = 150, bijectively (each step also fits the inverse point map) and with the WKS
+        descriptors in its point maps, and so computes 150
         eigenpairs unless ``n_eigen`` is given (the continuation is then clamped to it).
     spatial_zoomout_k, spatial_zoomout_step : int, optional
         The size that continuation reaches (default 150; 0: none) and its step (default
