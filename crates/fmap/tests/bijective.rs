@@ -6,48 +6,12 @@
 
 mod common;
 
-use common::{blob, permuted_copy};
+use common::{known_pair as pair, perturbed_truth};
 use faer::Mat;
 use fmap::{
-    FunctionalMap, P2pRule, PipelineOptions, PreparedShape, ZoomOutOptions, fmap_from_point_map,
-    inverse_point_map, nearest_neighbors_exhaustive, point_map, zoomout, zoomout_sampled,
+    FunctionalMap, P2pRule, ZoomOutOptions, fmap_from_point_map, inverse_point_map,
+    nearest_neighbors_exhaustive, point_map, zoomout, zoomout_sampled,
 };
-
-fn prepared(m: &meshio::TriMesh) -> PreparedShape {
-    let opts = PipelineOptions {
-        n_eigen: 40,
-        ..Default::default()
-    };
-    PreparedShape::new(m, &opts).unwrap().0
-}
-
-/// The source, its rotated, scaled and permuted copy, and the copy's permutation
-/// (`perm[i]` = copy vertex of source vertex `i`).
-fn pair() -> (PreparedShape, PreparedShape, Vec<u32>) {
-    let m = blob(3);
-    let (copy, perm) = permuted_copy(&m, 7);
-    (prepared(&m), prepared(&copy), perm)
-}
-
-/// The functional map of the known correspondence with a deterministic off-diagonal
-/// perturbation of size `noise` (an imperfect start).
-fn perturbed_truth(
-    s: &PreparedShape,
-    t: &PreparedShape,
-    perm: &[u32],
-    k: usize,
-    noise: f64,
-) -> FunctionalMap {
-    let mut fm = fmap_from_point_map(perm, &s.basis, &t.basis, k, k).unwrap();
-    for i in 0..k {
-        for j in 0..k {
-            if i != j {
-                fm.c[(i, j)] += noise * (((i * 7 + j * 3) % 5) as f64 - 2.0) / 2.0;
-            }
-        }
-    }
-    FunctionalMap::new(fm.c)
-}
 
 #[test]
 fn the_inverse_point_map_inverts_a_known_correspondence_under_both_rules() {

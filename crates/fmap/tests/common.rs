@@ -1,7 +1,8 @@
 //! Shared helpers of the fmap tests.
 #![allow(dead_code)]
 
-use fmap::{PipelineOptions, ZoomOutOptions};
+use faer::Mat;
+use fmap::{FunctionalMap, PipelineOptions, PreparedShape, ZoomOutOptions, fmap_from_point_map};
 use meshio::TriMesh;
 
 /// Pipeline options small enough for test meshes: 40 eigenpairs, k = 20, ZoomOut 10 → 30.
@@ -72,4 +73,60 @@ pub fn permuted_copy(m: &TriMesh, seed: u64) -> (TriMesh, Vec<u32>) {
         })
         .collect();
     (TriMesh::new(pos, faces).unwrap(), perm)
+}
+
+/// `m` prepared with 40 eigenpairs (the default pipeline's WKS).
+pub fn prepared40(m: &TriMesh) -> PreparedShape {
+    let opts = PipelineOptions {
+        n_eigen: 40,
+        ..Default::default()
+    };
+    PreparedShape::new(m, &opts).unwrap().0
+}
+
+/// The blob, its rotated, scaled and permuted copy, both prepared with 40 eigenpairs, and the
+/// copy's permutation (`perm[i]` = copy vertex of source vertex `i`).
+pub fn known_pair() -> (PreparedShape, PreparedShape, Vec<u32>) {
+    let m = blob(3);
+    let (copy, perm) = permuted_copy(&m, 7);
+    (prepared40(&m), prepared40(&copy), perm)
+}
+
+/// The functional map of the known correspondence with a deterministic off-diagonal
+/// perturbation of size `noise` (an imperfect start).
+pub fn perturbed_truth(
+    s: &PreparedShape,
+    t: &PreparedShape,
+    perm: &[u32],
+    k: usize,
+    noise: f64,
+) -> FunctionalMap {
+    let mut fm = fmap_from_point_map(perm, &s.basis, &t.basis, k, k).unwrap();
+    for i in 0..k {
+        for j in 0..k {
+            if i != j {
+                fm.c[(i, j)] += noise * (((i * 7 + j * 3) % 5) as f64 - 2.0) / 2.0;
+            }
+        }
+    }
+    FunctionalMap::new(fm.c)
+}
+
+/// Random descriptors (`d` columns, seeded) on `n_src` source vertices and the same rows
+/// carried to the target by `perm`: descriptors that encode the correspondence.
+pub fn encoding_descriptors(
+    n_src: usize,
+    n_tgt: usize,
+    perm: &[u32],
+    d: usize,
+) -> (Mat<f64>, Mat<f64>) {
+    let mut rng = Lcg(11);
+    let ds = Mat::from_fn(n_src, d, |_, _| rng.uniform() - 0.5);
+    let mut dt = Mat::zeros(n_tgt, d);
+    for (i, &j) in perm.iter().enumerate() {
+        for c in 0..d {
+            dt[(j as usize, c)] = ds[(i, c)];
+        }
+    }
+    (ds, dt)
 }

@@ -8,49 +8,13 @@
 
 mod common;
 
-use common::{Lcg, blob, permuted_copy};
+use common::{Lcg, encoding_descriptors, known_pair as pair, perturbed_truth};
 use faer::Mat;
 use fmap::{
-    DescriptorGuide, FunctionalMap, PipelineOptions, PreparedShape, ZoomOutOptions,
-    fmap_from_point_map, nearest_neighbors_exhaustive, zoomout, zoomout_auto_with_descriptors,
-    zoomout_sampled, zoomout_sampled_with_descriptors, zoomout_with_descriptors,
+    DescriptorGuide, ZoomOutOptions, fmap_from_point_map, nearest_neighbors_exhaustive, zoomout,
+    zoomout_auto_with_descriptors, zoomout_sampled, zoomout_sampled_with_descriptors,
+    zoomout_with_descriptors,
 };
-
-fn prepared(m: &meshio::TriMesh) -> PreparedShape {
-    let opts = PipelineOptions {
-        n_eigen: 40,
-        ..Default::default()
-    };
-    PreparedShape::new(m, &opts).unwrap().0
-}
-
-/// The source, its rotated, scaled and permuted copy, and the copy's permutation
-/// (`perm[i]` = copy vertex of source vertex `i`).
-fn pair() -> (PreparedShape, PreparedShape, Vec<u32>) {
-    let m = blob(3);
-    let (copy, perm) = permuted_copy(&m, 7);
-    (prepared(&m), prepared(&copy), perm)
-}
-
-/// The functional map of the known correspondence with a deterministic off-diagonal
-/// perturbation of size `noise`.
-fn perturbed_truth(
-    s: &PreparedShape,
-    t: &PreparedShape,
-    perm: &[u32],
-    k: usize,
-    noise: f64,
-) -> FunctionalMap {
-    let mut fm = fmap_from_point_map(perm, &s.basis, &t.basis, k, k).unwrap();
-    for i in 0..k {
-        for j in 0..k {
-            if i != j {
-                fm.c[(i, j)] += noise * (((i * 7 + j * 3) % 5) as f64 - 2.0) / 2.0;
-            }
-        }
-    }
-    FunctionalMap::new(fm.c)
-}
 
 /// `[a | s·b]`.
 fn joint(a: faer::MatRef<'_, f64>, b: faer::MatRef<'_, f64>, s: f64) -> Mat<f64> {
@@ -109,14 +73,7 @@ fn descriptors_that_encode_the_correspondence_steer_a_bad_start() {
     // a start too poor for the embedding alone
     let fm = perturbed_truth(&s, &t, &perm, 10, 0.8);
     // descriptors equal on corresponding vertices: random rows, carried to the copy by perm
-    let mut rng = Lcg(11);
-    let ds = Mat::from_fn(s.basis.n(), 6, |_, _| rng.uniform() - 0.5);
-    let mut dt = Mat::zeros(t.basis.n(), 6);
-    for (i, &j) in perm.iter().enumerate() {
-        for c in 0..6 {
-            dt[(j as usize, c)] = ds[(i, c)];
-        }
-    }
+    let (ds, dt) = encoding_descriptors(s.basis.n(), t.basis.n(), &perm, 6);
     let plain = ZoomOutOptions {
         k_final: 20,
         step: 5,
@@ -222,14 +179,7 @@ fn the_sampled_path_follows_the_guide() {
     // a start the sampled embedding alone gets partly wrong; descriptors equal on
     // corresponding vertices
     let fm = perturbed_truth(&s, &t, &perm, 10, 0.8);
-    let mut rng = Lcg(11);
-    let ds = Mat::from_fn(s.basis.n(), 6, |_, _| rng.uniform() - 0.5);
-    let mut dt = Mat::zeros(t.basis.n(), 6);
-    for (i, &j) in perm.iter().enumerate() {
-        for c in 0..6 {
-            dt[(j as usize, c)] = ds[(i, c)];
-        }
-    }
+    let (ds, dt) = encoding_descriptors(s.basis.n(), t.basis.n(), &perm, 6);
     let plain = ZoomOutOptions {
         k_final: 20,
         step: 5,
