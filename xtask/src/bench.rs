@@ -442,11 +442,8 @@ pub fn run(bench: Bench, a: Args) -> Result<()> {
         opts.spatial_zoomout_bijective = b;
     }
     if let Some(w) = a.spatial_zoomout_descriptors {
-        anyhow::ensure!(
-            w.is_finite() && w >= 0.0,
-            "--spatial-zoomout-descriptors must be a number ≥ 0, got {w}"
-        );
-        opts.spatial_zoomout_descriptors = w;
+        opts.spatial_zoomout_descriptors = fmap::DescriptorGuide::check_weight(w)
+            .map_err(|e| anyhow::anyhow!("--spatial-zoomout-descriptors: {e}"))?;
     }
     if let Some(path) = &a.search_options {
         let text = std::fs::read_to_string(path).with_context(|| path.display().to_string())?;

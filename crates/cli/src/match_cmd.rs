@@ -454,10 +454,12 @@ fn options(a: &Args) -> Result<Settings> {
                 continue;
             }
             if key == "spatial_zoomout_descriptors" {
-                let w = val.as_f64().filter(|w| w.is_finite() && *w >= 0.0);
-                spatial_zoomout_descriptors = Some(w.with_context(|| {
-                    format!("{}: `{key}` must be a number ≥ 0", path.display())
-                })?);
+                let w = val
+                    .as_f64()
+                    .with_context(|| format!("{}: `{key}` must be a number ≥ 0", path.display()))?;
+                let w = fmap::DescriptorGuide::check_weight(w)
+                    .map_err(|e| anyhow::anyhow!("{}: `{key}`: {e}", path.display()))?;
+                spatial_zoomout_descriptors = Some(w);
                 continue;
             }
             let n = val.as_u64().with_context(|| {

@@ -228,7 +228,7 @@ pub(crate) fn point_maps(
 }
 
 /// `[a | b]`: the columns of `a` followed by those of `b` (`b` has `a`'s row count).
-fn hcat(a: MatRef<'_, f64>, b: MatRef<'_, f64>) -> Mat<f64> {
+pub(crate) fn hcat(a: MatRef<'_, f64>, b: MatRef<'_, f64>) -> Mat<f64> {
     let k = a.ncols();
     Mat::from_fn(a.nrows(), k + b.ncols(), |i, j| {
         if j < k { a[(i, j)] } else { b[(i, j - k)] }

@@ -122,6 +122,24 @@ pub struct DescriptorGuide {
     pub weight: f64,
 }
 
+impl DescriptorGuide {
+    /// `weight` if it is a valid [`DescriptorGuide::weight`] (finite and ≥ 0), else the reason
+    /// it is not: the one rule every front end (the CLI's `--config`, Python, xtask) and
+    /// ZoomOut itself check. O(1).
+    ///
+    /// # Errors
+    /// A message naming the bad value.
+    pub fn check_weight(weight: f64) -> std::result::Result<f64, String> {
+        if weight.is_finite() && weight >= 0.0 {
+            Ok(weight)
+        } else {
+            Err(format!(
+                "the descriptor weight must be a finite number ≥ 0, got {weight}"
+            ))
+        }
+    }
+}
+
 fn default_sampled_above() -> usize {
     10_000
 }
@@ -213,10 +231,7 @@ pub fn zoomout_with_descriptors(
         )));
     }
     let guide = guide_blocks(opts, descriptors, src, tgt, ks_end.max(kt_end))?;
-    let guided = |k: usize| match (&guide, opts.descriptor_guide) {
-        (Some((s, t)), Some(g)) if k >= g.from => Some((s.as_ref(), t.as_ref())),
-        _ => None,
-    };
+    let guided = |k: usize| guide.as_ref().and_then(|g| g.at(k));
     let weighted_full = mass_weighted(src, ks_end);
     let bijective = |k: usize| opts.bijective_from.is_some_and(|b| k >= b);
     // `M_tgt Ψ`, formed at the first bijective iteration
@@ -238,15 +253,34 @@ pub fn zoomout_with_descriptors(
     Ok((cur, map))
 }
 
-/// The scaled descriptor blocks of [`ZoomOutOptions::descriptor_guide`] (`None` without a
-/// guide), checked against the bases.
+/// A [`DescriptorGuide`] with its scaled descriptor blocks (source `n_src × d`, target
+/// `n_tgt × d`).
+pub(crate) struct Guide {
+    /// The size from which the point maps are guided.
+    pub from: usize,
+    /// The source's descriptor rows, scaled.
+    pub source: Mat<f64>,
+    /// The target's descriptor rows, scaled.
+    pub target: Mat<f64>,
+}
+
+impl Guide {
+    /// The blocks to append to the point-map searches at size `k` (`None` below
+    /// [`Guide::from`]).
+    pub fn at(&self, k: usize) -> Option<(MatRef<'_, f64>, MatRef<'_, f64>)> {
+        (k >= self.from).then(|| (self.source.as_ref(), self.target.as_ref()))
+    }
+}
+
+/// The [`Guide`] of [`ZoomOutOptions::descriptor_guide`] (`None` without one) for a ZoomOut
+/// ending at `k_end`, checked against the bases.
 pub(crate) fn guide_blocks(
     opts: &ZoomOutOptions,
     descriptors: Option<(MatRef<'_, f64>, MatRef<'_, f64>)>,
     src: &Basis,
     tgt: &Basis,
     k_end: usize,
-) -> Result<Option<(Mat<f64>, Mat<f64>)>> {
+) -> Result<Option<Guide>> {
     let Some(g) = opts.descriptor_guide else {
         return Ok(None);
     };
@@ -269,15 +303,15 @@ pub(crate) fn guide_blocks(
             tgt.n()
         )));
     }
-    if !g.weight.is_finite() || g.weight < 0.0 {
-        return Err(FmapError::InvalidArgument(format!(
-            "zoomout: the descriptor weight must be finite and ≥ 0, got {}",
-            g.weight
-        )));
-    }
-    let scale = g.weight * (k_end as f64 / d as f64).sqrt();
+    let weight = DescriptorGuide::check_weight(g.weight)
+        .map_err(|e| FmapError::InvalidArgument(format!("zoomout: {e}")))?;
+    let scale = weight * (k_end as f64 / d as f64).sqrt();
     let scaled = |m: MatRef<'_, f64>| Mat::from_fn(m.nrows(), d, |i, j| scale * m[(i, j)]);
-    Ok(Some((scaled(ds), scaled(dt))))
+    Ok(Some(Guide {
+        from: g.from,
+        source: scaled(ds),
+        target: scaled(dt),
+    }))
 }
 
 /// Options of the coherent point drift refinement ([`cpd`]).

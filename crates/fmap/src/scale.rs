@@ -25,11 +25,11 @@ use rayon::prelude::*;
 use spectral::Basis;
 
 use crate::error::{FmapError, Result};
-use crate::map::{FunctionalMap, mat_mul, nearest_neighbors};
-use crate::refine::{ZoomOutOptions, guide_blocks, zoomout, zoomout_with_descriptors};
+use crate::map::{FunctionalMap, hcat, mat_mul, nearest_neighbors};
+use crate::refine::{ZoomOutOptions, guide_blocks, zoomout_with_descriptors};
 use crate::search::farthest_points_with_owner;
 use crate::search::sampled::{
-    MapWeights, Pinv, Sampled, fit, inverse_sample_map, sample_map, sampled_zoomout,
+    MapWeights, Pinv, Sampled, fit, sample_map, sample_maps, sampled_zoomout,
 };
 
 /// Farthest-point samples of a mesh with their Voronoi cells and sample neighbourhoods: the
@@ -178,7 +178,12 @@ pub fn local_nearest(
 
 /// Basis rows of `b` at the samples (s × k, all eigenpairs).
 fn rows_at(b: &Basis, ids: &[u32]) -> Mat<f64> {
-    Mat::from_fn(ids.len(), b.k(), |i, c| b.vectors[(ids[i] as usize, c)])
+    rows_of(b.vectors.as_ref(), ids)
+}
+
+/// The rows `ids` of `m`.
+fn rows_of(m: MatRef<'_, f64>, ids: &[u32]) -> Mat<f64> {
+    Mat::from_fn(ids.len(), m.ncols(), |i, c| m[(ids[i] as usize, c)])
 }
 
 /// Whether [`zoomout_auto`] takes the sub-sampled path for these vertex counts.
@@ -186,23 +191,19 @@ pub fn uses_sampled_zoomout(n_src: usize, n_tgt: usize, opts: &ZoomOutOptions) -
     n_src.max(n_tgt) > opts.sampled_above && opts.n_samples >= 8
 }
 
-/// ZoomOut that scales: [`zoomout`] (exact, all-against-all point maps) up to
+/// ZoomOut that scales: [`zoomout`](crate::zoomout) (exact, all-against-all point maps) up to
 /// [`ZoomOutOptions::sampled_above`] vertices, the sub-sampled ZoomOut ([`zoomout_sampled`])
-/// above. Same inputs and outputs as [`zoomout`].
+/// above. Same inputs and outputs as [`zoomout`](crate::zoomout).
 ///
 /// # Errors
-/// As [`zoomout`] / [`zoomout_sampled`].
+/// As [`zoomout`](crate::zoomout) / [`zoomout_sampled`].
 pub fn zoomout_auto(
     fm: &FunctionalMap,
     src: (&TriMesh, &Basis),
     tgt: (&TriMesh, &Basis),
     opts: &ZoomOutOptions,
 ) -> Result<(FunctionalMap, Vec<u32>)> {
-    if uses_sampled_zoomout(src.1.n(), tgt.1.n(), opts) && fm.k_source() == fm.k_target() {
-        zoomout_sampled(fm, src, tgt, opts)
-    } else {
-        zoomout(fm, src.1, tgt.1, opts)
-    }
+    zoomout_auto_with_descriptors(fm, src, tgt, None, opts)
 }
 
 /// [`zoomout_auto`] with the shapes' descriptors for a [`ZoomOutOptions::descriptor_guide`]:
@@ -299,22 +300,17 @@ pub fn zoomout_sampled_with_descriptors(
         )));
     }
     let guide = guide_blocks(opts, descriptors, bs, bt, k_end)?;
-    // the size from which the guide applies (none: never)
-    let guide_from = opts
-        .descriptor_guide
-        .filter(|_| guide.is_some())
-        .map(|g| g.from);
     let ss = Sampling::new(ms, opts.n_samples, opts.local_cells);
     let ts = Sampling::new(mt, opts.n_samples, opts.local_cells);
     let mut s_src = Sampled::basis_only(ss.ids.clone(), rows_at(bs, &ss.ids));
     let mut s_tgt = Sampled::basis_only(ts.ids.clone(), rows_at(bt, &ts.ids));
-    if let Some((ds, dt)) = &guide {
-        s_src.descr = Mat::from_fn(ss.len(), ds.ncols(), |i, c| ds[(ss.ids[i] as usize, c)]);
-        s_tgt.descr = Mat::from_fn(ts.len(), dt.ncols(), |i, c| dt[(ts.ids[i] as usize, c)]);
+    if let Some(g) = &guide {
+        s_src.descr = rows_of(g.source.as_ref(), &ss.ids);
+        s_tgt.descr = rows_of(g.target.as_ref(), &ts.ids);
     }
     let mut pinv = Pinv::new();
     let bijective = opts.bijective_from.filter(|&b| b < k_end);
-    let guided = guide_from.filter(|&g| g <= k_end);
+    let guided = guide.as_ref().map(|g| g.from).filter(|&g| g <= k_end);
     let (c, sample_map) = if bijective.is_some() || guided.is_some() {
         thresholded_sampled_zoomout(
             fm.c.clone(),
@@ -342,25 +338,17 @@ pub fn zoomout_sampled_with_descriptors(
     // delta (Ψ C)[j] is nearest to Φ[i] (with the descriptor rows appended when guided)
     let emb_t = mat_mul(bt.vectors.as_ref().subcols(0, k), c.c.as_ref());
     let phi_s = bs.vectors.as_ref().subcols(0, k);
-    let map = match (&guide, guided) {
-        (Some((ds, dt)), Some(g)) if k >= g => local_nearest(
-            hcat(phi_s, ds.as_ref()).as_ref(),
-            hcat(emb_t.as_ref(), dt.as_ref()).as_ref(),
+    let map = match guide.as_ref().and_then(|g| g.at(k)) {
+        Some((ds, dt)) => local_nearest(
+            hcat(phi_s, ds).as_ref(),
+            hcat(emb_t.as_ref(), dt).as_ref(),
             &ss,
             &ts,
             &sample_map,
         )?,
-        _ => local_nearest(phi_s, emb_t.as_ref(), &ss, &ts, &sample_map)?,
+        None => local_nearest(phi_s, emb_t.as_ref(), &ss, &ts, &sample_map)?,
     };
     Ok((c, map))
-}
-
-/// `[a | b]`: the columns of `a` followed by those of `b` (same rows).
-fn hcat(a: MatRef<'_, f64>, b: MatRef<'_, f64>) -> Mat<f64> {
-    let k = a.ncols();
-    Mat::from_fn(a.nrows(), k + b.ncols(), |i, j| {
-        if j < k { a[(i, j)] } else { b[(i, j - k)] }
-    })
 }
 
 /// The sampled ZoomOut iteration of [`zoomout_sampled`] with thresholds: the steps from size
@@ -390,13 +378,8 @@ fn thresholded_sampled_zoomout(
     let mut pinv_tgt = Pinv::new();
     let mut k = c.ncols();
     while k < k_end {
-        let w = weights(k);
-        let map = sample_map(c.as_ref(), src, tgt, w)?;
-        let inv = if bijective.is_some_and(|b| k >= b) {
-            Some(inverse_sample_map(c.as_ref(), src, tgt, w)?)
-        } else {
-            None
-        };
+        let inverse = bijective.is_some_and(|b| k >= b);
+        let (map, inv) = sample_maps(c.as_ref(), src, tgt, weights(k), inverse)?;
         k = (k + step).min(k_end);
         c = fit(&map, src, tgt, pinv_src, k)?;
         if let Some(inv) = inv {
@@ -463,6 +446,15 @@ mod tests {
         ((*seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
     }
 
+    /// Unstructured sample bases (60 source, 50 target samples, 12 columns) and an 8 × 8 start
+    /// far from orthogonal, drawn from `seed`.
+    fn unstructured_samples(seed: &mut u64) -> (Mat<f64>, Mat<f64>, Mat<f64>) {
+        let phi = Mat::from_fn(60, 12, |_, _| lcg(seed));
+        let psi = Mat::from_fn(50, 12, |_, _| lcg(seed));
+        let c0 = Mat::from_fn(8, 8, |i, j| f64::from(u8::from(i == j)) + 0.4 * lcg(seed));
+        (phi, psi, c0)
+    }
+
     /// The least-squares solution of `a x = b` by QR (independent of [`Pinv`]'s normal
     /// equations).
     fn lstsq(a: MatRef<'_, f64>, b: MatRef<'_, f64>) -> Mat<f64> {
@@ -475,11 +467,7 @@ mod tests {
         // far from orthogonal: the forward and inverse fits differ, and a transposition or
         // a swapped role would show
         let mut seed = 3;
-        let phi = Mat::from_fn(60, 12, |_, _| lcg(&mut seed));
-        let psi = Mat::from_fn(50, 12, |_, _| lcg(&mut seed));
-        let c0 = Mat::from_fn(8, 8, |i, j| {
-            f64::from(u8::from(i == j)) + 0.4 * lcg(&mut seed)
-        });
+        let (phi, psi, c0) = unstructured_samples(&mut seed);
         let src = Sampled::basis_only((0..60).collect(), phi.clone());
         let tgt = Sampled::basis_only((0..50).collect(), psi.clone());
         let (k0, k1) = (8, 11);
@@ -531,11 +519,7 @@ mod tests {
         // descriptor rows (already scaled) appended to both sides of the sample searches from
         // the guide's size on: one bijective and guided step against the joint brute force
         let mut seed = 5;
-        let phi = Mat::from_fn(60, 12, |_, _| lcg(&mut seed));
-        let psi = Mat::from_fn(50, 12, |_, _| lcg(&mut seed));
-        let c0 = Mat::from_fn(8, 8, |i, j| {
-            f64::from(u8::from(i == j)) + 0.4 * lcg(&mut seed)
-        });
+        let (phi, psi, c0) = unstructured_samples(&mut seed);
         let mut src = Sampled::basis_only((0..60).collect(), phi.clone());
         let mut tgt = Sampled::basis_only((0..50).collect(), psi.clone());
         src.descr = Mat::from_fn(60, 3, |_, _| lcg(&mut seed));

@@ -211,10 +211,20 @@ impl Options {
     pub fn continuation_options(&self, run: &MethodRun) -> PipelineOptions {
         let mut o = self.fmap.clone();
         o.zoomout.step = self.continuation_step();
-        let from = run.fmap.k_source().max(run.fmap.k_target());
-        o.zoomout.bijective_from = self.continuation_bijective_from(from);
-        o.zoomout.descriptor_guide = self.continuation_guide(from);
+        self.set_continuation_thresholds(
+            &mut o.zoomout,
+            run.fmap.k_source().max(run.fmap.k_target()),
+        );
         o
+    }
+
+    /// Sets `zo`'s bijective threshold and descriptor guide to the spatial start's, for a
+    /// continuation that starts at size `from`: the one place both the continued run
+    /// ([`Options::continuation_options`]) and the start run to its size at once take them
+    /// from.
+    fn set_continuation_thresholds(&self, zo: &mut fmap::ZoomOutOptions, from: usize) {
+        zo.bijective_from = self.continuation_bijective_from(from);
+        zo.descriptor_guide = self.continuation_guide(from);
     }
 
     /// [`fmap::ZoomOutOptions::descriptor_guide`] of the spatial start's ZoomOut, whose
@@ -741,8 +751,7 @@ impl<'a> Shared<'a> {
                     .reached_size(initial.k_source().max(initial.k_target()));
                 let zo = &mut fmap_opts.to_mut().zoomout;
                 zo.k_final = k;
-                zo.bijective_from = self.opts.continuation_bijective_from(from);
-                zo.descriptor_guide = self.opts.continuation_guide(from);
+                self.opts.set_continuation_thresholds(zo, from);
             }
             let (fm, map) = fmap::refine_fmap(self.src, self.tgt, initial, m, &fmap_opts)?;
             let t_refine = t.elapsed().as_secs_f64();

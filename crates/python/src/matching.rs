@@ -305,12 +305,8 @@ pub fn run(src: TriMesh, tgt: TriMesh, r: &Request) -> Result<Output> {
         popts.spatial_zoomout_bijective = b;
     }
     if let Some(w) = r.spatial_zoomout_descriptors {
-        if !(w.is_finite() && w >= 0.0) {
-            return Err(Error::input(format!(
-                "spatial_zoomout_descriptors must be a number ≥ 0, got {w}"
-            )));
-        }
-        popts.spatial_zoomout_descriptors = w;
+        popts.spatial_zoomout_descriptors = fmap::DescriptorGuide::check_weight(w)
+            .map_err(|e| Error::input(format!("spatial_zoomout_descriptors: {e}")))?;
     }
     if r.n_eigen.is_some() {
         // an explicit n_eigen is kept (the spatial map's ZoomOut start is continued at most

@@ -151,7 +151,7 @@ pub fn search(
     }
 
     let evaluate = |c: &FunctionalMap, map: &[u32]| -> Result<(Scores, f64)> {
-        let inverse = inverse_sample_map(c.c.as_ref(), &ss, &st, MapWeights::default())?;
+        let inverse = inverse_sample_map(c.c.as_ref(), &ss, &st)?;
         let mut scores = score::scores(map, &inverse, &ss, &st);
         (scores.laplacian, scores.orthogonality) =
             score::spectral_scores(c.c.as_ref(), &src.basis.eigenvalues, &tgt.basis.eigenvalues);

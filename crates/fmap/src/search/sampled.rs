@@ -353,13 +353,35 @@ pub(crate) fn sample_map(
     tgt: &Sampled,
     w: MapWeights,
 ) -> Result<Vec<u32>> {
+    Ok(sample_maps(c, src, tgt, w, false)?.0)
+}
+
+/// [`sample_map`] and, with `inverse`, the inverse sample map of `c` (target sample `j` → the
+/// source sample nearest to its pulled-back delta, in the same space), from one embedding and
+/// one set of joint rows.
+pub(crate) fn sample_maps(
+    c: MatRef<'_, f64>,
+    src: &Sampled,
+    tgt: &Sampled,
+    w: MapWeights,
+    inverse: bool,
+) -> Result<(Vec<u32>, Option<Vec<u32>>)> {
     let (kt, ks) = (c.nrows(), c.ncols());
     let emb = mat_mul(tgt.phi.as_ref().subcols(0, kt), c);
-    if w.descr <= 0.0 && w.chiral <= 0.0 {
-        return nearest_neighbors(src.phi.as_ref().subcols(0, ks), emb.as_ref());
-    }
-    let (query, data) = joint_rows(src, tgt, ks, emb.as_ref(), w);
-    nearest_neighbors(query.as_ref(), data.as_ref())
+    let joint;
+    let (query, data) = if w.descr <= 0.0 && w.chiral <= 0.0 {
+        (src.phi.as_ref().subcols(0, ks), emb.as_ref())
+    } else {
+        joint = joint_rows(src, tgt, ks, emb.as_ref(), w);
+        (joint.0.as_ref(), joint.1.as_ref())
+    };
+    let map = nearest_neighbors(query, data)?;
+    let inv = if inverse {
+        Some(nearest_neighbors(data, query)?)
+    } else {
+        None
+    };
+    Ok((map, inv))
 }
 
 /// The rows of [`sample_map`]'s joint search: the source samples' `Φ_s[:, :ks]` and the target
@@ -406,20 +428,15 @@ pub(crate) struct MapWeights {
 }
 
 /// The inverse sample map of `c`: target sample `j` goes to the source sample nearest to its
-/// pulled-back delta; with descriptor or chiral weights, in [`sample_map`]'s joint space.
+/// pulled-back delta (the embedding only).
 pub(crate) fn inverse_sample_map(
     c: MatRef<'_, f64>,
     src: &Sampled,
     tgt: &Sampled,
-    w: MapWeights,
 ) -> Result<Vec<u32>> {
     let (kt, ks) = (c.nrows(), c.ncols());
     let emb = mat_mul(tgt.phi.as_ref().subcols(0, kt), c);
-    if w.descr <= 0.0 && w.chiral <= 0.0 {
-        return nearest_neighbors(emb.as_ref(), src.phi.as_ref().subcols(0, ks));
-    }
-    let (query, data) = joint_rows(src, tgt, ks, emb.as_ref(), w);
-    nearest_neighbors(data.as_ref(), query.as_ref())
+    nearest_neighbors(emb.as_ref(), src.phi.as_ref().subcols(0, ks))
 }
 
 /// The outcomes of earlier [`sampled_zoomout`] runs between one pair of sample sets, keyed
