@@ -227,7 +227,7 @@ pub fn zoomout_auto_with_descriptors(
 }
 
 /// The sub-sampled ZoomOut (Melzi et al. 2019, §5): from the square map `fm`, sizes grow by
-/// `opts.step` up to `opts.k_final` exactly as [`zoomout`] does, but each point map is searched
+/// `opts.step` up to `opts.k_final` exactly as [`zoomout`](crate::zoomout) does, but each point map is searched
 /// among `opts.n_samples` farthest-point samples per shape (pyFM's rule) and each map is the
 /// least-squares fit `C = (Φ_s⁺ Ψ[map])ᵀ` on the source samples; the final map's point map is
 /// computed at full resolution by [`local_nearest`] around the final sample map. The steps from
