@@ -93,7 +93,8 @@ pub struct Args {
     /// step of that continuation, default zoomout_step), spatial_zoomout_bijective (true or
     /// false, default true: the continuation also fits the inverse point map),
     /// spatial_zoomout_descriptors (the weight of the WKS descriptors in that continuation's
-    /// point maps, default 1; 0: the embedding only); and `search`, an object of
+    /// point maps, default 0: the embedding only; 1 helps pairs of one body in two poses and hurts
+    /// pairs of different bodies, docs/RESULTS.md); and `search`, an object of
     /// the initialization search's options (`fmap::search::SearchOptions`, e.g.
     /// `{"search": {"lift_margin": 0, "extend_margin": 0, "anchor_margin": 0}}` for the first
     /// 66 runs only, or `{"search": {"reverse_margin": 0.1}}` to add the reverse search when the

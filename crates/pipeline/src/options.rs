@@ -115,13 +115,16 @@ pub struct Options {
     /// of them on the sub-sampled path) the mean is unchanged, pairs moving by up to ±6 %. The
     /// continued steps search twice the point maps.
     pub spatial_zoomout_bijective: bool,
-    /// The weight of the WKS descriptors in the point maps of that continuation (default 1;
-    /// `0`: the embedding only): [`fmap::ZoomOutOptions::descriptor_guide`] from the size the
+    /// The weight of the WKS descriptors in the point maps of that continuation (default 0:
+    /// the embedding only; 1 is the measured weight): [`fmap::ZoomOutOptions::descriptor_guide`] from the size the
     /// continuation starts at, the descriptor block weighing (in mean squared norm) this
     /// squared times the final embedding ([`fmap::DescriptorGuide`]), on the exact and the
     /// sub-sampled path alike. A negative or non-finite weight makes the spatial map fail with
-    /// [`PipelineError::Initialization`](crate::PipelineError::Initialization). Measured: docs/RESULTS.md, "Descriptors in the
-    /// continuation".
+    /// [`PipelineError::Initialization`](crate::PipelineError::Initialization). Measured (docs/RESULTS.md, "Descriptors in the
+    /// continuation" and "The descriptor guide on SHREC'19"): at weight 1 it lowers the mean
+    /// on pairs of one body in two poses (TOSCA, FAUST, SCAPE) by 1–3 %, and raises it on
+    /// pairs of different bodies (SHREC'19: 16 of 56 pairs worse than ZoomOut by more than
+    /// 0.002, some by 0.03–0.08), whose WKS do not agree. Off by default for that reason.
     pub spatial_zoomout_descriptors: f64,
 }
 
@@ -134,7 +137,7 @@ impl Default for Options {
             spatial_zoomout_k: 150,
             spatial_zoomout_step: None,
             spatial_zoomout_bijective: true,
-            spatial_zoomout_descriptors: 1.0,
+            spatial_zoomout_descriptors: 0.0,
         }
     }
 }

@@ -12,7 +12,7 @@ use crate::{Method, MethodRun, Options, PipelineError, Progress, Result, spatial
 /// ZoomOut continued from a finished ZoomOut run `run` to size `k_final` (clamped to the
 /// bases; the step, the sub-sampling rule, the bijective threshold and the descriptor guide of
 /// `fmap_opts.zoomout`, the guide with the shapes' WKS descriptors: the spatial map's start
-/// passes [`Options::continuation_options`], which makes it bijective and guided by default). With the run's own step
+/// passes [`Options::continuation_options`], which makes it bijective by default and guided when [`Options::spatial_zoomout_descriptors`] is set). With the run's own step
 /// this is the same iteration, so the result is that of a ZoomOut to `k_final` from the
 /// start; another step continues it in that step. `run` is returned unchanged
 /// when its map is already that large. Its `timings.refine` and the `fmap`, `vertex_map` and

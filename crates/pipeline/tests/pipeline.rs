@@ -20,6 +20,13 @@ fn small_opts() -> Options {
     o
 }
 
+/// [`small_opts`] with the spatial start's descriptor guide on (weight 1; off by default).
+fn guided_opts() -> Options {
+    let mut o = small_opts();
+    o.spatial_zoomout_descriptors = 1.0;
+    o
+}
+
 /// The demo pair at 642 vertices, prepared once for all tests.
 fn pair() -> &'static PreparedPair {
     static PAIR: OnceLock<PreparedPair> = OnceLock::new();
@@ -91,7 +98,7 @@ fn shared_solves_give_the_per_method_maps_of_match_prepared() {
 #[test]
 fn spatial_from_the_pipeline_equals_coupling_directly() {
     let p = pair();
-    let opts = small_opts();
+    let opts = guided_opts();
     let runs = run_methods(
         &p.source,
         &p.target,
@@ -166,7 +173,7 @@ fn the_spatial_start_is_zoomout_continued_on_both_zoomout_paths() {
     // sub-sampled, for a size the step reaches (40) and one it does not (38: both end at 35)
     let p = pair();
     for (sampled, k) in [(false, 40), (true, 40), (false, 38)] {
-        let mut opts = small_opts();
+        let mut opts = guided_opts();
         opts.spatial_zoomout_k = k;
         // a search size above k_final: it must stay clamped to k_final (30), not to k
         if let Some(so) = opts.fmap.search.as_mut() {
@@ -181,8 +188,8 @@ fn the_spatial_start_is_zoomout_continued_on_both_zoomout_paths() {
             sampled
         );
         let zo = run_method(&p.source, &p.target, Method::ZoomOut, &opts, None).unwrap();
-        // the continuation is bijective and guided from ZoomOut's k_final on (the default;
-        // on the sub-sampled path too)
+        // the continuation is bijective (the default) and guided (weight 1 here) from
+        // ZoomOut's k_final on, on the sub-sampled path too
         let mut bij = opts.fmap.clone();
         bij.zoomout.bijective_from = Some(30);
         bij.zoomout.descriptor_guide = Some(fmap::DescriptorGuide {
@@ -212,7 +219,7 @@ fn the_spatial_start_continues_with_its_own_step() {
     // the spatial step (10: 30 → 40 in one step, where step 5 goes through 35), whether the
     // zoomout method runs on the pair as well or not
     let p = pair();
-    let mut opts = small_opts();
+    let mut opts = guided_opts();
     opts.spatial_zoomout_k = 40;
     opts.spatial_zoomout_step = Some(10);
     let zo = run_method(&p.source, &p.target, Method::ZoomOut, &opts, None).unwrap();
@@ -344,15 +351,15 @@ fn the_bijective_continuation_is_selectable_and_leaves_zoomout_alone() {
 
 #[test]
 fn the_guided_continuation_is_selectable_and_leaves_zoomout_alone() {
-    // spatial_zoomout_descriptors (default 1): the continuation above k_final (30 → 40) runs
-    // its point maps in the joint space of the embedding and the WKS descriptors; 0: the
+    // spatial_zoomout_descriptors 1: the continuation above k_final (30 → 40) runs its point
+    // maps in the joint space of the embedding and the WKS descriptors; 0 (the default): the
     // embedding only; the zoomout method is unguided either way
     let p = pair();
     let mut opts = small_opts();
     opts.spatial_zoomout_k = 40;
-    assert_eq!(opts.spatial_zoomout_descriptors, 1.0);
-    let mut off = opts.clone();
-    off.spatial_zoomout_descriptors = 0.0;
+    assert_eq!(opts.spatial_zoomout_descriptors, 0.0);
+    let off = opts.clone();
+    opts.spatial_zoomout_descriptors = 1.0;
     let zo = run_method(&p.source, &p.target, Method::ZoomOut, &opts, None).unwrap();
     let zo_off = run_method(&p.source, &p.target, Method::ZoomOut, &off, None).unwrap();
     assert_eq!(zo.vertex_map, zo_off.vertex_map);

@@ -72,10 +72,10 @@ def test_match_gives_the_cli_maps_and_report(cli, pair, method):
 
 def test_the_spatial_start_settings_give_the_cli_maps(cli, pair):
     # the continuation's settings of --config, as keyword arguments: pyFM's continuation to 35
-    # in steps of 5, not the default bijective and descriptor-guided one
+    # in steps of 5 with the descriptor guide, not the default bijective and unguided one
     d, (v1, f1, v2, f2), _ = pair
     settings = dict(SMALL, spatial_zoomout_k=35, spatial_zoomout_step=5,
-                    spatial_zoomout_bijective=False, spatial_zoomout_descriptors=0.0)
+                    spatial_zoomout_bijective=False, spatial_zoomout_descriptors=1.0)
     cfg = d / "config_start.json"
     cfg.write_text(json.dumps(settings))
     out = d / "cli-start"
@@ -84,7 +84,7 @@ def test_the_spatial_start_settings_give_the_cli_maps(cli, pair):
     report = json.loads((out / "report.json").read_text())
     assert r.report["parameters"] == report["parameters"]
     assert report["parameters"]["spatial_zoomout_bijective"] is False
-    assert report["parameters"]["spatial_zoomout_descriptors"] == 0.0
+    assert report["parameters"]["spatial_zoomout_descriptors"] == 1.0
     assert report["parameters"]["spatial_zoomout_k"] == 35
     faces, bary = read_bary(out / "map.bary")
     assert np.array_equal(r.faces, faces)
@@ -92,7 +92,7 @@ def test_the_spatial_start_settings_give_the_cli_maps(cli, pair):
     # and the default (bijective) start gives another sub-vertex map
     default = sm.match(v1, f1, v2, f2, spatial_zoomout_k=35, **SMALL)
     assert default.report["parameters"]["spatial_zoomout_bijective"] is True
-    assert default.report["parameters"]["spatial_zoomout_descriptors"] == 1.0
+    assert default.report["parameters"]["spatial_zoomout_descriptors"] == 0.0
     assert not np.array_equal(default.bary, r.bary)
     # a negative weight is refused
     with pytest.raises(sm.InputError):

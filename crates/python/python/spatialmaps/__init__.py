@@ -223,8 +223,9 @@ def match(v1: ArrayLike, f1: ArrayLike, v2: ArrayLike, f2: ArrayLike,
         Whether the continuation also fits the inverse point map (default True; False: pyFM's
         ZoomOut continued), the ``--config`` key of the same name.
     spatial_zoomout_descriptors : float, optional
-        The weight of the WKS descriptors in the continuation's point maps (default 1; 0: the
-        spectral embedding only), the ``--config`` key of the same name.
+        The weight of the WKS descriptors in the continuation's point maps (default 0: the
+        spectral embedding only; 1 helps pairs of one body in two poses and hurts pairs of
+        different bodies), the ``--config`` key of the same name.
     landmarks : array_like, optional
         ``(k, 2)`` pairs (source vertex, target vertex) used in every functional-map solve.
     auto_landmarks : bool
