@@ -92,7 +92,10 @@ pub(crate) fn load(mesh: TriMesh, what: &str, on_bad: OnBadMesh) -> Result<Input
         + report.duplicate_faces.count
         + report.unreferenced_vertices.count;
     let n_original = mesh.n_vertices();
-    if blocking == 0 {
+    // as the CLI's `match`: welding duplicate vertices only when repairing, and of several
+    // components the largest kept (the others take the map of their nearest kept vertex)
+    let weld = on_bad == OnBadMesh::Repair && report.duplicate_vertices.count > 0;
+    if blocking == 0 && !weld && report.components <= 1 {
         return Ok(Input {
             vertex_map: (0..n_original as u32).collect(),
             face_map: (0..mesh.n_faces() as u32).collect(),
@@ -103,25 +106,27 @@ pub(crate) fn load(mesh: TriMesh, what: &str, on_bad: OnBadMesh) -> Result<Input
             repaired: false,
         });
     }
-    match on_bad {
-        OnBadMesh::Refuse => Err(Error::input(format!(
+    if blocking > 0 && on_bad == OnBadMesh::Refuse {
+        return Err(Error::input(format!(
             "{what}: {} — pass on_bad_mesh=\"repair\" to remove them",
             report.problems().join("; ")
-        ))),
-        OnBadMesh::Repair => {
-            let rep = meshio::repair(&mesh, &RepairOptions::default())
-                .map_err(|e| Error::from(e).context(what))?;
-            Ok(Input {
-                mesh: rep.mesh,
-                vertex_map: rep.vertex_map,
-                face_map: rep.face_map,
-                original: mesh,
-                n_original,
-                report,
-                repaired: true,
-            })
-        }
+        )));
     }
+    let opts = RepairOptions {
+        weld_duplicate_vertices: on_bad == OnBadMesh::Repair,
+        keep_largest_component: true,
+        ..RepairOptions::default()
+    };
+    let rep = meshio::repair(&mesh, &opts).map_err(|e| Error::from(e).context(what))?;
+    Ok(Input {
+        mesh: rep.mesh,
+        vertex_map: rep.vertex_map,
+        face_map: rep.face_map,
+        original: mesh,
+        n_original,
+        report,
+        repaired: true,
+    })
 }
 
 /// `original → kept` vertex ids (`None` for a removed vertex).

@@ -102,6 +102,27 @@ def test_match_result_is_consistent_for_every_method(demo):
             assert np.allclose(r.positions(v2, f2), v2[r.vertex_map])
 
 
+
+def test_match_keeps_the_largest_component_as_the_cli_does(demo):
+    # a stray triangle far from the source: matched on the largest component, its vertices
+    # take the map of their nearest kept vertex (before, the eigenbasis of the two pieces
+    # made the sampled or exact ZoomOut fail)
+    v1, f1, v2, f2, _ = demo
+    small = dict(n_eigen=30, k=15, k_zoomout_start=10, zoomout_k_final=20)
+    n = len(v1)
+    stray = v1[:3] + np.array([10.0, 0.0, 0.0])
+    v = np.vstack([v1, stray])
+    f = np.vstack([f1, [[n, n + 1, n + 2]]])
+    whole = sm.match(v1, f1, v2, f2, method="zoomout", **small)
+    r = sm.match(v, f, v2, f2, method="zoomout", **small)
+    assert r.vertex_map.shape == (n + 3,)
+    assert np.array_equal(r.vertex_map[:n], whole.vertex_map)
+    # the stray vertices' nearest kept vertex is the one they were copied from, plus 10 in x:
+    # vertex argmin over the kept vertices of |v - stray|
+    nearest = [int(np.argmin(((v1 - p) ** 2).sum(1))) for p in stray]
+    assert np.array_equal(r.vertex_map[n:], whole.vertex_map[nearest])
+    assert r.report["source_mesh"]["repaired"] is True
+
 BAD_INPUT = [
     ("faces with two columns", lambda v, f: (v, f[:, :2]), "faces must be an (m, 3) array"),
     ("a face index out of range", lambda v, f: (v, np.vstack([f, [[0, 1, len(v)]]])),

@@ -241,7 +241,10 @@ def match(v1: ArrayLike, f1: ArrayLike, v2: ArrayLike, f2: ArrayLike,
         ``{"matched_coverage": 0.95}``; fields left out keep their defaults.
     on_bad_mesh : str
         ``"refuse"`` (default) or ``"repair"`` meshes with degenerate or duplicate faces or
-        unreferenced vertices; results refer to the input ids either way.
+        unreferenced vertices (``"repair"`` also welds duplicate vertices); results refer to
+        the input ids either way. Of a mesh with several components the largest is matched
+        and the vertices of the others take the map of their nearest kept vertex, as the
+        CLI's ``match`` does.
     threads : int
         Threads of the Rust code (default 1).
 
