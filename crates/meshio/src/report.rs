@@ -381,6 +381,24 @@ impl Default for RepairOptions {
     }
 }
 
+impl RepairOptions {
+    /// The repair of a mesh about to be matched (the CLI's `match` and the Python `match`):
+    /// the problems removed, the largest component kept, and duplicate vertices welded only
+    /// when the user asked for repairs (`weld`). `None` when `report` (of that mesh) finds
+    /// nothing this would change, so the mesh can be matched as it is. O(1).
+    pub fn for_matching(report: &MeshReport, weld: bool) -> Option<RepairOptions> {
+        let blocking = report.degenerate_faces.count
+            + report.duplicate_faces.count
+            + report.unreferenced_vertices.count;
+        let welds = weld && report.duplicate_vertices.count > 0;
+        (blocking > 0 || welds || report.components > 1).then_some(RepairOptions {
+            weld_duplicate_vertices: weld,
+            keep_largest_component: true,
+            ..RepairOptions::default()
+        })
+    }
+}
+
 /// A repaired mesh and how its elements relate to the input's.
 #[derive(Clone, Debug)]
 pub struct Repaired {

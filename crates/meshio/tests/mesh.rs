@@ -427,3 +427,26 @@ fn midpoint_subdivision_keeps_the_surface_and_numbers_new_vertices_by_edge() {
         2
     );
 }
+
+#[test]
+fn the_matching_repair_keeps_the_largest_component_and_welds_only_when_asked() {
+    let (mesh, _, _) = primitives::demo_pair(1);
+    let clean = MeshReport::of(&mesh);
+    assert!(RepairOptions::for_matching(&clean, true).is_none());
+    // a stray triangle: a second component, kept out by the repair
+    let n = mesh.n_vertices() as u32;
+    let mut pos = mesh.positions().to_vec();
+    pos.extend([[10.0, 0.0, 0.0], [11.0, 0.0, 0.0], [10.0, 1.0, 0.0]]);
+    let mut faces = mesh.faces().to_vec();
+    faces.push([n, n + 1, n + 2]);
+    let two = TriMesh::new(pos, faces).unwrap();
+    for weld in [false, true] {
+        let opts = RepairOptions::for_matching(&MeshReport::of(&two), weld)
+            .expect("two components need the repair");
+        assert!(opts.keep_largest_component);
+        assert_eq!(opts.weld_duplicate_vertices, weld);
+        let rep = repair(&two, &opts).unwrap();
+        assert_eq!(rep.mesh.n_vertices(), n as usize);
+        assert_eq!(rep.vertex_map, (0..n).collect::<Vec<_>>());
+    }
+}

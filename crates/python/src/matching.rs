@@ -92,10 +92,15 @@ pub(crate) fn load(mesh: TriMesh, what: &str, on_bad: OnBadMesh) -> Result<Input
         + report.duplicate_faces.count
         + report.unreferenced_vertices.count;
     let n_original = mesh.n_vertices();
-    // as the CLI's `match`: welding duplicate vertices only when repairing, and of several
-    // components the largest kept (the others take the map of their nearest kept vertex)
-    let weld = on_bad == OnBadMesh::Repair && report.duplicate_vertices.count > 0;
-    if blocking == 0 && !weld && report.components <= 1 {
+    // as the CLI's `match` (RepairOptions::for_matching): of several components the largest
+    // kept, the others taking the map of their nearest kept vertex
+    if blocking > 0 && on_bad == OnBadMesh::Refuse {
+        return Err(Error::input(format!(
+            "{what}: {} — pass on_bad_mesh=\"repair\" to remove them",
+            report.problems().join("; ")
+        )));
+    }
+    let Some(opts) = RepairOptions::for_matching(&report, on_bad == OnBadMesh::Repair) else {
         return Ok(Input {
             vertex_map: (0..n_original as u32).collect(),
             face_map: (0..mesh.n_faces() as u32).collect(),
@@ -105,17 +110,6 @@ pub(crate) fn load(mesh: TriMesh, what: &str, on_bad: OnBadMesh) -> Result<Input
             report,
             repaired: false,
         });
-    }
-    if blocking > 0 && on_bad == OnBadMesh::Refuse {
-        return Err(Error::input(format!(
-            "{what}: {} — pass on_bad_mesh=\"repair\" to remove them",
-            report.problems().join("; ")
-        )));
-    }
-    let opts = RepairOptions {
-        weld_duplicate_vertices: on_bad == OnBadMesh::Repair,
-        keep_largest_component: true,
-        ..RepairOptions::default()
     };
     let rep = meshio::repair(&mesh, &opts).map_err(|e| Error::from(e).context(what))?;
     Ok(Input {

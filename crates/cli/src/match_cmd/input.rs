@@ -104,7 +104,7 @@ pub(crate) fn load(path: &Path, on_bad: OnBadMesh, quiet: bool) -> Result<Input>
         );
     }
     let weld = on_bad == OnBadMesh::Repair && report.duplicate_vertices.count > 0;
-    if blocking == 0 && !weld && report.components <= 1 {
+    let Some(opts) = RepairOptions::for_matching(&report, on_bad == OnBadMesh::Repair) else {
         return Ok(Input {
             vertex_map: (0..n_original as u32).collect(),
             original: mesh.clone(),
@@ -114,11 +114,6 @@ pub(crate) fn load(path: &Path, on_bad: OnBadMesh, quiet: bool) -> Result<Input>
             report,
             repaired: false,
         });
-    }
-    let opts = RepairOptions {
-        weld_duplicate_vertices: on_bad == OnBadMesh::Repair,
-        keep_largest_component: true,
-        ..RepairOptions::default()
     };
     let rep =
         meshio::repair(&mesh, &opts).with_context(|| format!("{}: repair", path.display()))?;
