@@ -116,10 +116,14 @@ pub struct Args {
     /// in `match --config`.
     #[arg(long)]
     spatial_zoomout_bijective: Option<bool>,
-    /// Weight of the WKS descriptors in that continuation's point maps (default 1; 0: none),
-    /// as `spatial_zoomout_descriptors` in `match --config`.
+    /// Weight of the WKS descriptors in that continuation's point maps (0: none), as
+    /// `spatial_zoomout_descriptors` in `match --config`.
     #[arg(long)]
     spatial_zoomout_descriptors: Option<f64>,
+    /// The descriptor disagreement above which that weight is not used (`none`: used on
+    /// every pair), as `spatial_zoomout_guide_max_disagreement` in `match --config`.
+    #[arg(long, value_name = "T|none")]
+    spatial_zoomout_guide_max_disagreement: Option<String>,
 }
 
 fn default_methods() -> Vec<String> {
@@ -151,6 +155,13 @@ pub struct MethodResult {
     /// Seconds spent evaluating, the pair's shared evaluation divided by the methods (not part
     /// of the method's time).
     pub eval_seconds: f64,
+    /// The pair's descriptor disagreement under the method's map
+    /// ([`fmap::descriptor_disagreement`]; `zoomout` only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub descriptor_disagreement: Option<f64>,
+    /// The descriptor weight the spatial rows' start used, when it chose pair by pair.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub descriptor_weight: Option<f64>,
 }
 
 /// All methods on one pair.
@@ -384,6 +395,8 @@ fn run_pair(p: &PairData, methods: &[String], opts: &pipeline::Options) -> PairR
                         seconds: run.seconds.clone(),
                         curve,
                         eval_seconds: eval_seconds / ok.len().max(1) as f64,
+                        descriptor_disagreement: run.descriptor_disagreement,
+                        descriptor_weight: run.descriptor_weight,
                     }),
                 );
             }
@@ -444,6 +457,21 @@ pub fn run(bench: Bench, a: Args) -> Result<()> {
     if let Some(w) = a.spatial_zoomout_descriptors {
         opts.spatial_zoomout_descriptors = fmap::DescriptorGuide::check_weight(w)
             .map_err(|e| anyhow::anyhow!("--spatial-zoomout-descriptors: {e}"))?;
+    }
+    if let Some(t) = &a.spatial_zoomout_guide_max_disagreement {
+        opts.spatial_zoomout_guide_max_disagreement = match t.as_str() {
+            "none" => None,
+            t => Some(
+                t.parse::<f64>()
+                    .ok()
+                    .filter(|t| *t >= 0.0)
+                    .with_context(|| {
+                        format!(
+                            "--spatial-zoomout-guide-max-disagreement: `{t}` is not a number ≥ 0"
+                        )
+                    })?,
+            ),
+        };
     }
     if let Some(path) = &a.search_options {
         let text = std::fs::read_to_string(path).with_context(|| path.display().to_string())?;

@@ -132,6 +132,13 @@ pub struct Record {
     /// Seconds of the evaluation (not part of the method's time).
     #[serde(default)]
     pub eval_seconds: f64,
+    /// `descriptor_disagreement` of report.json (of the method's vertex map).
+    #[serde(default)]
+    pub descriptor_disagreement: Option<f64>,
+    /// `descriptor_guide.weight` of report.json: the weight the spatial start used, when it
+    /// chose pair by pair.
+    #[serde(default)]
+    pub descriptor_weight: Option<f64>,
 }
 
 fn pair_list(suite: Suite, data: &Path) -> Result<Vec<(String, String)>> {
@@ -372,6 +379,12 @@ fn run_one(
     }
     rec.peak_resident_bytes = report.get("peak_resident_bytes").and_then(|v| v.as_u64());
     rec.memory_estimate_bytes = report.get("memory_estimate_bytes").and_then(|v| v.as_u64());
+    rec.descriptor_disagreement = report
+        .get("descriptor_disagreement")
+        .and_then(|v| v.as_f64());
+    rec.descriptor_weight = report
+        .pointer("/descriptor_guide/weight")
+        .and_then(|v| v.as_f64());
     let t_eval = Instant::now();
     let (gt, dropped) = truth(suite, data, s, t, &src, &tgt)?;
     let gt = every_kth(gt, a.sample);
@@ -558,6 +571,8 @@ fn empty(s: &str, t: &str, m: &str) -> Record {
         memory_estimate_bytes: None,
         curve: Vec::new(),
         eval_seconds: 0.0,
+        descriptor_disagreement: None,
+        descriptor_weight: None,
     }
 }
 

@@ -27,6 +27,12 @@ pub struct Run {
     pub vertex_map: Option<Vec<u32>>,
     /// Seconds per stage.
     pub seconds: BTreeMap<String, f64>,
+    /// The pair's descriptor disagreement under the method's vertex map
+    /// ([`fmap::descriptor_disagreement`]; `zoomout` only) or, for the spatial rows, under
+    /// the ZoomOut map their start chose its guide from (when it chose pair by pair).
+    pub descriptor_disagreement: Option<f64>,
+    /// The descriptor weight the spatial rows' start used, when it chose pair by pair.
+    pub descriptor_weight: Option<f64>,
 }
 
 /// Runs `methods` on one pair with `opts` through [`pipeline::run_methods`]: the eigenbases and
@@ -106,5 +112,13 @@ fn as_run(r: &pipeline::MethodRun, name: &str, pair: &pipeline::PreparedPair) ->
         },
         vertex_map: Some(vmap.clone()),
         seconds,
+        descriptor_weight: r.descriptor_guide.as_ref().map(|g| g.weight),
+        descriptor_disagreement: match (&r.descriptor_guide, name) {
+            (Some(g), _) => Some(g.disagreement),
+            (None, "zoomout") => {
+                pipeline::descriptor_disagreement(&pair.source, &pair.target, &r.vertex_map).ok()
+            }
+            _ => None,
+        },
     }
 }

@@ -94,7 +94,10 @@ pub struct Args {
     /// false, default true: the continuation also fits the inverse point map),
     /// spatial_zoomout_descriptors (the weight of the WKS descriptors in that continuation's
     /// point maps, default 0: the embedding only; 1 helps pairs of one body in two poses and hurts
-    /// pairs of different bodies, docs/RESULTS.md); and `search`, an object of
+    /// pairs of different bodies, docs/RESULTS.md), spatial_zoomout_guide_max_disagreement (a
+    /// number ≥ 0 or null: with a positive weight, the continuation is guided only on a pair
+    /// whose descriptor disagreement under ZoomOut's map is at most this; null: on every pair;
+    /// `descriptor_guide` in report.json); and `search`, an object of
     /// the initialization search's options (`fmap::search::SearchOptions`, e.g.
     /// `{"search": {"lift_margin": 0, "extend_margin": 0, "anchor_margin": 0}}` for the first
     /// 66 runs only, or `{"search": {"reverse_margin": 0.1}}` to add the reverse search when the
@@ -208,6 +211,8 @@ struct Settings {
     spatial_zoomout_bijective: Option<bool>,
     /// `spatial_zoomout_descriptors`, when given.
     spatial_zoomout_descriptors: Option<f64>,
+    /// `spatial_zoomout_guide_max_disagreement`, when given (`Some(None)`: given as null).
+    spatial_zoomout_guide_max_disagreement: Option<Option<f64>>,
     /// Whether `n_eigen` was given (it is then kept: [`pipeline::Options::keep_n_eigen`]).
     n_eigen_given: bool,
 }
@@ -218,6 +223,7 @@ fn options(a: &Args) -> Result<Settings> {
     let mut spatial_zoomout_step = None;
     let mut spatial_zoomout_bijective = None;
     let mut spatial_zoomout_descriptors = None;
+    let mut spatial_zoomout_guide_max_disagreement = None;
     let mut n_eigen_given = false;
     if let Some(path) = &a.config {
         let text = std::fs::read_to_string(path).with_context(|| path.display().to_string())?;
@@ -248,6 +254,16 @@ fn options(a: &Args) -> Result<Settings> {
                 let w = fmap::DescriptorGuide::check_weight(w)
                     .map_err(|e| anyhow::anyhow!("{}: `{key}`: {e}", path.display()))?;
                 spatial_zoomout_descriptors = Some(w);
+                continue;
+            }
+            if key == "spatial_zoomout_guide_max_disagreement" {
+                let t = match val {
+                    serde_json::Value::Null => None,
+                    v => Some(v.as_f64().filter(|t| *t >= 0.0).with_context(|| {
+                        format!("{}: `{key}` must be a number ≥ 0 or null", path.display())
+                    })?),
+                };
+                spatial_zoomout_guide_max_disagreement = Some(t);
                 continue;
             }
             let n = val.as_u64().with_context(|| {
@@ -289,6 +305,7 @@ fn options(a: &Args) -> Result<Settings> {
         spatial_zoomout_step,
         spatial_zoomout_bijective,
         spatial_zoomout_descriptors,
+        spatial_zoomout_guide_max_disagreement,
         n_eigen_given,
     })
 }
@@ -411,6 +428,9 @@ pub fn run(a: Args, quiet: bool) -> Result<()> {
     }
     if let Some(w) = settings.spatial_zoomout_descriptors {
         popts.spatial_zoomout_descriptors = w;
+    }
+    if let Some(t) = settings.spatial_zoomout_guide_max_disagreement {
+        popts.spatial_zoomout_guide_max_disagreement = t;
     }
     if settings.n_eigen_given {
         popts.keep_n_eigen();
@@ -546,6 +566,9 @@ pub fn run(a: Args, quiet: bool) -> Result<()> {
         "parameters": pipeline::ReportParameters::new(&popts, &pair, a.threads),
         "sparse_matches": run.matches.len(),
         "init_search": serde_json::to_value(&run.init_search)?,
+        "descriptor_disagreement":
+            pipeline::descriptor_disagreement(&pair.source, &pair.target, &run.vertex_map).ok(),
+        "descriptor_guide": serde_json::to_value(&run.descriptor_guide)?,
         "memory_estimate_bytes": need,
         "peak_resident_bytes": crate::resources::peak_resident(),
         "timings_s": {

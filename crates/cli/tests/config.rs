@@ -147,3 +147,62 @@ fn the_descriptor_weight_reaches_the_report_changes_the_map_and_a_bad_one_is_ref
         );
     }
 }
+
+#[test]
+fn the_adaptive_guide_reaches_the_report_and_decides_by_the_disagreement() {
+    // spatial_zoomout_guide_max_disagreement: at 0 no pair's descriptors agree well enough
+    // (the unguided map), far above every pair's disagreement the guided one; report.json
+    // names the threshold, the pair's disagreement and the weight used
+    let (s, t, _, d) = pair_files("cfg_adapt");
+    let run = |name: &str, cfg: &str| {
+        let c = d.join(format!("{name}.json"));
+        std::fs::write(&c, cfg).unwrap();
+        let o = d.join(name);
+        match_ok(&s, &t, &o, &["--config", c.to_str().unwrap()]);
+        let map = std::fs::read_to_string(o.join("map.txt")).unwrap();
+        (read_report(&o), map)
+    };
+    let (_, unguided) = run("off", r#"{"spatial_zoomout_descriptors": 0}"#);
+    let (_, guided) = run(
+        "on",
+        r#"{"spatial_zoomout_descriptors": 1, "spatial_zoomout_guide_max_disagreement": null}"#,
+    );
+    assert_ne!(unguided, guided);
+    for (name, t, want, weight) in [("t0", 0.0, &unguided, 0.0), ("t9", 1e9, &guided, 1.0)] {
+        let (r, map) = run(
+            name,
+            &format!(
+                r#"{{"spatial_zoomout_descriptors": 1, "spatial_zoomout_guide_max_disagreement": {t}}}"#
+            ),
+        );
+        assert_eq!(&map, want, "{name}");
+        assert_eq!(r["parameters"]["spatial_zoomout_guide_max_disagreement"], t);
+        let g = &r["descriptor_guide"];
+        assert_eq!(g["weight"], weight, "{g}");
+        assert_eq!(g["max_disagreement"], t, "{g}");
+        let dis = g["disagreement"].as_f64().unwrap();
+        assert!(dis > 0.0 && dis < 1.0, "{g}");
+        // the spatial map's own vertex map agrees with the descriptors as well
+        let own = r["descriptor_disagreement"].as_f64().unwrap();
+        assert!(own > 0.0 && own < 1.0, "{own}");
+    }
+    for text in [
+        r#"{"spatial_zoomout_guide_max_disagreement": -1}"#,
+        r#"{"spatial_zoomout_guide_max_disagreement": "low"}"#,
+    ] {
+        let bad = d.join("bad.json");
+        std::fs::write(&bad, text).unwrap();
+        let out = run_match(
+            &s,
+            &t,
+            &d.join("out_bad"),
+            &["--config", bad.to_str().unwrap()],
+        );
+        assert_eq!(out.status.code(), Some(1), "{text}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            err.contains("bad.json") && err.contains("spatial_zoomout_guide_max_disagreement"),
+            "{err}"
+        );
+    }
+}

@@ -38,6 +38,7 @@
 //! (0-based). All computations use the area-normalized meshes (`TriMesh::normalized`). Results
 //! are deterministic (rayon parallelism only over independent blocks).
 
+mod agreement;
 mod anchors;
 mod energy;
 mod error;
@@ -52,6 +53,7 @@ mod refine;
 mod scale;
 pub mod search;
 
+pub use agreement::descriptor_disagreement;
 pub use energy::{
     FmapOptions, FmapProblem, LaplacianTerm, Orientation, ShapeData, SolveStats, lap_mask,
 };

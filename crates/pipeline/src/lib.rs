@@ -176,6 +176,24 @@ pub struct MethodRun {
     pub spatial_seconds: Option<f64>,
     /// Seconds spent on the method outside the timed stages (bookkeeping, copies).
     pub other_seconds: f64,
+    /// How the spatial start chose its descriptor guide, when it chose pair by pair
+    /// ([`Options::spatial_zoomout_guide_max_disagreement`]); `None` otherwise.
+    pub descriptor_guide: Option<GuideChoice>,
+}
+
+/// The spatial start's choice of its continuation's descriptor guide on one pair
+/// ([`Options::spatial_zoomout_guide_max_disagreement`]), as `report.json` lists it under
+/// `"descriptor_guide"`.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct GuideChoice {
+    /// [`fmap::descriptor_disagreement`] of the ZoomOut map the continuation starts from
+    /// (dimensionless; ≈ 0: the descriptors agree along the map, ≈ 1: no better than chance).
+    pub disagreement: f64,
+    /// The threshold it was compared with.
+    pub max_disagreement: f64,
+    /// The weight the continuation used: [`Options::spatial_zoomout_descriptors`] when the
+    /// disagreement is at most the threshold, else 0 (unguided).
+    pub weight: f64,
 }
 
 impl MethodRun {
@@ -253,6 +271,7 @@ pub fn spatial_from(
         timings: init.timings.clone(),
         spatial_seconds: Some(t0.elapsed().as_secs_f64()),
         other_seconds: init.other_seconds,
+        descriptor_guide: init.descriptor_guide.clone(),
     };
     Ok(run)
 }
@@ -296,7 +315,31 @@ pub fn run_from_point_map(
         },
         spatial_seconds: None,
         other_seconds: 0.0,
+        descriptor_guide: None,
     })
+}
+
+/// How well the pair's WKS descriptors agree under the vertex map `map` (source vertex → target
+/// vertex): [`fmap::descriptor_disagreement`] with the shapes' descriptors and lumped masses
+/// (≈ 0: they agree along the map; ≈ 1: no better than chance). `report.json` lists it for
+/// the method's vertex map as `"descriptor_disagreement"`; the spatial start's adaptive guide
+/// ([`Options::spatial_zoomout_guide_max_disagreement`]) reads it off ZoomOut's map.
+/// O((n + m) q).
+///
+/// # Errors
+/// [`PipelineError::Fmap`] when `map` does not fit the shapes or the descriptors do not vary.
+pub fn descriptor_disagreement(
+    src: &PreparedShape,
+    tgt: &PreparedShape,
+    map: &[u32],
+) -> Result<f64> {
+    Ok(fmap::descriptor_disagreement(
+        src.descriptors.as_ref(),
+        &src.basis.mass,
+        tgt.descriptors.as_ref(),
+        &tgt.basis.mass,
+        map,
+    )?)
 }
 
 /// The run [`Method::Spatial`] starts from on a prepared pair: the spectral method of

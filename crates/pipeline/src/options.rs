@@ -126,6 +126,15 @@ pub struct Options {
     /// pairs of different bodies (SHREC'19: 16 of 56 pairs worse than ZoomOut by more than
     /// 0.002, some by 0.03–0.08), whose WKS do not agree. Off by default for that reason.
     pub spatial_zoomout_descriptors: f64,
+    /// The adaptive rule of that guide: when set (and the weight above is positive), the
+    /// continuation is guided only if the pair's descriptors agree under the ZoomOut map it
+    /// starts from, i.e. its [`fmap::descriptor_disagreement`] is at most this; above it the
+    /// continuation runs unguided. `None`: the weight applies on every pair. The decision,
+    /// with the disagreement, is in [`MethodRun::descriptor_guide`]. Checking costs one
+    /// O((n + m) q) pass, and makes the start always continue the ZoomOut run instead of
+    /// running ZoomOut to the larger size at once (one point map more; on the sub-sampled
+    /// path the samples drawn twice).
+    pub spatial_zoomout_guide_max_disagreement: Option<f64>,
 }
 
 impl Default for Options {
@@ -138,11 +147,20 @@ impl Default for Options {
             spatial_zoomout_step: None,
             spatial_zoomout_bijective: true,
             spatial_zoomout_descriptors: 0.0,
+            spatial_zoomout_guide_max_disagreement: None,
         }
     }
 }
 
 impl Options {
+    /// Whether the spatial start decides its descriptor guide pair by pair
+    /// ([`Options::spatial_zoomout_guide_max_disagreement`] set, a valid positive weight).
+    pub(crate) fn adaptive_guide(&self) -> bool {
+        self.spatial_zoomout_guide_max_disagreement.is_some()
+            && fmap::DescriptorGuide::check_weight(self.spatial_zoomout_descriptors)
+                .is_ok_and(|w| w > 0.0)
+    }
+
     /// The step of the spatial start's continuation: [`Options::spatial_zoomout_step`], else
     /// ZoomOut's own.
     pub(crate) fn continuation_step(&self) -> usize {
@@ -288,6 +306,9 @@ pub struct ReportParameters {
     /// where a continuation runs (the spatial map from ZoomOut, `spatial_zoomout_k` above
     /// ZoomOut's size).
     pub spatial_zoomout_descriptors: f64,
+    /// The disagreement above which that weight is not used
+    /// ([`Options::spatial_zoomout_guide_max_disagreement`]; `None`: the weight on every pair).
+    pub spatial_zoomout_guide_max_disagreement: Option<f64>,
 }
 
 impl ReportParameters {
@@ -301,6 +322,7 @@ impl ReportParameters {
             spatial_zoomout_step: options.continuation_step(),
             spatial_zoomout_bijective: options.spatial_zoomout_bijective,
             spatial_zoomout_descriptors: options.spatial_zoomout_descriptors,
+            spatial_zoomout_guide_max_disagreement: options.spatial_zoomout_guide_max_disagreement,
             k: opts.k,
             k_zoomout_start: opts.k_zoomout_start,
             zoomout_k_final: opts.zoomout.k_final,

@@ -186,6 +186,7 @@ impl<'a> Shared<'a> {
                 timings,
                 spatial_seconds: None,
                 other_seconds: 0.0,
+                descriptor_guide: None,
             })
         })();
         let other = (t0.elapsed().as_secs_f64() - self.take_computed()).max(0.0);
@@ -225,8 +226,10 @@ impl<'a> Shared<'a> {
         // a descriptor guide of the user's own is scaled by the size each ZoomOut call ends at
         // (fmap::DescriptorGuide): ZoomOut to k at once would scale it otherwise than the
         // k_final run continued, so the start is always the continued run then
+        // the same when the guide is decided from the k_final run's map
         let same_step = step == self.opts.fmap.zoomout.step
-            && self.opts.fmap.zoomout.descriptor_guide.is_none();
+            && self.opts.fmap.zoomout.descriptor_guide.is_none()
+            && !self.opts.adaptive_guide();
         let start = if m == fmap::Method::ZoomOut
             && !have_zoomout
             && !self.zoomout_wanted
@@ -237,13 +240,16 @@ impl<'a> Shared<'a> {
         } else {
             self.spectral(m).and_then(|init| {
                 if m == fmap::Method::ZoomOut {
-                    continue_zoomout(
+                    let (opts, choice) = self.guide_for(&init)?;
+                    let mut run = continue_zoomout(
                         self.src,
                         self.tgt,
                         &init,
-                        self.opts.spatial_zoomout_k,
-                        &self.opts.continuation_options(&init),
-                    )
+                        opts.spatial_zoomout_k,
+                        &opts.continuation_options(&init),
+                    )?;
+                    run.descriptor_guide = choice;
+                    Ok(run)
                 } else {
                     Ok(init)
                 }
@@ -253,6 +259,43 @@ impl<'a> Shared<'a> {
             PipelineError::Fmap(e) => PipelineError::Initialization(e),
             e => e,
         })
+    }
+
+    /// The options the start continues the ZoomOut run `init` with: these options, or, when
+    /// the guide is decided pair by pair ([`Options::adaptive_guide`]) and the descriptors
+    /// disagree under `init`'s map by more than the threshold, these with the guide off; with
+    /// the choice made. O((n + m) q).
+    fn guide_for(
+        &self,
+        init: &MethodRun,
+    ) -> Result<(std::borrow::Cow<'a, Options>, Option<crate::GuideChoice>)> {
+        let (Some(max), true) = (
+            self.opts.spatial_zoomout_guide_max_disagreement,
+            self.opts.adaptive_guide(),
+        ) else {
+            return Ok((std::borrow::Cow::Borrowed(self.opts), None));
+        };
+        let disagreement = crate::descriptor_disagreement(self.src, self.tgt, &init.vertex_map)?;
+        // NaN compares false: a NaN threshold guides nothing
+        let guided = disagreement <= max;
+        let weight = if guided {
+            self.opts.spatial_zoomout_descriptors
+        } else {
+            0.0
+        };
+        let choice = crate::GuideChoice {
+            disagreement,
+            max_disagreement: max,
+            weight,
+        };
+        let opts = if guided {
+            std::borrow::Cow::Borrowed(self.opts)
+        } else {
+            let mut o = self.opts.clone();
+            o.spatial_zoomout_descriptors = 0.0;
+            std::borrow::Cow::Owned(o)
+        };
+        Ok((opts, Some(choice)))
     }
 
     pub(crate) fn run(

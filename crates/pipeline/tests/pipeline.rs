@@ -440,6 +440,72 @@ fn the_guided_continuation_is_selectable_and_leaves_zoomout_alone() {
 }
 
 #[test]
+fn the_adaptive_guide_guides_exactly_the_pairs_whose_descriptors_agree() {
+    // spatial_zoomout_guide_max_disagreement T: the continuation is guided when the ZoomOut
+    // map's descriptor disagreement is at most T, unguided above it, and says which
+    let p = pair();
+    let mut guided = small_opts();
+    guided.spatial_zoomout_k = 40;
+    guided.spatial_zoomout_descriptors = 1.0;
+    let mut unguided = guided.clone();
+    unguided.spatial_zoomout_descriptors = 0.0;
+    let zo = run_method(&p.source, &p.target, Method::ZoomOut, &guided, None).unwrap();
+    let d = pipeline::descriptor_disagreement(&p.source, &p.target, &zo.vertex_map).unwrap();
+    // the demo pair is one body in two poses: its descriptors agree along ZoomOut's map far
+    // better than at random
+    assert!(d > 0.0 && d < 0.2, "{d}");
+    let always = pipeline::spatial_start(&p.source, &p.target, &guided).unwrap();
+    let never = pipeline::spatial_start(&p.source, &p.target, &unguided).unwrap();
+    assert_ne!(always.vertex_map, never.vertex_map);
+    assert_eq!(always.descriptor_guide, None);
+    for (t, want, weight) in [(d, &always, 1.0), (d * (1.0 - 1e-9), &never, 0.0)] {
+        let mut o = guided.clone();
+        o.spatial_zoomout_guide_max_disagreement = Some(t);
+        let choice = Some(pipeline::GuideChoice {
+            disagreement: d,
+            max_disagreement: t,
+            weight,
+        });
+        let start = pipeline::spatial_start(&p.source, &p.target, &o).unwrap();
+        assert_eq!(start.vertex_map, want.vertex_map);
+        assert_eq!(max_abs_diff(&start.fmap.c, &want.fmap.c), 0.0);
+        assert_eq!(start.descriptor_guide, choice);
+        // beside the zoomout method (the start continues its run): the same start, and the
+        // spatial map's run carries its start's functional map and choice
+        let both = run_methods(
+            &p.source,
+            &p.target,
+            &[Method::ZoomOut, Method::Spatial],
+            &o,
+        );
+        let sp = ok(&both, Method::Spatial);
+        assert_eq!(max_abs_diff(&sp.fmap.c, &want.fmap.c), 0.0);
+        assert_eq!(sp.descriptor_guide, choice);
+        assert_eq!(ok(&both, Method::ZoomOut).descriptor_guide, None);
+        let spatial = run_method(&p.source, &p.target, Method::Spatial, &o, None).unwrap();
+        assert_eq!(spatial.descriptor_guide.map(|g| g.weight), Some(weight));
+        assert_eq!(
+            pipeline::ReportParameters::new(&o, p, 1).spatial_zoomout_guide_max_disagreement,
+            Some(t)
+        );
+    }
+    // weight 0: nothing to decide, nothing recorded
+    let mut off = unguided.clone();
+    off.spatial_zoomout_guide_max_disagreement = Some(1.0);
+    let s = pipeline::spatial_start(&p.source, &p.target, &off).unwrap();
+    assert_eq!(s.descriptor_guide, None);
+    assert_eq!(s.vertex_map, never.vertex_map);
+    // a bad weight is still refused, whatever the threshold
+    let mut bad = guided.clone();
+    bad.spatial_zoomout_descriptors = -1.0;
+    bad.spatial_zoomout_guide_max_disagreement = Some(0.0);
+    assert!(matches!(
+        pipeline::spatial_start(&p.source, &p.target, &bad),
+        Err(pipeline::PipelineError::Initialization(_))
+    ));
+}
+
+#[test]
 fn the_methods_share_zoomout_in_either_order() {
     let p = pair();
     let mut opts = small_opts();

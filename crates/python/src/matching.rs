@@ -59,6 +59,9 @@ pub struct Request {
     /// The descriptors' weight in that continuation's point maps
     /// (`spatial_zoomout_descriptors`; finite and ≥ 0).
     pub spatial_zoomout_descriptors: Option<f64>,
+    /// The disagreement above which that weight is not used
+    /// (`spatial_zoomout_guide_max_disagreement`; ≥ 0, `inf`: the weight on every pair).
+    pub spatial_zoomout_guide_max_disagreement: Option<f64>,
     /// Landmark pairs (source vertex, target vertex), 0-based input ids (`--landmarks`).
     pub landmarks: Option<Vec<(i64, i64)>>,
     /// `--auto-landmarks`.
@@ -307,6 +310,14 @@ pub fn run(src: TriMesh, tgt: TriMesh, r: &Request) -> Result<Output> {
         popts.spatial_zoomout_descriptors = fmap::DescriptorGuide::check_weight(w)
             .map_err(|e| Error::input(format!("spatial_zoomout_descriptors: {e}")))?;
     }
+    if let Some(t) = r.spatial_zoomout_guide_max_disagreement {
+        if t.is_nan() || t < 0.0 {
+            return Err(Error::input(format!(
+                "spatial_zoomout_guide_max_disagreement must be a number ≥ 0, got {t}"
+            )));
+        }
+        popts.spatial_zoomout_guide_max_disagreement = Some(t);
+    }
     if r.n_eigen.is_some() {
         // an explicit n_eigen is kept (the spatial map's ZoomOut start is continued at most
         // that far)
@@ -395,6 +406,10 @@ pub fn run(src: TriMesh, tgt: TriMesh, r: &Request) -> Result<Output> {
         },
         "parameters": pipeline::ReportParameters::new(&popts, &pair, r.threads),
         "sparse_matches": run.matches.len(),
+        "descriptor_disagreement":
+            pipeline::descriptor_disagreement(&pair.source, &pair.target, &run.vertex_map).ok(),
+        "descriptor_guide": serde_json::to_value(&run.descriptor_guide)
+            .map_err(|e| Error::new(Kind::Computation, e.to_string()))?,
         "timings_s": {
             "eigen": tm.eigen,
             "descriptors": tm.descriptors,

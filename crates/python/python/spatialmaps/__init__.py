@@ -190,6 +190,7 @@ def match(v1: ArrayLike, f1: ArrayLike, v2: ArrayLike, f2: ArrayLike,
           spatial_zoomout_k: Optional[int] = None, spatial_zoomout_step: Optional[int] = None,
           spatial_zoomout_bijective: Optional[bool] = None,
           spatial_zoomout_descriptors: Optional[float] = None,
+          spatial_zoomout_guide_max_disagreement: Optional[float] = None,
           landmarks: Optional[ArrayLike] = None, auto_landmarks: bool = False,
           partial: bool = False, spatial_options: Optional[dict] = None,
           on_bad_mesh: str = "refuse", threads: int = 1) -> Result:
@@ -226,6 +227,10 @@ def match(v1: ArrayLike, f1: ArrayLike, v2: ArrayLike, f2: ArrayLike,
         The weight of the WKS descriptors in the continuation's point maps (default 0: the
         spectral embedding only; 1 helps pairs of one body in two poses and hurts pairs of
         different bodies), the ``--config`` key of the same name.
+    spatial_zoomout_guide_max_disagreement : float, optional
+        With a positive weight, the continuation is guided only when the pair's descriptor
+        disagreement under ZoomOut's map (``report["descriptor_guide"]``) is at most this;
+        ``float("inf")``: on every pair. The ``--config`` key of the same name.
     landmarks : array_like, optional
         ``(k, 2)`` pairs (source vertex, target vertex) used in every functional-map solve.
     auto_landmarks : bool
@@ -282,6 +287,9 @@ def match(v1: ArrayLike, f1: ArrayLike, v2: ArrayLike, f2: ArrayLike,
                                    else bool(spatial_zoomout_bijective)),
         spatial_zoomout_descriptors=(None if spatial_zoomout_descriptors is None
                                      else float(spatial_zoomout_descriptors)),
+        spatial_zoomout_guide_max_disagreement=(
+            None if spatial_zoomout_guide_max_disagreement is None
+            else float(spatial_zoomout_guide_max_disagreement)),
         landmarks=lm,
         auto_landmarks=bool(auto_landmarks), partial=bool(partial),
         spatial_options=spatial_json, on_bad_mesh=str(on_bad_mesh), threads=int(threads))
