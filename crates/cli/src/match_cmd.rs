@@ -93,11 +93,11 @@ pub struct Args {
     /// step of that continuation, default zoomout_step), spatial_zoomout_bijective (true or
     /// false, default true: the continuation also fits the inverse point map),
     /// spatial_zoomout_descriptors (the weight of the WKS descriptors in that continuation's
-    /// point maps, default 0: the embedding only; 1 helps pairs of one body in two poses and hurts
-    /// pairs of different bodies, docs/RESULTS.md), spatial_zoomout_guide_max_disagreement (a
-    /// number ≥ 0 or null: with a positive weight, the continuation is guided only on a pair
-    /// whose descriptor disagreement under ZoomOut's map is at most this; null: on every pair;
-    /// `descriptor_guide` in report.json); and `search`, an object of
+    /// point maps, default 1; 0: the embedding only), spatial_zoomout_guide_max_disagreement (a
+    /// number ≥ 0 or null, default 0.08: the continuation is guided only on a pair whose
+    /// descriptor disagreement under ZoomOut's map is at most this — the guide helps pairs of
+    /// one body in two poses and hurts pairs of different bodies, whose descriptors disagree,
+    /// docs/RESULTS.md; null: on every pair; `descriptor_guide` in report.json); and `search`, an object of
     /// the initialization search's options (`fmap::search::SearchOptions`, e.g.
     /// `{"search": {"lift_margin": 0, "extend_margin": 0, "anchor_margin": 0}}` for the first
     /// 66 runs only, or `{"search": {"reverse_margin": 0.1}}` to add the reverse search when the

@@ -113,20 +113,23 @@ fn the_bijective_settings_reach_the_report_and_a_bad_one_is_refused() {
 #[test]
 fn the_descriptor_weight_reaches_the_report_changes_the_map_and_a_bad_one_is_refused() {
     let (s, t, o, d) = pair_files("cfg_descr");
-    // the default: weight 0 (off)
+    // the default: weight 1 where the descriptors agree (threshold 0.08)
     match_ok(&s, &t, &o, &[]);
     let r = read_report(&o);
-    assert_eq!(r["parameters"]["spatial_zoomout_descriptors"], 0.0);
+    assert_eq!(r["parameters"]["spatial_zoomout_descriptors"], 1.0);
+    assert_eq!(
+        r["parameters"]["spatial_zoomout_guide_max_disagreement"],
+        0.08
+    );
+    assert!(r["descriptor_guide"]["disagreement"].is_f64(), "{r}");
     let c = d.join("c.json");
-    std::fs::write(&c, r#"{"spatial_zoomout_descriptors": 1}"#).unwrap();
+    std::fs::write(&c, r#"{"spatial_zoomout_descriptors": 0}"#).unwrap();
     let o2 = d.join("out2");
     match_ok(&s, &t, &o2, &["--config", c.to_str().unwrap()]);
-    assert_eq!(
-        read_report(&o2)["parameters"]["spatial_zoomout_descriptors"],
-        1.0
-    );
-    let map = |dir: &std::path::Path| std::fs::read_to_string(dir.join("map.txt")).unwrap();
-    assert_ne!(map(&o), map(&o2));
+    let r2 = read_report(&o2);
+    assert_eq!(r2["parameters"]["spatial_zoomout_descriptors"], 0.0);
+    // weight 0: nothing decided
+    assert!(r2["descriptor_guide"].is_null(), "{r2}");
     for text in [
         r#"{"spatial_zoomout_descriptors": -1}"#,
         r#"{"spatial_zoomout_descriptors": "one"}"#,

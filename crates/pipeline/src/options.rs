@@ -115,23 +115,29 @@ pub struct Options {
     /// of them on the sub-sampled path) the mean is unchanged, pairs moving by up to ±6 %. The
     /// continued steps search twice the point maps.
     pub spatial_zoomout_bijective: bool,
-    /// The weight of the WKS descriptors in the point maps of that continuation (default 0:
-    /// the embedding only; 1 is the measured weight): [`fmap::ZoomOutOptions::descriptor_guide`] from the size the
+    /// The weight of the WKS descriptors in the point maps of that continuation (default 1,
+    /// the measured weight, applied on a pair only under the rule of
+    /// [`Options::spatial_zoomout_guide_max_disagreement`]; 0: the embedding only):
+    /// [`fmap::ZoomOutOptions::descriptor_guide`] from the size the
     /// continuation starts at, the descriptor block weighing (in mean squared norm) this
     /// squared times the final embedding ([`fmap::DescriptorGuide`]), on the exact and the
     /// sub-sampled path alike. A negative or non-finite weight makes the spatial map fail with
     /// [`PipelineError::Initialization`](crate::PipelineError::Initialization). Measured (docs/RESULTS.md, "Descriptors in the
-    /// continuation" and "The descriptor guide on SHREC'19"): at weight 1 it lowers the mean
-    /// on pairs of one body in two poses (TOSCA, FAUST, SCAPE) by 1–3 %, and raises it on
-    /// pairs of different bodies (SHREC'19: 16 of 56 pairs worse than ZoomOut by more than
-    /// 0.002, some by 0.03–0.08), whose WKS do not agree. Off by default for that reason.
+    /// continuation", "The descriptor guide on SHREC'19" and "An adaptive descriptor guide"):
+    /// at weight 1 it lowers the mean on pairs of one body in two poses (TOSCA, FAUST, SCAPE)
+    /// by 1–3 %, and raises it on pairs of different bodies (SHREC'19: 16 of 56 pairs worse
+    /// than ZoomOut by more than 0.002, some by 0.03–0.08), whose WKS do not agree.
     pub spatial_zoomout_descriptors: f64,
-    /// The adaptive rule of that guide: when set (and the weight above is positive), the
-    /// continuation is guided only if the pair's descriptors agree under the ZoomOut map it
-    /// starts from, i.e. its [`fmap::descriptor_disagreement`] is at most this; above it the
-    /// continuation runs unguided. `None`: the weight applies on every pair. The decision,
-    /// with the disagreement, is in [`MethodRun::descriptor_guide`]. Checking costs one
-    /// O((n + m) q) pass, and makes the start always continue the ZoomOut run instead of
+    /// The adaptive rule of that guide (default `Some(0.08)`): when set (and the weight above
+    /// is positive), the continuation is guided only if the pair's descriptors agree under
+    /// the ZoomOut map it starts from, i.e. its [`fmap::descriptor_disagreement`] is at most
+    /// this; above it the continuation runs unguided. `None`: the weight applies on every
+    /// pair. Tuned on every other pair of the five benchmark sets (docs/RESULTS.md, "An
+    /// adaptive descriptor guide"): one body in two poses gives at most 0.08 on 314 of the
+    /// 318 pairs of TOSCA_r, FAUST_r and the resampled sets (up to 0.114), two different
+    /// bodies (SHREC'19) 0.02–0.36, the guide hurting there from 0.083 on. The
+    /// decision, with the disagreement, is in [`MethodRun::descriptor_guide`]. Checking costs
+    /// one O((n + m) q) pass, and makes the start always continue the ZoomOut run instead of
     /// running ZoomOut to the larger size at once (one point map more; on the sub-sampled
     /// path the samples drawn twice).
     pub spatial_zoomout_guide_max_disagreement: Option<f64>,
@@ -146,8 +152,8 @@ impl Default for Options {
             spatial_zoomout_k: 150,
             spatial_zoomout_step: None,
             spatial_zoomout_bijective: true,
-            spatial_zoomout_descriptors: 0.0,
-            spatial_zoomout_guide_max_disagreement: None,
+            spatial_zoomout_descriptors: 1.0,
+            spatial_zoomout_guide_max_disagreement: Some(0.08),
         }
     }
 }

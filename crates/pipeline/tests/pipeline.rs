@@ -17,10 +17,15 @@ fn small_opts() -> Options {
     if let Some(so) = o.fmap.search.as_mut() {
         so.k_coarse = 20;
     }
+    // the spatial start unguided (the default guides it where the descriptors agree): the
+    // tests of the continuation's other switches and of the guide set it themselves
+    o.spatial_zoomout_descriptors = 0.0;
+    o.spatial_zoomout_guide_max_disagreement = None;
     o
 }
 
-/// [`small_opts`] with the spatial start's descriptor guide on (weight 1; off by default).
+/// [`small_opts`] with the spatial start's descriptor guide on every pair (weight 1, no
+/// threshold).
 fn guided_opts() -> Options {
     let mut o = small_opts();
     o.spatial_zoomout_descriptors = 1.0;
@@ -452,8 +457,12 @@ fn the_adaptive_guide_guides_exactly_the_pairs_whose_descriptors_agree() {
     let zo = run_method(&p.source, &p.target, Method::ZoomOut, &guided, None).unwrap();
     let d = pipeline::descriptor_disagreement(&p.source, &p.target, &zo.vertex_map).unwrap();
     // the demo pair is one body in two poses: its descriptors agree along ZoomOut's map far
-    // better than at random
+    // better than at random (at 642 vertices and k = 30 not as well as the default
+    // threshold asks of 5k-vertex pairs at k = 100: 0.109)
     assert!(d > 0.0 && d < 0.2, "{d}");
+    let def = Options::default();
+    assert_eq!(def.spatial_zoomout_descriptors, 1.0);
+    assert_eq!(def.spatial_zoomout_guide_max_disagreement, Some(0.08));
     let always = pipeline::spatial_start(&p.source, &p.target, &guided).unwrap();
     let never = pipeline::spatial_start(&p.source, &p.target, &unguided).unwrap();
     assert_ne!(always.vertex_map, never.vertex_map);

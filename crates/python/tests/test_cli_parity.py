@@ -50,6 +50,8 @@ def test_match_gives_the_cli_maps_and_report(cli, pair, method):
     assert r.report["method"] == report["method"]
     assert r.report["parameters"] == report["parameters"]
     assert r.report["sparse_matches"] == report["sparse_matches"]
+    assert r.report["descriptor_disagreement"] == report["descriptor_disagreement"]
+    assert r.report["descriptor_guide"] == report["descriptor_guide"]
     if method == "spatial":
         assert np.array_equal(r.one_to_one,
                               np.loadtxt(out / "map_one_to_one.txt", dtype=np.int64))
@@ -92,8 +94,25 @@ def test_the_spatial_start_settings_give_the_cli_maps(cli, pair):
     # and the default (bijective) start gives another sub-vertex map
     default = sm.match(v1, f1, v2, f2, spatial_zoomout_k=35, **SMALL)
     assert default.report["parameters"]["spatial_zoomout_bijective"] is True
-    assert default.report["parameters"]["spatial_zoomout_descriptors"] == 0.0
+    assert default.report["parameters"]["spatial_zoomout_descriptors"] == 1.0
+    assert default.report["parameters"]["spatial_zoomout_guide_max_disagreement"] == 0.08
     assert not np.array_equal(default.bary, r.bary)
+    # the adaptive guide's threshold, as the --config key: at 0 nothing is guided (the
+    # unguided start), at infinity every pair (the guided one), and the report says which
+    unguided = sm.match(v1, f1, v2, f2, spatial_zoomout_k=35, spatial_zoomout_descriptors=0.0,
+                        **SMALL)
+    guided = sm.match(v1, f1, v2, f2, spatial_zoomout_k=35,
+                      spatial_zoomout_guide_max_disagreement=float("inf"), **SMALL)
+    assert not np.array_equal(unguided.bary, guided.bary)
+    for t, want, weight in [(0.0, unguided, 0.0), (1e9, guided, 1.0)]:
+        a = sm.match(v1, f1, v2, f2, spatial_zoomout_k=35,
+                     spatial_zoomout_guide_max_disagreement=t, **SMALL)
+        assert np.array_equal(a.bary, want.bary)
+        g = a.report["descriptor_guide"]
+        assert g["weight"] == weight and g["max_disagreement"] == t
+        assert 0.0 < g["disagreement"] < 1.0
+    with pytest.raises(sm.InputError):
+        sm.match(v1, f1, v2, f2, spatial_zoomout_guide_max_disagreement=-1.0, **SMALL)
     # a negative weight is refused
     with pytest.raises(sm.InputError):
         sm.match(v1, f1, v2, f2, spatial_zoomout_descriptors=-1.0, **SMALL)

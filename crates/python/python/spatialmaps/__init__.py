@@ -214,8 +214,8 @@ def match(v1: ArrayLike, f1: ArrayLike, v2: ArrayLike, f2: ArrayLike,
     n_eigen, k_zoomout_start, zoomout_k_final, zoomout_step : int, optional
         The settings of ``--config`` (defaults 128, 20, 100, 5); ``n_eigen`` is raised to the
         largest map size if needed. ``method="spatial"`` continues its ZoomOut start to
-        k = 150, bijectively (each step also fits the inverse point map) and with the WKS
-        descriptors in its point maps, and so computes 150
+        k = 150, bijectively (each step also fits the inverse point map) and, where the
+        pair's descriptors agree, with the WKS descriptors in its point maps, and so computes 150
         eigenpairs unless ``n_eigen`` is given (the continuation is then clamped to it).
     spatial_zoomout_k, spatial_zoomout_step : int, optional
         The size that continuation reaches (default 150; 0: none) and its step (default
@@ -224,13 +224,14 @@ def match(v1: ArrayLike, f1: ArrayLike, v2: ArrayLike, f2: ArrayLike,
         Whether the continuation also fits the inverse point map (default True; False: pyFM's
         ZoomOut continued), the ``--config`` key of the same name.
     spatial_zoomout_descriptors : float, optional
-        The weight of the WKS descriptors in the continuation's point maps (default 0: the
-        spectral embedding only; 1 helps pairs of one body in two poses and hurts pairs of
-        different bodies), the ``--config`` key of the same name.
+        The weight of the WKS descriptors in the continuation's point maps (default 1; 0:
+        the spectral embedding only), the ``--config`` key of the same name.
     spatial_zoomout_guide_max_disagreement : float, optional
-        With a positive weight, the continuation is guided only when the pair's descriptor
-        disagreement under ZoomOut's map (``report["descriptor_guide"]``) is at most this;
-        ``float("inf")``: on every pair. The ``--config`` key of the same name.
+        The continuation is guided only when the pair's descriptor disagreement under
+        ZoomOut's map (``report["descriptor_guide"]``) is at most this (default 0.08; the
+        guide helps pairs of one body in two poses and hurts pairs of different bodies, whose
+        descriptors disagree); ``float("inf")``: on every pair. The ``--config`` key of the
+        same name.
     landmarks : array_like, optional
         ``(k, 2)`` pairs (source vertex, target vertex) used in every functional-map solve.
     auto_landmarks : bool
