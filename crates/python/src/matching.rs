@@ -219,26 +219,17 @@ impl<'a> InputIds<'a> {
     }
 }
 
-/// For every original source vertex, the kept vertex that stands for it: itself, or for a
-/// removed vertex the nearest kept vertex in space.
+/// For every original source vertex, the kept vertex that stands for it
+/// ([`pipeline::kept_vertex_of_original`], the CLI's rule).
 fn kept_index_of_original(src: &Input) -> Result<Vec<u32>> {
     if !src.repaired {
         return Ok((0..src.n_original as u32).collect());
     }
-    let original = src.original.positions();
-    let tree = kiddo::ImmutableKdTree::<f64, 3>::new_from_slice(src.mesh.positions())
-        .map_err(|e| Error::new(Kind::Computation, format!("k-d tree: {e}")))?;
-    let inv = inverse(src);
-    Ok((0..src.n_original)
-        .map(|v| {
-            inv[v].unwrap_or_else(|| {
-                tree.query(&original[v])
-                    .nearest_one::<kiddo::SquaredEuclidean<f64>>()
-                    .execute()
-                    .item
-            })
-        })
-        .collect())
+    Ok(pipeline::kept_vertex_of_original(
+        &src.original,
+        &src.mesh,
+        &src.vertex_map,
+    )?)
 }
 
 /// The soft map `Ω = S_M U` (target rows × source columns, each column sums to 1) as triplets.

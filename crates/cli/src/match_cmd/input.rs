@@ -222,28 +222,17 @@ pub(crate) fn read_landmarks(path: &Path, src: &Input, tgt: &Input) -> Result<Ve
 }
 
 /// For every original source vertex, the kept (repaired-mesh) vertex that stands for it: itself,
-/// or for a removed vertex the nearest kept vertex in space.
+/// or for a removed vertex the nearest kept vertex in space
+/// ([`pipeline::kept_vertex_of_original`]).
 pub(crate) fn kept_index_of_original(src: &Input) -> Result<Vec<u32>> {
     if !src.repaired {
         return Ok((0..src.n_original as u32).collect());
     }
-    let original = src.original.positions();
-    let tree = kiddo::ImmutableKdTree::<f64, 3>::new_from_slice(src.mesh.positions())
-        .context("k-d tree")?;
-    let mut inv = vec![None; src.n_original];
-    for (new, &old) in src.vertex_map.iter().enumerate() {
-        inv[old as usize] = Some(new as u32);
-    }
-    Ok((0..src.n_original)
-        .map(|v| {
-            inv[v].unwrap_or_else(|| {
-                tree.query(&original[v])
-                    .nearest_one::<kiddo::SquaredEuclidean<f64>>()
-                    .execute()
-                    .item
-            })
-        })
-        .collect())
+    Ok(pipeline::kept_vertex_of_original(
+        &src.original,
+        &src.mesh,
+        &src.vertex_map,
+    )?)
 }
 
 /// Reads `--init-map`: a vertex map (`.bary`: a barycentric map, each point at its corner of
