@@ -3,7 +3,7 @@
 
 mod common;
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use common::*;
 
@@ -134,20 +134,7 @@ fn the_descriptor_weight_reaches_the_report_changes_the_map_and_a_bad_one_is_ref
         r#"{"spatial_zoomout_descriptors": -1}"#,
         r#"{"spatial_zoomout_descriptors": "one"}"#,
     ] {
-        let bad = d.join("bad.json");
-        std::fs::write(&bad, text).unwrap();
-        let out = run_match(
-            &s,
-            &t,
-            &d.join("out3"),
-            &["--config", bad.to_str().unwrap()],
-        );
-        assert_eq!(out.status.code(), Some(1), "{text}");
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert!(
-            err.contains("bad.json") && err.contains("spatial_zoomout_descriptors"),
-            "{err}"
-        );
+        assert_refused(&s, &t, &d, text, "spatial_zoomout_descriptors");
     }
 }
 
@@ -193,19 +180,21 @@ fn the_adaptive_guide_reaches_the_report_and_decides_by_the_disagreement() {
         r#"{"spatial_zoomout_guide_max_disagreement": -1}"#,
         r#"{"spatial_zoomout_guide_max_disagreement": "low"}"#,
     ] {
-        let bad = d.join("bad.json");
-        std::fs::write(&bad, text).unwrap();
-        let out = run_match(
-            &s,
-            &t,
-            &d.join("out_bad"),
-            &["--config", bad.to_str().unwrap()],
-        );
-        assert_eq!(out.status.code(), Some(1), "{text}");
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert!(
-            err.contains("bad.json") && err.contains("spatial_zoomout_guide_max_disagreement"),
-            "{err}"
-        );
+        assert_refused(&s, &t, &d, text, "spatial_zoomout_guide_max_disagreement");
     }
+}
+
+/// `match --config` with the file `text` exits with 1 and an error naming the file and `key`.
+fn assert_refused(s: &Path, t: &Path, d: &Path, text: &str, key: &str) {
+    let bad = d.join("bad.json");
+    std::fs::write(&bad, text).unwrap();
+    let out = run_match(
+        s,
+        t,
+        &d.join("out_bad"),
+        &["--config", bad.to_str().unwrap()],
+    );
+    assert_eq!(out.status.code(), Some(1), "{text}");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("bad.json") && err.contains(key), "{err}");
 }
