@@ -189,7 +189,9 @@ pub struct MethodRun {
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct GuideChoice {
     /// [`fmap::descriptor_disagreement`] of the ZoomOut map the continuation starts from
-    /// (dimensionless; ≈ 0: the descriptors agree along the map, ≈ 1: no better than chance).
+    /// (dimensionless; ≈ 0: the descriptors agree along the map, ≈ 1: no better than chance;
+    /// NaN, `null` in JSON, when it cannot be measured — descriptors that do not vary — and
+    /// the continuation then runs unguided).
     pub disagreement: f64,
     /// The threshold it was compared with.
     pub max_disagreement: f64,

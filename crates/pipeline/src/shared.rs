@@ -240,7 +240,7 @@ impl<'a> Shared<'a> {
         } else {
             self.spectral(m).and_then(|init| {
                 if m == fmap::Method::ZoomOut {
-                    let (opts, choice) = self.guide_for(&init)?;
+                    let (opts, choice) = self.guide_for(&init);
                     let mut run = continue_zoomout(
                         self.src,
                         self.tgt,
@@ -268,15 +268,17 @@ impl<'a> Shared<'a> {
     fn guide_for(
         &self,
         init: &MethodRun,
-    ) -> Result<(std::borrow::Cow<'a, Options>, Option<crate::GuideChoice>)> {
+    ) -> (std::borrow::Cow<'a, Options>, Option<crate::GuideChoice>) {
         let (Some(max), true) = (
             self.opts.spatial_zoomout_guide_max_disagreement,
             self.opts.adaptive_guide(),
         ) else {
-            return Ok((std::borrow::Cow::Borrowed(self.opts), None));
+            return (std::borrow::Cow::Borrowed(self.opts), None);
         };
-        let disagreement = crate::descriptor_disagreement(self.src, self.tgt, &init.vertex_map)?;
-        // NaN compares false: a NaN threshold guides nothing
+        // descriptors that do not vary have no agreement to measure (NaN): unguided then
+        let disagreement = crate::descriptor_disagreement(self.src, self.tgt, &init.vertex_map)
+            .unwrap_or(f64::NAN);
+        // NaN compares false: a NaN threshold or disagreement guides nothing
         let guided = disagreement <= max;
         let weight = if guided {
             self.opts.spatial_zoomout_descriptors
@@ -295,7 +297,7 @@ impl<'a> Shared<'a> {
             o.spatial_zoomout_descriptors = 0.0;
             std::borrow::Cow::Owned(o)
         };
-        Ok((opts, Some(choice)))
+        (opts, Some(choice))
     }
 
     pub(crate) fn run(
