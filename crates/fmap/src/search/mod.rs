@@ -45,8 +45,10 @@
 
 mod options;
 mod report;
+mod reverse;
 pub(crate) mod sampled;
 mod score;
+mod starts;
 
 use std::time::Instant;
 
@@ -63,9 +65,11 @@ use crate::energy::{FmapOptions, FmapProblem, Orientation};
 use crate::error::{FmapError, Result};
 use crate::map::FunctionalMap;
 use crate::pipeline::PreparedShape;
+use reverse::reverse_choice;
 use sampled::{
     MapWeights, Pinv, RunMemo, Sampled, inverse_sample_map, sample_map, sampled_zoomout,
 };
+use starts::{anchor_starts, chiral_pairs, lifted_starts, sign_matrix, sign_string};
 
 /// Searches the initial functional map `src → tgt` among the candidates of [`SearchOptions`]
 /// (see the module doc). `fm` is the energy of the descriptor-based candidates and `k0` their
@@ -253,192 +257,6 @@ pub fn search(
         },
         solve: solve.unwrap_or_default(),
     })
-}
-
-/// The anchor-triplet starts of [`SearchOptions::anchor_count`]: (kind, label, `k × k` start,
-/// `k` = `anchor_k` capped by `k_coarse`, the sample counts and the eigenpairs; none when that
-/// is below 2). O(C(a, 3) · m³ + 4 · keep · (s² + score)) for `a` anchors, `m` matches.
-fn anchor_starts(
-    ss: &Sampled,
-    st: &Sampled,
-    opts: &SearchOptions,
-    evaluate: &Evaluate<'_>,
-) -> Result<Vec<(CandidateKind, String, Mat<f64>)>> {
-    use crate::anchors::{AnchorParams, AnchorSamples, candidates};
-    let k = opts
-        .anchor_k
-        .min(opts.k_coarse)
-        .min(ss.len().min(st.len()))
-        .min(ss.phi.ncols().min(st.phi.ncols()));
-    if k < 2 {
-        return Ok(Vec::new());
-    }
-    let pinv = std::cell::RefCell::new(Pinv::new());
-    let fitted = |m: &[u32]| sampled::fit(m, ss, st, &mut pinv.borrow_mut(), k);
-    fn side(s: &Sampled) -> AnchorSamples<'_> {
-        AnchorSamples {
-            dist: s.dist.as_ref(),
-            descr: s.descr.as_ref(),
-        }
-    }
-    let (src, tgt) = (side(ss), side(st));
-    let anchors: Vec<usize> = (0..opts.anchor_count.min(ss.len())).collect();
-    let params = AnchorParams {
-        pool: opts.anchor_pool,
-        matches: opts.anchor_matches,
-        keep: opts.anchor_keep,
-        unit: ss.mean_dist,
-    };
-    // a map whose fit fails scores +∞, and is then not kept
-    let score = |m: &[u32]| {
-        fitted(m)
-            .and_then(|c| evaluate(&FunctionalMap::new(c), m))
-            .map_or(f64::INFINITY, |(_, total)| total)
-    };
-    let differs = |a: &[u32], b: &[u32]| different(a, b, st);
-    let kept = candidates(&src, &tgt, &anchors, params, score, differs);
-    kept.into_iter()
-        .enumerate()
-        .map(|(i, (label, m))| Ok((CandidateKind::Anchors(i as u32), label, fitted(&m)?)))
-        .collect()
-}
-
-/// The reverse stage of [`search`] ([`SearchOptions::reverse_margin`]): the search from
-/// `tgt` to `src` without it, then the forward finalist of the lowest joint score with a
-/// reverse finalist. Returns the report and the chosen forward candidate (`None` when no
-/// reverse finalist has a finite total: the forward winner stays). Cost: one more search (its
-/// sample sets built again), one sample point map per reverse finalist and
-/// O(f_fwd · f_rev · s) for the cycle errors of every distinct finalist pair.
-#[allow(clippy::too_many_arguments)]
-fn reverse_choice(
-    src: &PreparedShape,
-    tgt: &PreparedShape,
-    fm: &FmapOptions,
-    k0: usize,
-    opts: &SearchOptions,
-    runs: &Runs,
-    winner: usize,
-    ss: &Sampled,
-    st: &Sampled,
-) -> Result<Option<(ReverseReport, usize)>> {
-    let t0 = Instant::now();
-    let ro = SearchOptions {
-        reverse_margin: 0.0,
-        ..opts.clone()
-    };
-    let rev = search(tgt, src, fm, k0, &ro)?;
-    // every reverse finalist's sample map (target sample → source sample): the same map its
-    // run ended with (the plain point map of its functional map); identical ones once
-    let mut back: Vec<(f64, usize, Vec<u32>)> = Vec::new();
-    for (j, (c, m)) in rev
-        .report
-        .candidates
-        .iter()
-        .zip(&rev.candidate_maps)
-        .enumerate()
-    {
-        if !c.finalist || !c.total.is_finite() {
-            continue;
-        }
-        let map = sample_map(m.c.as_ref(), st, ss, MapWeights::default())?;
-        if let Some(e) = back.iter_mut().find(|e| e.2 == map) {
-            if c.total < e.0 {
-                (e.0, e.1) = (c.total, j);
-            }
-            continue;
-        }
-        back.push((c.total, j, map));
-    }
-    if back.is_empty() {
-        return Ok(None);
-    }
-    let cycle = |f: &[u32], r: &[u32]| -> f64 {
-        let on_src: f64 = (0..f.len())
-            .map(|i| ss.dist[(i, r[f[i] as usize] as usize)])
-            .sum::<f64>()
-            / f.len() as f64
-            / ss.mean_dist.max(f64::MIN_POSITIVE);
-        let on_tgt: f64 = (0..r.len())
-            .map(|j| st.dist[(j, f[r[j] as usize] as usize)])
-            .sum::<f64>()
-            / r.len() as f64
-            / st.mean_dist.max(f64::MIN_POSITIVE);
-        0.5 * (on_src + on_tgt)
-    };
-    let fwd: Vec<(f64, bool)> = runs
-        .candidates
-        .iter()
-        .map(|c| (c.total, c.finalist))
-        .collect();
-    let rev_entries: Vec<(f64, &[u32])> = back.iter().map(|(t, _, m)| (*t, &m[..])).collect();
-    let (forward, best) = joint_choice(
-        &fwd,
-        &runs.sample_maps,
-        winner,
-        &rev_entries,
-        opts.w_cycle,
-        cycle,
-    );
-    let label = |b: usize| {
-        back.get(b)
-            .map(|e| rev.report.candidates[e.1].label.clone())
-            .unwrap_or_default()
-    };
-    Ok(Some((
-        ReverseReport {
-            winner: rev.report.candidates[rev.report.winner].label.clone(),
-            margin: rev.report.margin,
-            forward_winner: winner,
-            paired: label(best.2),
-            cycle: best.3,
-            joint: best.0,
-            forward_joint: forward.0,
-            seconds: t0.elapsed().as_secs_f64(),
-        },
-        best.1,
-    )))
-}
-
-/// A pairing of a forward and a reverse candidate: (joint score, forward candidate, reverse
-/// entry, cycle error).
-type Pairing = (f64, usize, usize, f64);
-
-/// The joint choice of the reverse stage: for every forward finalist `i` (`fwd[i]` = (total,
-/// finalist); `maps[i]` its sample map) the best reverse entry `j` (`back[j]` = (total, sample
-/// map)) by `total_i + total_j + w_cycle · cycle(map_i, map_j)`; returns the forward winner's
-/// best pairing and the best pairing over all finalists (strictly lower joint scores win: ties
-/// keep the forward winner, then the earlier candidate and reverse entry). Candidates that are
-/// not finalists or whose total is not finite are never chosen. `back` must not be empty.
-fn joint_choice(
-    fwd: &[(f64, bool)],
-    maps: &[Vec<u32>],
-    winner: usize,
-    back: &[(f64, &[u32])],
-    w_cycle: f64,
-    cycle: impl Fn(&[u32], &[u32]) -> f64,
-) -> (Pairing, Pairing) {
-    let best_for = |i: usize| -> Pairing {
-        back.iter()
-            .enumerate()
-            .map(|(b, (tj, r))| {
-                let c = cycle(&maps[i], r);
-                (fwd[i].0 + tj + w_cycle * c, i, b, c)
-            })
-            .min_by(|x, y| x.0.total_cmp(&y.0))
-            .unwrap_or((f64::INFINITY, i, usize::MAX, f64::NAN))
-    };
-    let forward = best_for(winner);
-    let mut best = forward;
-    for (i, &(total, finalist)) in fwd.iter().enumerate() {
-        if i == winner || !finalist || !total.is_finite() {
-            continue;
-        }
-        let b = best_for(i);
-        if b.0 < best.0 {
-            best = b;
-        }
-    }
-    (forward, best)
 }
 
 /// Scores a candidate's map and sample map: its [`Scores`] and weighted total.
@@ -632,141 +450,6 @@ pub fn score_vertex_map(
     Ok(score::scores(&sample_map, &inverse, &ss, &st))
 }
 
-/// The starts of [`SearchOptions::lift_k`]: one descriptor-based solve of size `k0` per sign
-/// pattern, the first `lift_k` − 1 non-constant eigenfunctions added to both shapes'
-/// descriptors (the target's with the pattern's signs), each scaled to `lift_weight` times the
-/// mean descriptor column norm. The commutativity and orientation operators keep the plain
-/// descriptors. `lift_k` solves (the solve is affine in the target's descriptors).
-fn lifted_starts(
-    src: &PreparedShape,
-    tgt: &PreparedShape,
-    fm: &FmapOptions,
-    k0: usize,
-    opts: &SearchOptions,
-    plain: Option<&FmapProblem>,
-) -> Result<Vec<(CandidateKind, String, Mat<f64>)>> {
-    use crate::energy::ShapeData;
-    let q = src.descriptors.ncols();
-    let l = opts.lift_k.min(k0).min(src.basis.k()).min(tgt.basis.k());
-    if l < 2 {
-        return Ok(Vec::new());
-    }
-    // the shape's descriptors and its eigenfunctions 1 … l − 1, each scaled to `lift_weight`
-    // times the mean descriptor column norm
-    let augmented = |s: &PreparedShape| -> Mat<f64> {
-        let d = &s.descriptors;
-        let phi = &s.basis.vectors;
-        let col_norm = |m: &Mat<f64>, j: usize| {
-            (0..m.nrows())
-                .map(|i| m[(i, j)] * m[(i, j)])
-                .sum::<f64>()
-                .sqrt()
-        };
-        let mean_norm = (0..q).map(|j| col_norm(d, j)).sum::<f64>() / q.max(1) as f64;
-        let scale: Vec<f64> = (1..l)
-            .map(|e| opts.lift_weight * mean_norm / col_norm(phi, e).max(f64::MIN_POSITIVE))
-            .collect();
-        Mat::from_fn(d.nrows(), q + l - 1, |i, j| {
-            if j < q {
-                d[(i, j)]
-            } else {
-                scale[j - q] * phi[(i, j - q + 1)]
-            }
-        })
-    };
-    let fo = FmapOptions {
-        orientation: Orientation::Preserving,
-        operator_descriptors: Some(fm.operator_descriptors.unwrap_or(q).min(q)),
-        ..fm.clone()
-    };
-    let src_aug = augmented(src);
-    let tgt_aug = augmented(tgt);
-    let src_data = ShapeData {
-        basis: &src.basis,
-        mesh: &src.mesh,
-        descriptors: src_aug.as_ref(),
-    };
-    let tgt_data = ShapeData {
-        basis: &tgt.basis,
-        mesh: &tgt.mesh,
-        descriptors: tgt_aug.as_ref(),
-    };
-    // The solve is affine in the target's descriptors and a pattern only flips added columns,
-    // so the map of any pattern is that of no flip plus the change each of its flips makes
-    // alone: l solves instead of 2^(l−1), of one assembled problem (a flip changes only its
-    // right-hand side).
-    // the plain descriptor solve's operators are these (same descriptors, orientation and
-    // size): only its descriptor term is rebuilt
-    // (should the reuse refuse, the problem is assembled anew: the same energy)
-    let reused = plain
-        .filter(|p| {
-            p.shape() == (k0, k0) && Some(p.operator_descriptors()) == fo.operator_descriptors
-        })
-        .and_then(|p| p.with_descriptors(&tgt_data, &src_data).ok());
-    let problem = match reused {
-        Some(p) => p,
-        None => FmapProblem::new(&tgt_data, &src_data, k0, k0, &fo)?,
-    };
-    let solve = |p: &FmapProblem| -> Result<Mat<f64>> {
-        let (x, _) = p.solve()?;
-        Ok(FunctionalMap::from_pull_back(x.as_ref()).c)
-    };
-    let base = solve(&problem)?;
-    // eigenfunction e (1-based) is added column q + e − 1
-    let single: Vec<Mat<f64>> = (1..l)
-        .map(|e| Ok(solve(&problem.with_from_columns_negated(&[q + e - 1])?)? - &base))
-        .collect::<Result<_>>()?;
-    let mut out = Vec::new();
-    for bits in 0..(1u32 << (l - 1)) {
-        let mut c = base.clone();
-        for (e, d) in single.iter().enumerate() {
-            if (bits >> e) & 1 == 1 {
-                c += d;
-            }
-        }
-        let kind = CandidateKind::Lifted(bits);
-        let label = kind.label(l);
-        out.push((kind, label, c));
-    }
-    Ok(out)
-}
-
-/// `+`/`-` for `s_1 … s_{k−1}` of a sign pattern (bit `l − 1` set: `s_l = −1`).
-fn sign_string(bits: u32, k: usize) -> String {
-    (1..k)
-        .map(|l| if bits >> (l - 1) & 1 == 1 { '-' } else { '+' })
-        .collect()
-}
-
-/// `diag(1, s_1, …, s_{k−1})` of [`CandidateKind::Signs`] `bits` (`s_l = −1` where bit `l − 1`
-/// is set).
-fn sign_matrix(k: usize, bits: u32) -> Mat<f64> {
-    Mat::from_fn(k, k, |i, j| {
-        if i != j {
-            0.0
-        } else if i > 0 && (bits >> (i - 1)) & 1 == 1 {
-            -1.0
-        } else {
-            1.0
-        }
-    })
-}
-
-/// `count` pairs of descriptor columns `(a, a + gap)` spread evenly over `q` columns.
-fn chiral_pairs(q: usize, count: usize) -> Vec<(usize, usize)> {
-    let gap = (q / 10).max(1);
-    if q <= gap || count == 0 {
-        return Vec::new();
-    }
-    let span = q - gap;
-    (0..count)
-        .map(|i| {
-            let a = i * span / count;
-            (a, a + gap)
-        })
-        .collect()
-}
-
 /// Two sample maps are different solutions when their images are, on average, more than a
 /// tenth of the mean target distance apart.
 fn different(a: &[u32], b: &[u32], tgt: &Sampled) -> bool {
@@ -788,7 +471,7 @@ pub(crate) fn maps_differ(a: &[u32], b: &[u32], dist: faer::MatRef<'_, f64>, mea
 
 #[cfg(test)]
 mod tests {
-    use super::joint_choice;
+    use super::reverse::joint_choice;
 
     /// Share of the samples that the round trip `r ∘ f` does not bring back.
     fn misses(f: &[u32], r: &[u32]) -> f64 {
