@@ -132,7 +132,10 @@ pub struct Record {
     /// Seconds of the evaluation (not part of the method's time).
     #[serde(default)]
     pub eval_seconds: f64,
-    /// `descriptor_disagreement` of report.json (of the method's vertex map).
+    /// The descriptor disagreement as `bench-tosca` & co. record it (`bench::MethodResult`):
+    /// for `spatial` the ZoomOut map's its start decided the guide from
+    /// (`descriptor_guide.disagreement` of report.json), else the method's vertex map's
+    /// (`descriptor_disagreement`).
     #[serde(default)]
     pub descriptor_disagreement: Option<f64>,
     /// `descriptor_guide.weight` of report.json: the weight the spatial start used, when it
@@ -380,7 +383,8 @@ fn run_one(
     rec.peak_resident_bytes = report.get("peak_resident_bytes").and_then(|v| v.as_u64());
     rec.memory_estimate_bytes = report.get("memory_estimate_bytes").and_then(|v| v.as_u64());
     rec.descriptor_disagreement = report
-        .get("descriptor_disagreement")
+        .pointer("/descriptor_guide/disagreement")
+        .or_else(|| report.get("descriptor_disagreement"))
         .and_then(|v| v.as_f64());
     rec.descriptor_weight = report
         .pointer("/descriptor_guide/weight")

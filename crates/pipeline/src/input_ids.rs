@@ -23,15 +23,7 @@ pub fn kept_vertex_of_original(
     vertex_map: &[u32],
 ) -> Result<Vec<u32>> {
     let n = original.n_vertices();
-    let mut inv: Vec<Option<u32>> = vec![None; n];
-    for (new, &old) in vertex_map.iter().enumerate() {
-        let slot = inv.get_mut(old as usize).ok_or_else(|| {
-            fmap::FmapError::InvalidArgument(format!(
-                "kept vertex {new} stands for original vertex {old}, of {n}"
-            ))
-        })?;
-        *slot = Some(new as u32);
-    }
+    let mut inv = kept_ids(vertex_map, n)?;
     let removed: Vec<usize> = (0..n).filter(|&v| inv[v].is_none()).collect();
     if !removed.is_empty() {
         let (op, kp) = (original.positions(), kept.positions());
@@ -46,6 +38,25 @@ pub fn kept_vertex_of_original(
         .into_iter()
         .map(|v| v.expect("every vertex set"))
         .collect())
+}
+
+/// The inverse of a repair's vertex map (`vertex_map[new] = original id`): for each of the
+/// `n_original` input vertices its kept id, `None` for a removed vertex. O(n).
+///
+/// # Errors
+/// [`PipelineError::Fmap`](crate::PipelineError::Fmap) when `vertex_map` names an original
+/// vertex out of range.
+pub fn kept_ids(vertex_map: &[u32], n_original: usize) -> Result<Vec<Option<u32>>> {
+    let mut inv: Vec<Option<u32>> = vec![None; n_original];
+    for (new, &old) in vertex_map.iter().enumerate() {
+        let slot = inv.get_mut(old as usize).ok_or_else(|| {
+            fmap::FmapError::InvalidArgument(format!(
+                "kept vertex {new} stands for original vertex {old}, of {n_original}"
+            ))
+        })?;
+        *slot = Some(new as u32);
+    }
+    Ok(inv)
 }
 
 #[cfg(test)]
@@ -86,5 +97,9 @@ mod tests {
             all
         );
         assert!(kept_vertex_of_original(&original, &kept, &[1, 2, 3, 9]).is_err());
+        assert_eq!(
+            kept_ids(&vertex_map, 7).unwrap(),
+            vec![None, Some(0), Some(1), Some(2), Some(3), None, None]
+        );
     }
 }

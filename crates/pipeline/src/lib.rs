@@ -55,7 +55,7 @@ mod options;
 pub mod partial;
 mod shared;
 
-pub use input_ids::kept_vertex_of_original;
+pub use input_ids::{kept_ids, kept_vertex_of_original};
 pub use options::{Method, Options, ReportParameters, SpatialInit};
 use shared::Shared;
 pub use shared::continue_zoomout;

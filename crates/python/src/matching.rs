@@ -126,17 +126,11 @@ pub(crate) fn load(mesh: TriMesh, what: &str, on_bad: OnBadMesh) -> Result<Input
     })
 }
 
-/// `original → kept` vertex ids (`None` for a removed vertex).
-fn inverse(inp: &Input) -> Vec<Option<u32>> {
-    let mut m = vec![None; inp.n_original];
-    for (new, &old) in inp.vertex_map.iter().enumerate() {
-        m[old as usize] = Some(new as u32);
-    }
-    m
-}
-
 fn landmarks(pairs: &[(i64, i64)], src: &Input, tgt: &Input) -> Result<Vec<(u32, u32)>> {
-    let (is, it) = (inverse(src), inverse(tgt));
+    let (is, it) = (
+        pipeline::kept_ids(&src.vertex_map, src.n_original)?,
+        pipeline::kept_ids(&tgt.vertex_map, tgt.n_original)?,
+    );
     let get = |m: &[Option<u32>], v: i64| usize::try_from(v).ok().and_then(|v| m.get(v).copied());
     let mut out = Vec::with_capacity(pairs.len());
     for (k, &(a, b)) in pairs.iter().enumerate() {

@@ -181,14 +181,10 @@ pub(crate) fn check_size(path: &Path, input: &Input, opts: &fmap::PipelineOption
 
 pub(crate) fn read_landmarks(path: &Path, src: &Input, tgt: &Input) -> Result<Vec<(u32, u32)>> {
     let text = std::fs::read_to_string(path).with_context(|| path.display().to_string())?;
-    let inv = |inp: &Input| {
-        let mut m = vec![None; inp.n_original];
-        for (new, &old) in inp.vertex_map.iter().enumerate() {
-            m[old as usize] = Some(new as u32);
-        }
-        m
-    };
-    let (is, it) = (inv(src), inv(tgt));
+    let (is, it) = (
+        pipeline::kept_ids(&src.vertex_map, src.n_original)?,
+        pipeline::kept_ids(&tgt.vertex_map, tgt.n_original)?,
+    );
     let mut out = Vec::new();
     for (k, line) in text.lines().enumerate() {
         let line = line.split('#').next().unwrap_or("").trim();
