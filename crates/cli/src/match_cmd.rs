@@ -9,7 +9,7 @@ use anyhow::{Context, Result, bail};
 use meshio::TriMesh;
 
 mod input;
-pub(crate) use input::{Input, bary_output, to_original_ids};
+pub(crate) use input::{Input, bary_output, summary as input_summary, to_original_ids};
 use input::{check_size, load, read_init_map, read_landmarks};
 
 /// The matching methods of the command line.
@@ -582,8 +582,8 @@ pub fn run(a: Args, quiet: bool) -> Result<()> {
             "total_pipeline": tm.total(),
             "wall": t_all.elapsed().as_secs_f64(),
         },
-        "source_mesh": src.json(&pair.source),
-        "target_mesh": tgt.json(&pair.target),
+        "source_mesh": input::summary(&src, &pair.source),
+        "target_mesh": input::summary(&tgt, &pair.target),
     });
     let text = serde_json::to_string_pretty(&report)? + "\n";
     outputs.push((a.out.join("report.json"), text.into_bytes()));

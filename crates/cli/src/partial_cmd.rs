@@ -76,7 +76,7 @@ pub fn run(
         meshio::gt::format_vertex_map(&map).into_bytes(),
     ));
     // the covered region on the whole's input ids (vertices removed by repair: 0)
-    let mut region = vec![0u8; tgt.n_original];
+    let mut region = vec![0u8; tgt.n_original()];
     for (new, &old) in tgt.vertex_map.iter().enumerate() {
         region[old as usize] = u8::from(run.region[new]);
     }
@@ -114,8 +114,14 @@ pub fn run(
         );
         cr.insert("indicator".into(), serde_json::to_value(&region)?);
     }
-    obj.insert("source_mesh".into(), src.json(&pair.part));
-    obj.insert("target_mesh".into(), tgt.json(&pair.whole));
+    obj.insert(
+        "source_mesh".into(),
+        crate::match_cmd::input_summary(src, &pair.part),
+    );
+    obj.insert(
+        "target_mesh".into(),
+        crate::match_cmd::input_summary(tgt, &pair.whole),
+    );
     let text = serde_json::to_string_pretty(&report)? + "\n";
     outputs.push((a.out.join("report.json"), text.into_bytes()));
     std::fs::create_dir_all(&a.out).with_context(|| a.out.display().to_string())?;

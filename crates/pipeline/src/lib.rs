@@ -50,11 +50,13 @@
 //! [`fmap::PreparedShape`]s. Deterministic: the methods run one after the other, each stage as
 //! deterministic as the crate that owns it.
 
+mod input;
 mod input_ids;
 mod options;
 pub mod partial;
 mod shared;
 
+pub use input::{InputError, InputIds, InputSummary, MatchInput};
 pub use input_ids::{kept_ids, kept_vertex_of_original};
 pub use options::{Method, Options, ReportParameters, SpatialInit};
 use shared::Shared;

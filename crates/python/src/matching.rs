@@ -8,7 +8,7 @@
 
 use std::time::Instant;
 
-use meshio::{MeshReport, RepairOptions, SurfacePoint, TriMesh};
+use meshio::{SurfacePoint, TriMesh};
 
 use crate::errors::{Error, Kind, Result};
 
@@ -76,60 +76,37 @@ pub struct Request {
     pub threads: usize,
 }
 
-/// A validated (possibly repaired) input mesh and the way back to the user's ids.
-pub(crate) struct Input {
-    pub(crate) mesh: TriMesh,
-    /// `vertex_map[new] = original`.
-    pub(crate) vertex_map: Vec<u32>,
-    /// `face_map[new] = original` face.
-    pub(crate) face_map: Vec<u32>,
-    pub(crate) n_original: usize,
-    pub(crate) original: TriMesh,
-    pub(crate) report: MeshReport,
-    pub(crate) repaired: bool,
+/// A validated (possibly repaired) input mesh and the way back to the user's ids: the CLI's
+/// [`pipeline::MatchInput`].
+pub(crate) type Input = pipeline::MatchInput;
+
+/// Checks and repairs a mesh for matching as the CLI's `match` does
+/// ([`pipeline::MatchInput::new`]): refused without `repair` when it has degenerate or
+/// duplicate faces, unreferenced vertices or duplicate vertices that cut it into pieces; of
+/// several components the largest kept, the others taking the map of their nearest kept vertex.
+pub(crate) fn load(mesh: TriMesh, what: &str, on_bad: OnBadMesh) -> Result<Input> {
+    pipeline::MatchInput::new(mesh, on_bad == OnBadMesh::Repair).map_err(|e| {
+        let hint = match e {
+            pipeline::InputError::Problems(_) => " — pass on_bad_mesh=\"repair\" to remove them",
+            pipeline::InputError::DuplicatesCut { .. } => {
+                " — pass on_bad_mesh=\"repair\" to weld them"
+            }
+            _ => "",
+        };
+        Error::input(format!("{what}: {e}{hint}"))
+    })
 }
 
-pub(crate) fn load(mesh: TriMesh, what: &str, on_bad: OnBadMesh) -> Result<Input> {
-    let report = MeshReport::of(&mesh);
-    let blocking = report.degenerate_faces.count
-        + report.duplicate_faces.count
-        + report.unreferenced_vertices.count;
-    let n_original = mesh.n_vertices();
-    // as the CLI's `match` (RepairOptions::for_matching): of several components the largest
-    // kept, the others taking the map of their nearest kept vertex
-    if blocking > 0 && on_bad == OnBadMesh::Refuse {
-        return Err(Error::input(format!(
-            "{what}: {} — pass on_bad_mesh=\"repair\" to remove them",
-            report.problems().join("; ")
-        )));
-    }
-    let Some(opts) = RepairOptions::for_matching(&report, on_bad == OnBadMesh::Repair) else {
-        return Ok(Input {
-            vertex_map: (0..n_original as u32).collect(),
-            face_map: (0..mesh.n_faces() as u32).collect(),
-            original: mesh.clone(),
-            mesh,
-            n_original,
-            report,
-            repaired: false,
-        });
-    };
-    let rep = meshio::repair(&mesh, &opts).map_err(|e| Error::from(e).context(what))?;
-    Ok(Input {
-        mesh: rep.mesh,
-        vertex_map: rep.vertex_map,
-        face_map: rep.face_map,
-        original: mesh,
-        n_original,
-        report,
-        repaired: true,
-    })
+/// What `report.json` says about an input (`"source_mesh"`, `"target_mesh"`), as the CLI's.
+pub(crate) fn summary(input: &Input, shape: &fmap::PreparedShape) -> Result<serde_json::Value> {
+    serde_json::to_value(input.summary(shape))
+        .map_err(|e| Error::new(Kind::Computation, e.to_string()))
 }
 
 fn landmarks(pairs: &[(i64, i64)], src: &Input, tgt: &Input) -> Result<Vec<(u32, u32)>> {
     let (is, it) = (
-        pipeline::kept_ids(&src.vertex_map, src.n_original)?,
-        pipeline::kept_ids(&tgt.vertex_map, tgt.n_original)?,
+        pipeline::kept_ids(&src.vertex_map, src.n_original())?,
+        pipeline::kept_ids(&tgt.vertex_map, tgt.n_original())?,
     );
     let get = |m: &[Option<u32>], v: i64| usize::try_from(v).ok().and_then(|v| m.get(v).copied());
     let mut out = Vec::with_capacity(pairs.len());
@@ -138,7 +115,8 @@ fn landmarks(pairs: &[(i64, i64)], src: &Input, tgt: &Input) -> Result<Vec<(u32,
             return Err(Error::input(format!(
                 "landmarks: pair {k}: vertex out of range or removed by repair ({} source, {} \
                  target vertices)",
-                src.n_original, tgt.n_original
+                src.n_original(),
+                tgt.n_original()
             )));
         };
         out.push((na, nb));
@@ -173,58 +151,7 @@ pub(crate) fn fmap_options(r: &Request) -> fmap::PipelineOptions {
     o
 }
 
-/// Maps computed on the kept (possibly repaired) meshes, read on the input ids: every original
-/// source vertex takes the image of the kept vertex standing for it
-/// ([`kept_index_of_original`]), target vertices and faces are renumbered to the input's.
-pub(crate) struct InputIds<'a> {
-    kept: Vec<u32>,
-    tgt: &'a Input,
-}
-
-impl<'a> InputIds<'a> {
-    /// The renumbering of the pair `src → tgt`. O(n log n) for a repaired source (k-d tree).
-    pub(crate) fn new(src: &Input, tgt: &'a Input) -> Result<Self> {
-        Ok(InputIds {
-            kept: kept_index_of_original(src)?,
-            tgt,
-        })
-    }
-
-    /// A vertex map on the kept meshes → one on the input ids.
-    pub(crate) fn vertex_map(&self, map: &[u32]) -> Vec<u32> {
-        self.kept
-            .iter()
-            .map(|&k| self.tgt.vertex_map[map[k as usize] as usize])
-            .collect()
-    }
-
-    /// Surface points on the kept target → points on the input's faces and vertices.
-    pub(crate) fn points(&self, points: &[SurfacePoint]) -> Vec<SurfacePoint> {
-        self.kept
-            .iter()
-            .map(|&v| match points[v as usize] {
-                SurfacePoint::Face { face, bary } => SurfacePoint::Face {
-                    face: self.tgt.face_map[face as usize],
-                    bary,
-                },
-                SurfacePoint::Vertex(t) => SurfacePoint::Vertex(self.tgt.vertex_map[t as usize]),
-            })
-            .collect()
-    }
-}
-
-/// For every original source vertex, the kept vertex that stands for it
-/// ([`pipeline::kept_vertex_of_original`], the CLI's rule).
-fn kept_index_of_original(src: &Input) -> Result<Vec<u32>> {
-    if !src.repaired {
-        return Ok((0..src.n_original as u32).collect());
-    }
-    Ok(pipeline::kept_vertex_of_original(
-        &src.original,
-        &src.mesh,
-        &src.vertex_map,
-    )?)
-}
+pub(crate) use pipeline::InputIds;
 
 /// The soft map `Ω = S_M U` (target rows × source columns, each column sums to 1) as triplets.
 pub struct SoftMap {
@@ -366,7 +293,7 @@ pub fn run(src: TriMesh, tgt: TriMesh, r: &Request) -> Result<Output> {
             rows,
             cols,
             values: vals,
-            shape: (tgt.n_original, src.n_original),
+            shape: (tgt.n_original(), src.n_original()),
         });
     }
     let c = run.fmap.c.as_ref();
@@ -405,8 +332,8 @@ pub fn run(src: TriMesh, tgt: TriMesh, r: &Request) -> Result<Output> {
             "total_pipeline": tm.total(),
             "wall": t_all.elapsed().as_secs_f64(),
         },
-        "source_mesh": {"vertices": src.n_original, "repaired": src.repaired, "problems": src.report.problems()},
-        "target_mesh": {"vertices": tgt.n_original, "repaired": tgt.repaired, "problems": tgt.report.problems()},
+        "source_mesh": summary(&src, &pair.source)?,
+        "target_mesh": summary(&tgt, &pair.target)?,
     });
     Ok(Output {
         vertex_map,

@@ -9,7 +9,7 @@ use meshio::TriMesh;
 use pipeline::partial::{PartialMethod, PartialOptions, PartialReport, run_partial};
 
 use crate::errors::{Error, Kind, Result};
-use crate::matching::{InputIds, Output, Request, fmap_options, load};
+use crate::matching::{InputIds, Output, Request, fmap_options, load, summary};
 
 /// The partial method of a `method` name: `spatial` (the default of `match`), `pfm`,
 /// `zoomout-partial` (or `zoomout_partial`).
@@ -78,7 +78,7 @@ pub fn run(src: TriMesh, tgt: TriMesh, r: &Request) -> Result<Output> {
     let to_original = |map: &[u32]| ids.vertex_map(map);
     let vertex_map = to_original(&run.vertex_map);
     let points = ids.points(&run.points);
-    let mut region = vec![false; tgt.n_original];
+    let mut region = vec![false; tgt.n_original()];
     for (new, &old) in tgt.vertex_map.iter().enumerate() {
         region[old as usize] = run.region[new];
     }
@@ -93,9 +93,8 @@ pub fn run(src: TriMesh, tgt: TriMesh, r: &Request) -> Result<Output> {
     let mut report =
         serde_json::to_value(&common).map_err(|e| Error::new(Kind::Computation, e.to_string()))?;
     if let Some(obj) = report.as_object_mut() {
-        let mesh = |m: &crate::matching::Input| serde_json::json!({"vertices": m.n_original, "repaired": m.repaired, "problems": m.report.problems()});
-        obj.insert("source_mesh".into(), mesh(&src));
-        obj.insert("target_mesh".into(), mesh(&tgt));
+        obj.insert("source_mesh".into(), summary(&src, &pair.part)?);
+        obj.insert("target_mesh".into(), summary(&tgt, &pair.whole)?);
     }
     Ok(Output {
         vertex_map,

@@ -161,6 +161,33 @@ def test_repair_gives_the_cli_maps_on_the_input_ids(cli, pair):
     assert r.report["source_mesh"]["repaired"] is True
 
 
+def test_duplicates_that_cut_a_mesh_are_refused_as_by_the_cli(cli, pair):
+    """A source given as a triangle soup (every face its own three vertices): the duplicate
+    vertices cut it into pieces, so both front ends refuse it with the same words unless
+    asked to repair, and then weld it and give the same map on the input ids."""
+    d, (v1, f1, v2, f2), _ = pair
+    v1s = v1[f1].reshape(-1, 3)
+    f1s = np.arange(len(v1s)).reshape(-1, 3)
+    sm.write_mesh(d / "src_soup.off", v1s, f1s)
+    p = cli("match", d / "src_soup.off", d / "tgt.off", "--out", d / "soup", "--config",
+            d / "config.json", "--method", "zoomout", check=False)
+    message = cli_error(p)
+    assert "duplicate vertices" in message
+    with pytest.raises(sm.InputError) as e:
+        sm.match(v1s, f1s, v2, f2, method="zoomout", **SMALL)
+    what = message.split(": ", 1)[1].split(" — ")[0]
+    assert str(e.value) == f'source: {what} — pass on_bad_mesh="repair" to weld them'
+    out = d / "soup_repaired"
+    cli("--quiet", "match", d / "src_soup.off", d / "tgt.off", "--out", out, "--config",
+        d / "config.json", "--method", "zoomout", "--on-bad-mesh", "repair")
+    r = sm.match(v1s, f1s, v2, f2, method="zoomout", on_bad_mesh="repair", **SMALL)
+    assert len(r.vertex_map) == len(v1s)
+    assert np.array_equal(r.vertex_map, np.loadtxt(out / "map.txt", dtype=np.int64))
+    cli_report = json.loads((out / "report.json").read_text())
+    assert r.report["source_mesh"] == cli_report["source_mesh"]
+    assert r.report["source_mesh"]["matched_vertices"] == len(v1)
+
+
 def test_error_messages_are_the_cli_messages(cli, tmp_path):
     bad = tmp_path / "truncated.off"
     bad.write_text("OFF\n3 1 0\n0 0 0\n1 0 0\n")

@@ -5,151 +5,82 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
-use meshio::{MeshReport, RepairOptions, TriMesh};
+use meshio::MeshReport;
 
 use super::OnBadMesh;
 
-/// A validated (possibly repaired) input mesh and the way back to the user's ids.
-pub(crate) struct Input {
-    pub(crate) mesh: TriMesh,
-    /// `vertex_map[new] = original`, identity when nothing was repaired.
-    pub(crate) vertex_map: Vec<u32>,
-    pub(crate) n_original: usize,
-    /// The mesh as read (before any repair).
-    pub(crate) original: TriMesh,
-    /// `face_map[new] = original` face, identity when nothing was repaired.
-    pub(crate) face_map: Vec<u32>,
-    pub(crate) report: MeshReport,
-    pub(crate) repaired: bool,
+/// A validated (possibly repaired) input mesh and the way back to the user's ids
+/// ([`pipeline::MatchInput`], the rule the Python package follows too).
+pub(crate) type Input = pipeline::MatchInput;
+
+/// What report.json says about an input (`"source_mesh"`, `"target_mesh"`).
+pub(crate) fn summary(input: &Input, shape: &fmap::PreparedShape) -> serde_json::Value {
+    serde_json::to_value(input.summary(shape)).expect("a summary serializes")
 }
 
-impl Input {
-    /// What report.json says about this input.
-    pub(crate) fn json(&self, shape: &fmap::PreparedShape) -> serde_json::Value {
-        serde_json::json!({
-            "vertices": self.n_original,
-            "repaired": self.repaired,
-            "problems": self.report.problems(),
-            "components": self.report.components,
-            "component_sizes": self.report.component_sizes,
-            "matched_vertices": self.mesh.n_vertices(),
-            "matched_faces": self.mesh.n_faces(),
-            "laplacian": match shape.laplacian {
-                spectral::LaplacianKind::Cotangent => "cotangent",
-                spectral::LaplacianKind::Robust => "robust",
-            },
-            "laplacian_reason": shape.laplacian_reason,
-        })
-    }
-}
-
-/// Reads a mesh for matching. Refused: unreadable files (with line numbers), meshes without
-/// faces, and — unless `on_bad` is [`OnBadMesh::Repair`] — degenerate or duplicate faces,
-/// unreferenced vertices, and duplicate vertices that cut the mesh into pieces (others are
-/// matched as they are; repair welds them all). Of a mesh with several components the largest is kept
-/// (ties: the one with the lowest vertex id); the others are reported on standard error and in
-/// report.json, and their vertices take the map of the nearest kept vertex.
+/// Reads a mesh for matching ([`pipeline::MatchInput::new`]). Refused: unreadable files (with
+/// line numbers), meshes without faces, and — unless `on_bad` is [`OnBadMesh::Repair`] —
+/// degenerate or duplicate faces, unreferenced vertices, and duplicate vertices that cut the
+/// mesh into pieces (others are matched as they are; repair welds them all). Of a mesh with
+/// several components the largest is kept (ties: the one with the lowest vertex id); the others
+/// are reported on standard error and in report.json, and their vertices take the map of the
+/// nearest kept vertex.
 pub(crate) fn load(path: &Path, on_bad: OnBadMesh, quiet: bool) -> Result<Input> {
     let mesh = meshio::read_mesh(path)?;
-    if mesh.n_faces() == 0 {
-        bail!(
-            "{}: the mesh has no faces (a point cloud?): matching needs a triangle mesh",
-            path.display()
-        );
-    }
-    let report = MeshReport::of(&mesh);
-    let blocking = report.degenerate_faces.count
-        + report.duplicate_faces.count
-        + report.unreferenced_vertices.count;
-    let n_original = mesh.n_vertices();
-    if blocking > 0 && on_bad == OnBadMesh::Refuse {
-        bail!(
-            "{}: {} — rerun with --on-bad-mesh repair to remove them",
-            path.display(),
-            report.problems().join("; ")
-        );
-    }
-    // Duplicate vertices are matched as they are (a few coincident vertices are common, e.g.
-    // in FAUST_r), unless they cut the mesh into pieces: welding is then the fix.
-    if on_bad == OnBadMesh::Refuse && report.duplicate_vertices.count > 0 && report.components > 1 {
-        let welded = meshio::repair(
-            &mesh,
-            &RepairOptions {
-                weld_duplicate_vertices: true,
-                drop_degenerate_faces: false,
-                drop_duplicate_faces: false,
-                drop_unreferenced_vertices: false,
-                keep_largest_component: false,
-            },
-        )?;
-        let pieces = MeshReport::of(&welded.mesh).components;
-        if pieces < report.components {
-            bail!(
-                "{}: {} duplicate vertices (vertices at the same position, e.g. {:?}) cut the \
-                 mesh into {} pieces that are {} when welded — rerun with --on-bad-mesh \
-                 repair to weld them",
-                path.display(),
-                report.duplicate_vertices.count,
-                report.duplicate_vertices.examples,
-                report.components,
-                pieces
-            );
+    let n_faces = mesh.n_faces();
+    let n_vertices = mesh.n_vertices();
+    let input = match pipeline::MatchInput::new(mesh, on_bad == OnBadMesh::Repair) {
+        Ok(i) => i,
+        Err(e @ pipeline::InputError::NoFaces) | Err(e @ pipeline::InputError::Repair(_)) => {
+            bail!("{}: {e}", path.display())
         }
+        Err(e @ pipeline::InputError::Problems(_)) => bail!(
+            "{}: {e} — rerun with --on-bad-mesh repair to remove them",
+            path.display()
+        ),
+        Err(e @ pipeline::InputError::DuplicatesCut { .. }) => bail!(
+            "{}: {e} — rerun with --on-bad-mesh repair to weld them",
+            path.display()
+        ),
+    };
+    if quiet {
+        return Ok(input);
     }
-    if !quiet && !report.problems().is_empty() && blocking == 0 {
+    let problems = input.report.problems();
+    let r = &input.report;
+    let blocking =
+        r.degenerate_faces.count + r.duplicate_faces.count + r.unreferenced_vertices.count;
+    if !problems.is_empty() && blocking == 0 {
         eprintln!(
             "note: {}: {} (matching anyway)",
             path.display(),
-            report.problems().join("; ")
+            problems.join("; ")
         );
     }
-    let weld = on_bad == OnBadMesh::Repair && report.duplicate_vertices.count > 0;
-    let Some(opts) = RepairOptions::for_matching(&report, on_bad == OnBadMesh::Repair) else {
-        return Ok(Input {
-            vertex_map: (0..n_original as u32).collect(),
-            original: mesh.clone(),
-            face_map: (0..mesh.n_faces() as u32).collect(),
-            mesh,
-            n_original,
-            report,
-            repaired: false,
-        });
-    };
-    let rep =
-        meshio::repair(&mesh, &opts).with_context(|| format!("{}: repair", path.display()))?;
-    if !quiet {
-        let after = MeshReport::of(&rep.mesh);
+    if input.repaired {
         let mut what = Vec::new();
-        if blocking > 0 || weld {
+        if input.removed_problems() {
             what.push("removed the problems above".to_string());
         }
-        let count = report.components;
-        if count > after.components {
+        let count = input.report.components;
+        if count > MeshReport::of(&input.mesh).components {
             what.push(format!(
                 "kept the largest of {count} components ({} vertices; the vertices of the \
                  others take the map of their nearest kept vertex)",
-                rep.mesh.n_vertices()
+                input.mesh.n_vertices()
             ));
         }
         eprintln!(
             "note: {}: {}: {} → {} vertices, {} → {} faces",
             path.display(),
             what.join(", "),
-            mesh.n_vertices(),
-            rep.mesh.n_vertices(),
-            mesh.n_faces(),
-            rep.mesh.n_faces()
+            n_vertices,
+            input.mesh.n_vertices(),
+            n_faces,
+            input.mesh.n_faces()
         );
     }
-    Ok(Input {
-        mesh: rep.mesh,
-        vertex_map: rep.vertex_map,
-        face_map: rep.face_map,
-        original: mesh,
-        n_original,
-        report,
-        repaired: true,
-    })
+    Ok(input)
 }
 
 /// Refuses, in words, a mesh with fewer vertices than the eigenbasis has functions.
@@ -159,10 +90,10 @@ pub(crate) fn check_size(path: &Path, input: &Input, opts: &fmap::PipelineOption
         return Ok(());
     }
     let m = n.max(1);
-    let what = if input.mesh.n_vertices() < input.n_original {
+    let what = if input.mesh.n_vertices() < input.n_original() {
         format!(
             "{n} vertices (of {} in the file) are matched",
-            input.n_original
+            input.n_original()
         )
     } else {
         format!("it has {n} vertices")
@@ -182,8 +113,8 @@ pub(crate) fn check_size(path: &Path, input: &Input, opts: &fmap::PipelineOption
 pub(crate) fn read_landmarks(path: &Path, src: &Input, tgt: &Input) -> Result<Vec<(u32, u32)>> {
     let text = std::fs::read_to_string(path).with_context(|| path.display().to_string())?;
     let (is, it) = (
-        pipeline::kept_ids(&src.vertex_map, src.n_original)?,
-        pipeline::kept_ids(&tgt.vertex_map, tgt.n_original)?,
+        pipeline::kept_ids(&src.vertex_map, src.n_original())?,
+        pipeline::kept_ids(&tgt.vertex_map, tgt.n_original())?,
     );
     let mut out = Vec::new();
     for (k, line) in text.lines().enumerate() {
@@ -205,8 +136,8 @@ pub(crate) fn read_landmarks(path: &Path, src: &Input, tgt: &Input) -> Result<Ve
                 "{}:{}: vertex out of range or removed by repair ({} source, {} target vertices)",
                 path.display(),
                 k + 1,
-                src.n_original,
-                tgt.n_original
+                src.n_original(),
+                tgt.n_original()
             );
         };
         out.push((*na, *nb));
@@ -215,20 +146,6 @@ pub(crate) fn read_landmarks(path: &Path, src: &Input, tgt: &Input) -> Result<Ve
         bail!("{}: no landmark pairs", path.display());
     }
     Ok(out)
-}
-
-/// For every original source vertex, the kept (repaired-mesh) vertex that stands for it: itself,
-/// or for a removed vertex the nearest kept vertex in space
-/// ([`pipeline::kept_vertex_of_original`]).
-pub(crate) fn kept_index_of_original(src: &Input) -> Result<Vec<u32>> {
-    if !src.repaired {
-        return Ok((0..src.n_original as u32).collect());
-    }
-    Ok(pipeline::kept_vertex_of_original(
-        &src.original,
-        &src.mesh,
-        &src.vertex_map,
-    )?)
 }
 
 /// Reads `--init-map`: a vertex map (`.bary`: a barycentric map, each point at its corner of
@@ -240,7 +157,7 @@ pub(crate) fn read_init_map(path: &Path, src: &Input, tgt: &Input) -> Result<Vec
     let on_original: Vec<u32> = if is_bary {
         let faces = tgt.original.faces();
         let c =
-            meshio::gt::read_bary_map(path, meshio::gt::Base::Zero, src.n_original, faces.len())?;
+            meshio::gt::read_bary_map(path, meshio::gt::Base::Zero, src.n_original(), faces.len())?;
         c.target
             .iter()
             .map(|p| match *p {
@@ -254,18 +171,18 @@ pub(crate) fn read_init_map(path: &Path, src: &Input, tgt: &Input) -> Result<Vec
             })
             .collect()
     } else {
-        let m = meshio::gt::read_vertex_list(path, meshio::gt::Base::Zero, tgt.n_original)?;
-        if m.len() != src.n_original {
+        let m = meshio::gt::read_vertex_list(path, meshio::gt::Base::Zero, tgt.n_original())?;
+        if m.len() != src.n_original() {
             bail!(
                 "{}: {} lines for a source mesh of {} vertices (one target vertex per source vertex)",
                 path.display(),
                 m.len(),
-                src.n_original
+                src.n_original()
             );
         }
         m
     };
-    let tgt_kept = kept_index_of_original(tgt)?;
+    let tgt_kept = tgt.kept_index_of_original()?;
     Ok(src
         .vertex_map
         .iter()
@@ -281,18 +198,7 @@ pub(crate) fn bary_output(
     sub_vertex_map: &[meshio::SurfacePoint],
     out: &Path,
 ) -> Result<(PathBuf, Vec<u8>)> {
-    let pts: Vec<meshio::SurfacePoint> = kept_index_of_original(src)?
-        .iter()
-        .map(|&v| match sub_vertex_map[v as usize] {
-            meshio::SurfacePoint::Face { face, bary } => meshio::SurfacePoint::Face {
-                face: tgt.face_map[face as usize],
-                bary,
-            },
-            meshio::SurfacePoint::Vertex(t) => {
-                meshio::SurfacePoint::Vertex(tgt.vertex_map[t as usize])
-            }
-        })
-        .collect();
+    let pts = pipeline::InputIds::new(src, tgt)?.points(sub_vertex_map);
     let topo = tgt.original.topology();
     let path = out.join("map.bary");
     let text = meshio::gt::format_bary_map(&path, &pts, tgt.original.faces(), |v| {
@@ -304,8 +210,5 @@ pub(crate) fn bary_output(
 /// The map on the user's original ids: every original source vertex gets the (original) target
 /// vertex of the kept source vertex that stands for it.
 pub(crate) fn to_original_ids(src: &Input, tgt: &Input, map: &[u32]) -> Result<Vec<u32>> {
-    Ok(kept_index_of_original(src)?
-        .iter()
-        .map(|&k| tgt.vertex_map[map[k as usize] as usize])
-        .collect())
+    Ok(pipeline::InputIds::new(src, tgt)?.vertex_map(map))
 }
