@@ -256,3 +256,94 @@ pub(crate) fn screened(query: MatRef<'_, f64>, data: MatRef<'_, f64>) -> Vec<u32
         .collect();
     out.into_iter().flatten().collect()
 }
+
+/// A data set prepared once for many exact nearest-neighbour searches among subsets of its
+/// rows ([`Prepared::nearest_among`]): the rows as f64 and f32 columns and their squared norms.
+pub(crate) struct Prepared {
+    /// Data rows as columns (`d × n_d`), for the exact re-check.
+    data_t: Mat<f64>,
+    /// The same in f32, for the screening GEMM.
+    data32_t: Mat<f32>,
+    /// `‖x‖²` of every row, rounded to f32.
+    norms32: Vec<f32>,
+    /// `max ‖x‖` over all rows.
+    max_norm: f64,
+}
+
+impl Prepared {
+    /// Prepares `data` (`n_d × d`). O(n_d d).
+    pub(crate) fn new(data: MatRef<'_, f64>) -> Prepared {
+        let data_t = data.transpose().to_owned();
+        let d = data.ncols();
+        let norms: Vec<f64> = (0..data.nrows())
+            .map(|j| {
+                let x = data_t.col(j);
+                (0..d).map(|c| x[c] * x[c]).sum()
+            })
+            .collect();
+        Prepared {
+            data32_t: Mat::<f32>::from_fn(d, data.nrows(), |c, j| data_t[(c, j)] as f32),
+            norms32: norms.iter().map(|&v| v as f32).collect(),
+            max_norm: norms.iter().fold(0.0f64, |m, &v| m.max(v)).sqrt(),
+            data_t,
+        }
+    }
+
+    /// For every row of `query` (`n_q × d`), the nearest data row among `cand` (data row
+    /// indices, ascending): the first candidate minimizing the exact double-precision
+    /// `Σ_c (q_c − x_c)²`, as [`exact_row`] over the candidate rows alone, so the naive brute
+    /// force on the gathered candidates equals it. The same f32 screen with a rigorous bound
+    /// and exact re-check as [`screened`] (the bound uses the norm of the largest data row).
+    /// O(n_q · |cand| · d), single-threaded. `cand` must be non-empty.
+    pub(crate) fn nearest_among(&self, query: MatRef<'_, f64>, cand: &[u32]) -> Vec<u32> {
+        let d = self.data_t.nrows();
+        let nq = query.nrows();
+        let nc = cand.len();
+        let c32 = Mat::<f32>::from_fn(d, nc, |c, i| self.data32_t[(c, cand[i] as usize)]);
+        let qbt = Mat::<f32>::from_fn(d, nq, |c, i| query[(i, c)] as f32);
+        let mut g = Mat::<f32>::zeros(nc, nq);
+        matmul(
+            g.as_mut(),
+            Accum::Replace,
+            c32.as_ref().transpose(),
+            qbt.as_ref(),
+            1.0f32,
+            Par::Seq,
+        );
+        let u = f32::EPSILON as f64 * 0.5;
+        let m = self.max_norm;
+        (0..nq)
+            .map(|r| {
+                let qrow = query.row(r);
+                let qn = (0..d).map(|c| qrow[c] * qrow[c]).sum::<f64>().sqrt();
+                let two_e = 2.0 * 4.0 * (d as f64 + 4.0) * u * (2.0 * qn * m + m * m);
+                let col = g.col_as_slice(r);
+                let scores = cand
+                    .iter()
+                    .zip(col)
+                    .map(|(&j, &gv)| self.norms32[j as usize] - 2.0 * gv);
+                let best = scores
+                    .clone()
+                    .fold(f32::INFINITY, |a, v| if v < a { v } else { a });
+                if !best.is_finite() || !two_e.is_finite() {
+                    // non-finite scores: the exhaustive scan of the candidates decides
+                    let sub = Mat::from_fn(d, nc, |c, i| self.data_t[(c, cand[i] as usize)]);
+                    return cand[exact_row(qrow, sub.as_ref())];
+                }
+                let thr = f32_up(best as f64 + two_e);
+                let mut bj = cand[0];
+                let mut bd = f64::INFINITY;
+                for (&j, v) in cand.iter().zip(scores) {
+                    if v <= thr {
+                        let s = exact_dist(qrow, self.data_t.as_ref(), j as usize);
+                        if s < bd {
+                            bd = s;
+                            bj = j;
+                        }
+                    }
+                }
+                bj
+            })
+            .collect()
+    }
+}

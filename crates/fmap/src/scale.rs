@@ -26,6 +26,7 @@ use spectral::Basis;
 
 use crate::error::{FmapError, Result};
 use crate::map::{FunctionalMap, hcat, mat_mul, nearest_neighbors};
+use crate::nn::Prepared;
 use crate::refine::{ZoomOutOptions, guide_blocks, zoomout_with_descriptors};
 use crate::search::farthest_points_with_owner;
 use crate::search::sampled::{
@@ -145,30 +146,26 @@ pub fn local_nearest(
         )));
     }
     let d = query.ncols();
-    let per_cell: Vec<Result<(Vec<u32>, Vec<u32>)>> = (0..qs.len())
+    // the data rows prepared once (f32 copy, norms), each cell's candidates gathered from them
+    let prepared = Prepared::new(data);
+    let per_cell: Vec<(Vec<u32>, Vec<u32>)> = (0..qs.len())
         .into_par_iter()
         .map(|s| {
             let rows = qs.cell(s);
-            if rows.is_empty() {
-                return Ok((Vec::new(), Vec::new()));
-            }
             let mut cand: Vec<u32> = ds.near[guess[s] as usize]
                 .iter()
                 .flat_map(|&t| ds.cell(t as usize).iter().copied())
                 .collect();
+            if rows.is_empty() || cand.is_empty() {
+                return (Vec::new(), Vec::new());
+            }
             cand.sort_unstable();
             let q = Mat::from_fn(rows.len(), d, |i, c| query[(rows[i] as usize, c)]);
-            let x = Mat::from_fn(cand.len(), d, |i, c| data[(cand[i] as usize, c)]);
-            let nn = nearest_neighbors(q.as_ref(), x.as_ref())?;
-            Ok((
-                rows.to_vec(),
-                nn.into_iter().map(|j| cand[j as usize]).collect(),
-            ))
+            (rows.to_vec(), prepared.nearest_among(q.as_ref(), &cand))
         })
         .collect();
     let mut out = vec![0u32; query.nrows()];
-    for r in per_cell {
-        let (rows, img) = r?;
+    for (rows, img) in per_cell {
         for (v, j) in rows.into_iter().zip(img) {
             out[v as usize] = j;
         }

@@ -59,6 +59,33 @@ fn local_nearest_is_exact_when_the_neighbourhoods_cover_the_data() {
 }
 
 #[test]
+fn local_nearest_is_the_brute_force_over_each_cells_candidates() {
+    let s = prepared(3);
+    let t = prepared(3);
+    let k = 20;
+    let q = s.basis.vectors.as_ref().subcols(0, k);
+    let d = t.basis.vectors.as_ref().subcols(0, k);
+    let qs = Sampling::new(&s.mesh, 40, 3);
+    let ds = Sampling::new(&t.mesh, 40, 3);
+    // scattered guesses: most candidate sets do not hold the global nearest neighbour
+    let guess: Vec<u32> = (0..qs.len() as u32).map(|i| (i * 7) % 40).collect();
+    let local = local_nearest(q, d, &qs, &ds, &guess).unwrap();
+    for a in 0..qs.len() {
+        let mut cand: Vec<u32> = ds.near[guess[a] as usize]
+            .iter()
+            .flat_map(|&c| ds.cell(c as usize).iter().copied())
+            .collect();
+        cand.sort_unstable();
+        let x = Mat::from_fn(cand.len(), k, |i, c| d[(cand[i] as usize, c)]);
+        for &v in qs.cell(a) {
+            let row = Mat::from_fn(1, k, |_, c| q[(v as usize, c)]);
+            let want = fmap::nearest_neighbors_exhaustive(row.as_ref(), x.as_ref()).unwrap();
+            assert_eq!(local[v as usize], cand[want[0] as usize], "vertex {v}");
+        }
+    }
+}
+
+#[test]
 fn sampled_zoomout_recovers_the_identity_like_the_exact_one() {
     let s = prepared(4); // 2562 vertices
     let id: Vec<u32> = (0..s.mesh.n_vertices() as u32).collect();
