@@ -117,6 +117,10 @@ pub struct Args {
     /// --config`.
     #[arg(long)]
     spatial_zoomout_step: Option<usize>,
+    /// The adaptive reverse search's rule, `MAX_MARGIN,MIN_DISAGREEMENT` (default
+    /// `0.1,0.08`) or `none`, as `reverse_search` in `match --config`.
+    #[arg(long, value_name = "M,T|none")]
+    reverse_search: Option<String>,
     /// Whether that continuation is bijective (default true), as `spatial_zoomout_bijective`
     /// in `match --config`.
     #[arg(long)]
@@ -129,6 +133,27 @@ pub struct Args {
     /// every pair), as `spatial_zoomout_guide_max_disagreement` in `match --config`.
     #[arg(long, value_name = "T|none")]
     spatial_zoomout_guide_max_disagreement: Option<String>,
+}
+
+/// `--reverse-search`: `none`, or `MAX_MARGIN,MIN_DISAGREEMENT`.
+fn parse_reverse_rule(text: &str) -> Result<Option<pipeline::ReverseRule>> {
+    if text == "none" {
+        return Ok(None);
+    }
+    let v: Vec<f64> = text
+        .split(',')
+        .map(|t| t.trim().parse::<f64>())
+        .collect::<std::result::Result<_, _>>()
+        .ok()
+        .filter(|v: &Vec<f64>| v.len() == 2)
+        .with_context(|| format!("--reverse-search: `{text}` is not `none` or `M,T`"))?;
+    let rule = pipeline::ReverseRule {
+        max_margin: v[0],
+        min_disagreement: v[1],
+    };
+    rule.check()
+        .map_err(|e| anyhow::anyhow!("--reverse-search: {e}"))?;
+    Ok(Some(rule))
 }
 
 fn default_methods() -> Vec<String> {
@@ -167,6 +192,11 @@ pub struct MethodResult {
     /// The descriptor weight the spatial rows' start used, when it chose pair by pair.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub descriptor_weight: Option<f64>,
+    /// The adaptive reverse search's decision on the run's ZoomOut
+    /// (`pipeline::ReverseChoice`, as report.json's `reverse_search`), when its rule was
+    /// checked.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reverse_search: Option<serde_json::Value>,
 }
 
 /// All methods on one pair.
@@ -402,6 +432,10 @@ fn run_pair(p: &PairData, methods: &[String], opts: &pipeline::Options) -> PairR
                         eval_seconds: eval_seconds / ok.len().max(1) as f64,
                         descriptor_disagreement: run.descriptor_disagreement,
                         descriptor_weight: run.descriptor_weight,
+                        reverse_search: run
+                            .reverse_search
+                            .as_ref()
+                            .and_then(|c| serde_json::to_value(c).ok()),
                     }),
                 );
             }
@@ -462,6 +496,9 @@ pub fn run(bench: Bench, a: Args) -> Result<()> {
     if let Some(w) = a.spatial_zoomout_descriptors {
         opts.spatial_zoomout_descriptors = fmap::DescriptorGuide::check_weight(w)
             .map_err(|e| anyhow::anyhow!("--spatial-zoomout-descriptors: {e}"))?;
+    }
+    if let Some(r) = &a.reverse_search {
+        opts.reverse_search = parse_reverse_rule(r)?;
     }
     if let Some(t) = &a.spatial_zoomout_guide_max_disagreement {
         opts.spatial_zoomout_guide_max_disagreement = match t.as_str() {

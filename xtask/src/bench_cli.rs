@@ -142,6 +142,10 @@ pub struct Record {
     /// chose pair by pair.
     #[serde(default)]
     pub descriptor_weight: Option<f64>,
+    /// `reverse_search` of report.json: the adaptive reverse search's decision, when its rule
+    /// was checked.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reverse_search: Option<serde_json::Value>,
 }
 
 fn pair_list(suite: Suite, data: &Path) -> Result<Vec<(String, String)>> {
@@ -389,6 +393,10 @@ fn run_one(
     rec.descriptor_weight = report
         .pointer("/descriptor_guide/weight")
         .and_then(|v| v.as_f64());
+    rec.reverse_search = report
+        .get("reverse_search")
+        .filter(|v| !v.is_null())
+        .cloned();
     let t_eval = Instant::now();
     let (gt, dropped) = truth(suite, data, s, t, &src, &tgt)?;
     let gt = every_kth(gt, a.sample);
@@ -577,6 +585,7 @@ fn empty(s: &str, t: &str, m: &str) -> Record {
         eval_seconds: 0.0,
         descriptor_disagreement: None,
         descriptor_weight: None,
+        reverse_search: None,
     }
 }
 

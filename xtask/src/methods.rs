@@ -33,6 +33,8 @@ pub struct Run {
     pub descriptor_disagreement: Option<f64>,
     /// The descriptor weight the spatial rows' start used, when it chose pair by pair.
     pub descriptor_weight: Option<f64>,
+    /// The adaptive reverse search's decision on the run's ZoomOut, when its rule was checked.
+    pub reverse_search: Option<pipeline::ReverseChoice>,
 }
 
 /// Runs `methods` on one pair with `opts` through [`pipeline::run_methods`]: the eigenbases and
@@ -113,6 +115,7 @@ fn as_run(r: &pipeline::MethodRun, name: &str, pair: &pipeline::PreparedPair) ->
         vertex_map: Some(vmap.clone()),
         seconds,
         descriptor_weight: r.descriptor_guide.as_ref().map(|g| g.weight),
+        reverse_search: r.reverse_search.clone(),
         descriptor_disagreement: match (&r.descriptor_guide, name) {
             (Some(g), _) => Some(g.disagreement),
             (None, "zoomout") => {

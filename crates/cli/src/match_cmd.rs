@@ -97,11 +97,16 @@ pub struct Args {
     /// number ≥ 0 or null, default 0.08: the continuation is guided only on a pair whose
     /// descriptor disagreement under ZoomOut's map is at most this — the guide helps pairs of
     /// one body in two poses and hurts pairs of different bodies, whose descriptors disagree,
-    /// docs/RESULTS.md; null: on every pair; `descriptor_guide` in report.json); and `search`, an object of
+    /// docs/RESULTS.md; null: on every pair; `descriptor_guide` in report.json);
+    /// reverse_search (null, or an object with max_margin, default 0.1, and min_disagreement,
+    /// default 0.08: the initialization search is run again with its reverse stage when its
+    /// margin is below max_margin and the descriptors disagree under ZoomOut's map by more
+    /// than min_disagreement — two different bodies; `reverse_search` in report.json; null:
+    /// never); and `search`, an object of
     /// the initialization search's options (`fmap::search::SearchOptions`, e.g.
     /// `{"search": {"lift_margin": 0, "extend_margin": 0, "anchor_margin": 0}}` for the first
-    /// 66 runs only, or `{"search": {"reverse_margin": 0.1}}` to add the reverse search when the
-    /// margin is below 0.1 (off by default: `init_search.reverse` in report.json); keys not
+    /// 66 runs only, or `{"search": {"reverse_margin": 0.1}}` to add the reverse search on every
+    /// pair whose margin is below 0.1 (`init_search.reverse` in report.json); keys not
     /// given keep their defaults; `--init-search` still applies on top).
     #[arg(long)]
     pub(crate) config: Option<PathBuf>,
@@ -209,6 +214,8 @@ struct Settings {
     spatial_zoomout_step: Option<usize>,
     /// `spatial_zoomout_bijective`, when given.
     spatial_zoomout_bijective: Option<bool>,
+    /// `reverse_search`, when given (`Some(None)`: given as null).
+    reverse_search: Option<Option<pipeline::ReverseRule>>,
     /// `spatial_zoomout_descriptors`, when given.
     spatial_zoomout_descriptors: Option<f64>,
     /// `spatial_zoomout_guide_max_disagreement`, when given (`Some(None)`: given as null).
@@ -222,6 +229,7 @@ fn options(a: &Args) -> Result<Settings> {
     let mut spatial_zoomout_k = None;
     let mut spatial_zoomout_step = None;
     let mut spatial_zoomout_bijective = None;
+    let mut reverse_search = None;
     let mut spatial_zoomout_descriptors = None;
     let mut spatial_zoomout_guide_max_disagreement = None;
     let mut n_eigen_given = false;
@@ -239,6 +247,51 @@ fn options(a: &Args) -> Result<Settings> {
                 let so: fmap::search::SearchOptions = serde_json::from_value(val.clone())
                     .with_context(|| format!("{}: `search`", path.display()))?;
                 o.search = Some(so);
+                continue;
+            }
+            if key == "reverse_search" {
+                let rule = match val {
+                    serde_json::Value::Null => None,
+                    v => {
+                        let d = pipeline::ReverseRule::default();
+                        let num = |k: &str, dflt: f64| -> Result<f64> {
+                            match v.get(k) {
+                                None => Ok(dflt),
+                                Some(x) => x.as_f64().with_context(|| {
+                                    format!(
+                                        "{}: `reverse_search.{k}` must be a number",
+                                        path.display()
+                                    )
+                                }),
+                            }
+                        };
+                        let Some(obj) = v.as_object() else {
+                            bail!(
+                                "{}: `reverse_search` must be null or an object with max_margin \
+                                 and min_disagreement",
+                                path.display()
+                            );
+                        };
+                        if let Some(other) = obj
+                            .keys()
+                            .find(|k| *k != "max_margin" && *k != "min_disagreement")
+                        {
+                            bail!(
+                                "{}: unknown setting `reverse_search.{other}`",
+                                path.display()
+                            );
+                        }
+                        let r = pipeline::ReverseRule {
+                            max_margin: num("max_margin", d.max_margin)?,
+                            min_disagreement: num("min_disagreement", d.min_disagreement)?,
+                        };
+                        r.check().map_err(|e| {
+                            anyhow::anyhow!("{}: `reverse_search`: {e}", path.display())
+                        })?;
+                        Some(r)
+                    }
+                };
+                reverse_search = Some(rule);
                 continue;
             }
             if key == "spatial_zoomout_bijective" {
@@ -304,6 +357,7 @@ fn options(a: &Args) -> Result<Settings> {
         spatial_zoomout_k,
         spatial_zoomout_step,
         spatial_zoomout_bijective,
+        reverse_search,
         spatial_zoomout_descriptors,
         spatial_zoomout_guide_max_disagreement,
         n_eigen_given,
@@ -423,6 +477,9 @@ pub fn run(a: Args, quiet: bool) -> Result<()> {
         popts.spatial_zoomout_k = k;
     }
     popts.spatial_zoomout_step = settings.spatial_zoomout_step;
+    if let Some(r) = settings.reverse_search {
+        popts.reverse_search = r;
+    }
     if let Some(b) = settings.spatial_zoomout_bijective {
         popts.spatial_zoomout_bijective = b;
     }
@@ -569,6 +626,7 @@ pub fn run(a: Args, quiet: bool) -> Result<()> {
         "descriptor_disagreement":
             pipeline::descriptor_disagreement(&pair.source, &pair.target, &run.vertex_map).ok(),
         "descriptor_guide": serde_json::to_value(&run.descriptor_guide)?,
+        "reverse_search": serde_json::to_value(&run.reverse_search)?,
         "memory_estimate_bytes": need,
         "peak_resident_bytes": crate::resources::peak_resident(),
         "timings_s": {

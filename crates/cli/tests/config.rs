@@ -184,6 +184,52 @@ fn the_adaptive_guide_reaches_the_report_and_decides_by_the_disagreement() {
     }
 }
 
+#[test]
+fn the_reverse_rule_reaches_the_report_and_a_bad_one_is_refused() {
+    // reverse_search: the default rule, a partial object (the other number its default), or
+    // null (off); report.json records the rule and, on ZoomOut runs from the search, the
+    // decision
+    let (s, t, o, d) = pair_files("cfg_rev");
+    let zoomout = ["--method", "zoomout"];
+    match_ok(&s, &t, &o, &zoomout);
+    let r = read_report(&o);
+    assert_eq!(r["parameters"]["reverse_search"]["max_margin"], 0.1, "{r}");
+    assert_eq!(r["parameters"]["reverse_search"]["min_disagreement"], 0.08);
+    let c = &r["reverse_search"];
+    assert!(c["ran"].is_boolean() && c["changed"].is_boolean(), "{c}");
+    let c = d.join("c.json");
+    std::fs::write(&c, r#"{"reverse_search": {"max_margin": 0.2}}"#).unwrap();
+    let o2 = d.join("out2");
+    match_ok(
+        &s,
+        &t,
+        &o2,
+        &["--method", "zoomout", "--config", c.to_str().unwrap()],
+    );
+    let r2 = read_report(&o2);
+    assert_eq!(r2["parameters"]["reverse_search"]["max_margin"], 0.2);
+    assert_eq!(r2["parameters"]["reverse_search"]["min_disagreement"], 0.08);
+    std::fs::write(&c, r#"{"reverse_search": null}"#).unwrap();
+    let o3 = d.join("out3");
+    match_ok(
+        &s,
+        &t,
+        &o3,
+        &["--method", "zoomout", "--config", c.to_str().unwrap()],
+    );
+    let r3 = read_report(&o3);
+    assert!(r3["parameters"]["reverse_search"].is_null(), "{r3}");
+    assert!(r3["reverse_search"].is_null(), "{r3}");
+    for text in [
+        r#"{"reverse_search": {"max_margin": -1}}"#,
+        r#"{"reverse_search": {"min_disagreement": "high"}}"#,
+        r#"{"reverse_search": {"margin": 0.1}}"#,
+        r#"{"reverse_search": 0.1}"#,
+    ] {
+        assert_refused(&s, &t, &d, text, "reverse_search");
+    }
+}
+
 /// `match --config` with the file `text` exits with 1 and an error naming the file and `key`.
 fn assert_refused(s: &Path, t: &Path, d: &Path, text: &str, key: &str) {
     let bad = d.join("bad.json");

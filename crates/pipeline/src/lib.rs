@@ -10,7 +10,9 @@
 //! * [`run_methods`]: a list of methods on one prepared pair. The sparse matches are computed
 //!   once, every functional-map solve once ([`fmap::Method::initial_solve`]: IDPC, FM+ICP and
 //!   CPD all start from the same `k = 75` map), ZoomOut once for `zoomout` and `spatial`.
-//!   The maps are exactly those of one [`fmap::match_prepared`] call per method.
+//!   The maps are exactly those of one [`fmap::match_prepared`] call per method, but for
+//!   ZoomOut on a pair where the adaptive reverse search ([`Options::reverse_search`]) runs:
+//!   there those of `match_prepared` with the search's reverse stage on.
 //! * [`run_method`]: one method, with an optional progress callback for the spatial map's
 //!   optimization.
 //! * [`spatial_from`]: the spatial map initialized from a spectral run (the
@@ -58,7 +60,7 @@ mod shared;
 
 pub use input::{InputError, InputIds, InputSummary, MatchInput};
 pub use input_ids::{kept_ids, kept_vertex_of_original};
-pub use options::{Method, Options, ReportParameters, SpatialInit};
+pub use options::{Method, Options, ReportParameters, ReverseRule, SpatialInit};
 use shared::Shared;
 pub use shared::continue_zoomout;
 
@@ -183,6 +185,28 @@ pub struct MethodRun {
     /// How the spatial start chose its descriptor guide, when it chose pair by pair
     /// ([`Options::spatial_zoomout_guide_max_disagreement`]); `None` otherwise.
     pub descriptor_guide: Option<GuideChoice>,
+    /// How the adaptive reverse search decided on this run's ZoomOut ([`Options::reverse_search`]),
+    /// when its rule was checked (ZoomOut from the initialization search, the search's own
+    /// reverse stage off); `None` otherwise.
+    pub reverse_search: Option<ReverseChoice>,
+}
+
+/// The adaptive reverse search's decision on one ZoomOut run ([`Options::reverse_search`]), as
+/// `report.json` lists it under `"reverse_search"`.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct ReverseChoice {
+    /// The rule applied.
+    pub rule: ReverseRule,
+    /// The forward search's margin (`None`: every candidate reached the same map).
+    pub margin: Option<f64>,
+    /// [`fmap::descriptor_disagreement`] of the ZoomOut map of the forward search's choice;
+    /// `None` when the margin alone ruled the reverse search out (NaN, `null` in JSON, when
+    /// it cannot be measured: then it does not run).
+    pub disagreement: Option<f64>,
+    /// Whether the reverse search ran.
+    pub ran: bool,
+    /// Whether it changed the search's choice (and so ZoomOut's map).
+    pub changed: bool,
 }
 
 /// The spatial start's choice of its continuation's descriptor guide on one pair
@@ -278,6 +302,7 @@ pub fn spatial_from(
         spatial_seconds: Some(t0.elapsed().as_secs_f64()),
         other_seconds: init.other_seconds,
         descriptor_guide: init.descriptor_guide.clone(),
+        reverse_search: init.reverse_search.clone(),
     };
     Ok(run)
 }
@@ -322,6 +347,7 @@ pub fn run_from_point_map(
         spatial_seconds: None,
         other_seconds: 0.0,
         descriptor_guide: None,
+        reverse_search: None,
     })
 }
 
@@ -367,7 +393,8 @@ pub fn spatial_start(
 /// once: the sparse matches ([`fmap::sparse_matches`]), each initial functional-map solve
 /// ([`fmap::initial_fmap`]; IDPC, FM+ICP and CPD share one), and ZoomOut (for `zoomout` and
 /// `spatial`). Each method's maps are exactly those of [`fmap::match_prepared`] (and, for the
-/// spatial map, of [`coupling::spatial_map`] from that ZoomOut).
+/// spatial map, of [`coupling::spatial_map`] from that ZoomOut), with the search's reverse
+/// stage on where the adaptive reverse search ([`Options::reverse_search`]) runs.
 ///
 /// Returns one entry per requested method; failures are per method (a failed shared stage
 /// fails every method that needs it, with the same error; the spatial map reports a ZoomOut

@@ -141,6 +141,62 @@ pub struct Options {
     /// running ZoomOut to the larger size at once (one point map more; on the sub-sampled
     /// path the samples drawn twice).
     pub spatial_zoomout_guide_max_disagreement: Option<f64>,
+    /// The adaptive reverse search of ZoomOut's start (default [`ReverseRule::default`]:
+    /// margin below 0.1, disagreement above 0.08): when the initialization search was
+    /// uncertain (its margin below [`ReverseRule::max_margin`]) and the shapes' descriptors
+    /// disagree under the ZoomOut map it led to (its [`fmap::descriptor_disagreement`] above
+    /// [`ReverseRule::min_disagreement`], the mark of two different bodies rather than two
+    /// poses of one), the search is run again with its reverse stage
+    /// ([`fmap::search::SearchOptions::reverse_margin`]: the search from the target back to
+    /// the source, the forward candidate chosen jointly with the reverse one), and ZoomOut
+    /// again from its choice when it differs. The decision is in
+    /// [`MethodRun::reverse_search`]. Measured (docs/RESULTS.md, "The reverse search where the
+    /// descriptors disagree"). Applies to the `zoomout` method and the spatial map's start
+    /// alike, not when [`fmap::search::SearchOptions::reverse_margin`] already runs the
+    /// reverse stage on every uncertain pair. `None`: never. Cost where it runs: the search
+    /// twice, the reverse search once and ZoomOut again when the choice changed.
+    pub reverse_search: Option<ReverseRule>,
+}
+
+/// When the adaptive reverse search runs ([`Options::reverse_search`]).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ReverseRule {
+    /// The search's margin ([`fmap::search::SearchReport::margin`]) below which it may run
+    /// (default 0.1, the reverse search's own measured setting).
+    pub max_margin: f64,
+    /// The descriptor disagreement of ZoomOut's map above which it runs (default 0.08, the
+    /// threshold of [`Options::spatial_zoomout_guide_max_disagreement`]: pairs of one body in
+    /// two poses stay at or below it on 314 of the 318 benchmark pairs).
+    pub min_disagreement: f64,
+}
+
+impl Default for ReverseRule {
+    fn default() -> Self {
+        ReverseRule {
+            max_margin: 0.1,
+            min_disagreement: 0.08,
+        }
+    }
+}
+
+impl ReverseRule {
+    /// Whether the rule's two numbers are valid: finite and ≥ 0. O(1).
+    ///
+    /// # Errors
+    /// A message naming the bad value.
+    pub fn check(&self) -> std::result::Result<(), String> {
+        for (name, v) in [
+            ("max_margin", self.max_margin),
+            ("min_disagreement", self.min_disagreement),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(format!(
+                    "the reverse rule's {name} must be a finite number ≥ 0, got {v}"
+                ));
+            }
+        }
+        Ok(())
+    }
 }
 
 impl Default for Options {
@@ -154,6 +210,7 @@ impl Default for Options {
             spatial_zoomout_bijective: true,
             spatial_zoomout_descriptors: 1.0,
             spatial_zoomout_guide_max_disagreement: Some(0.08),
+            reverse_search: Some(ReverseRule::default()),
         }
     }
 }
@@ -315,6 +372,8 @@ pub struct ReportParameters {
     /// The disagreement above which that weight is not used
     /// ([`Options::spatial_zoomout_guide_max_disagreement`]; `None`: the weight on every pair).
     pub spatial_zoomout_guide_max_disagreement: Option<f64>,
+    /// The adaptive reverse search's rule ([`Options::reverse_search`]; `None`: off).
+    pub reverse_search: Option<ReverseRule>,
 }
 
 impl ReportParameters {
@@ -329,6 +388,7 @@ impl ReportParameters {
             spatial_zoomout_bijective: options.spatial_zoomout_bijective,
             spatial_zoomout_descriptors: options.spatial_zoomout_descriptors,
             spatial_zoomout_guide_max_disagreement: options.spatial_zoomout_guide_max_disagreement,
+            reverse_search: options.reverse_search,
             k: opts.k,
             k_zoomout_start: opts.k_zoomout_start,
             zoomout_k_final: opts.zoomout.k_final,

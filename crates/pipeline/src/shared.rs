@@ -160,9 +160,26 @@ impl<'a> Shared<'a> {
                 zo.k_final = k;
                 self.opts.set_continuation_thresholds(zo, from);
             }
-            let (fm, map) = fmap::refine_fmap(self.src, self.tgt, initial, m, &fmap_opts)?;
-            let t_refine = t.elapsed().as_secs_f64();
+            let (mut fm, mut map) = fmap::refine_fmap(self.src, self.tgt, initial, m, &fmap_opts)?;
+            let mut t_refine = t.elapsed().as_secs_f64();
             self.computed += t_refine;
+            let (mut init_search, mut t_solve) = (init_search, t_solve);
+            let mut reverse_search = None;
+            if let (fmap::Method::ZoomOut, None, Some(report)) = (m, zoomout_k, &init_search) {
+                let (choice, rerun) = self.reverse_rule(report, &map, &matches)?;
+                if let Some((initial, report, secs)) = rerun {
+                    t_solve += secs;
+                    if choice.as_ref().is_some_and(|c| c.changed) {
+                        let t = Instant::now();
+                        (fm, map) = fmap::refine_fmap(self.src, self.tgt, initial, m, &fmap_opts)?;
+                        let secs = t.elapsed().as_secs_f64();
+                        self.computed += secs;
+                        t_refine += secs;
+                    }
+                    init_search = Some(report);
+                }
+                reverse_search = choice;
+            }
             let mut timings = fmap::Timings {
                 matching: t_match,
                 fm_solve: t_solve,
@@ -187,6 +204,7 @@ impl<'a> Shared<'a> {
                 spatial_seconds: None,
                 other_seconds: 0.0,
                 descriptor_guide: None,
+                reverse_search,
             })
         })();
         let other = (t0.elapsed().as_secs_f64() - self.take_computed()).max(0.0);
@@ -196,6 +214,71 @@ impl<'a> Shared<'a> {
         });
         self.spectral.push((key, r.clone()));
         r
+    }
+
+    /// The adaptive reverse search ([`Options::reverse_search`]) on a ZoomOut run whose search
+    /// reported `report` and whose map is `map`: the decision, and when the reverse search ran,
+    /// the search's new initial map, its report and its seconds. `None` decision when the rule
+    /// is off or the search ran its own reverse stage already.
+    ///
+    /// # Errors
+    /// A failure of the search run again.
+    #[allow(clippy::type_complexity)]
+    fn reverse_rule(
+        &mut self,
+        report: &fmap::search::SearchReport,
+        map: &[u32],
+        matches: &[(u32, u32)],
+    ) -> Result<(
+        Option<crate::ReverseChoice>,
+        Option<(FunctionalMap, fmap::search::SearchReport, f64)>,
+    )> {
+        let (Some(rule), Some(so)) = (self.opts.reverse_search, self.opts.fmap.search.as_ref())
+        else {
+            return Ok((None, None));
+        };
+        if report.reverse.is_some() || so.reverse_margin > 0.0 {
+            return Ok((None, None));
+        }
+        rule.check()
+            .map_err(|e| PipelineError::from(FmapError::InvalidArgument(e)))?;
+        let mut choice = crate::ReverseChoice {
+            rule,
+            margin: report.margin,
+            disagreement: None,
+            ran: false,
+            changed: false,
+        };
+        if !report.margin.is_some_and(|m| m < rule.max_margin) {
+            return Ok((Some(choice), None));
+        }
+        // descriptors that do not vary have no agreement to measure (NaN): no reverse then
+        let d = crate::descriptor_disagreement(self.src, self.tgt, map).unwrap_or(f64::NAN);
+        choice.disagreement = Some(d);
+        // NaN is not above the threshold
+        if d.partial_cmp(&rule.min_disagreement) != Some(std::cmp::Ordering::Greater) {
+            return Ok((Some(choice), None));
+        }
+        let mut opts = self.opts.fmap.clone();
+        if let Some(so) = opts.search.as_mut() {
+            so.reverse_margin = rule.max_margin;
+        }
+        let t = Instant::now();
+        let (initial, _, new_report) = fmap::initial_fmap_searched(
+            self.src,
+            self.tgt,
+            InitialSolve::ZoomOutStart,
+            matches,
+            &opts,
+        )?;
+        let secs = t.elapsed().as_secs_f64();
+        self.computed += secs;
+        choice.ran = true;
+        choice.changed = new_report
+            .as_ref()
+            .is_some_and(|r| r.winner != report.winner);
+        let new_report = new_report.unwrap_or_else(|| report.clone());
+        Ok((Some(choice), Some((initial, new_report, secs))))
     }
 
     /// The run the spatial map starts from: the method of [`Options::spatial_init`], and for
@@ -227,9 +310,11 @@ impl<'a> Shared<'a> {
         // (fmap::DescriptorGuide): ZoomOut to k at once would scale it otherwise than the
         // k_final run continued, so the start is always the continued run then
         // the same when the guide is decided from the k_final run's map
+        // and when the adaptive reverse search decides from the k_final run's map
         let same_step = step == self.opts.fmap.zoomout.step
             && self.opts.fmap.zoomout.descriptor_guide.is_none()
-            && !self.opts.adaptive_guide();
+            && !self.opts.adaptive_guide()
+            && self.opts.reverse_search.is_none();
         let start = if m == fmap::Method::ZoomOut
             && !have_zoomout
             && !self.zoomout_wanted

@@ -21,6 +21,8 @@ fn small_opts() -> Options {
     // tests of the continuation's other switches and of the guide set it themselves
     o.spatial_zoomout_descriptors = 0.0;
     o.spatial_zoomout_guide_max_disagreement = None;
+    // the search as fmap runs it (the adaptive reverse search has its own test)
+    o.reverse_search = None;
     o
 }
 
@@ -512,6 +514,80 @@ fn the_adaptive_guide_guides_exactly_the_pairs_whose_descriptors_agree() {
         pipeline::spatial_start(&p.source, &p.target, &bad),
         Err(pipeline::PipelineError::Initialization(_))
     ));
+}
+
+#[test]
+fn the_reverse_rule_runs_the_reverse_search_exactly_where_it_says() {
+    // Options::reverse_search: the search again with its reverse stage when the margin is
+    // below max_margin and ZoomOut's map's disagreement above min_disagreement; then the run
+    // is the one of the search with that reverse stage on every uncertain pair
+    let p = pair();
+    let off = small_opts();
+    let zo = run_method(&p.source, &p.target, Method::ZoomOut, &off, None).unwrap();
+    assert_eq!(zo.reverse_search, None);
+    let report = zo.init_search.as_ref().expect("the search ran");
+    let margin = report.margin.expect("candidates with different maps");
+    let d = pipeline::descriptor_disagreement(&p.source, &p.target, &zo.vertex_map).unwrap();
+    let rule = |max_margin: f64, min_disagreement: f64| {
+        let mut o = off.clone();
+        o.reverse_search = Some(pipeline::ReverseRule {
+            max_margin,
+            min_disagreement,
+        });
+        o
+    };
+    // the search's own reverse stage on the same pairs
+    let mut own = off.clone();
+    own.fmap.search.as_mut().unwrap().reverse_margin = 2.0 * margin;
+    let reversed = run_method(&p.source, &p.target, Method::ZoomOut, &own, None).unwrap();
+    assert!(reversed.init_search.as_ref().unwrap().reverse.is_some());
+    let fires = rule(2.0 * margin, 0.5 * d);
+    for (o, ran) in [
+        (&fires, true),
+        (&rule(0.5 * margin, 0.5 * d), false),
+        (&rule(2.0 * margin, 2.0 * d), false),
+    ] {
+        let r = run_method(&p.source, &p.target, Method::ZoomOut, o, None).unwrap();
+        let c = r.reverse_search.clone().expect("the rule was checked");
+        assert_eq!(c.ran, ran);
+        assert_eq!(c.margin, Some(margin));
+        // the disagreement is measured only when the margin allows
+        assert_eq!(
+            c.disagreement.is_some(),
+            o.reverse_search.unwrap().max_margin > margin
+        );
+        let want = if ran { &reversed } else { &zo };
+        assert_eq!(r.vertex_map, want.vertex_map);
+        assert_eq!(max_abs_diff(&r.fmap.c, &want.fmap.c), 0.0);
+        assert_eq!(c.changed, reversed.vertex_map != zo.vertex_map && ran);
+        assert_eq!(
+            r.init_search.as_ref().unwrap().reverse.is_some(),
+            ran,
+            "the report is the search's that chose"
+        );
+        // the spatial map starts from that run
+        let start = pipeline::spatial_start(&p.source, &p.target, o).unwrap();
+        let want_start =
+            pipeline::spatial_start(&p.source, &p.target, if ran { &own } else { &off }).unwrap();
+        assert_eq!(start.vertex_map, want_start.vertex_map);
+        assert_eq!(start.reverse_search, Some(c));
+    }
+    // the search's own reverse stage on: the rule is not checked
+    let mut both = own.clone();
+    both.reverse_search = fires.reverse_search;
+    let r = run_method(&p.source, &p.target, Method::ZoomOut, &both, None).unwrap();
+    assert_eq!(r.reverse_search, None);
+    assert_eq!(r.vertex_map, reversed.vertex_map);
+    // a rule that is not a pair of finite numbers ≥ 0 is refused
+    let bad = rule(f64::NAN, 0.0);
+    assert!(run_method(&p.source, &p.target, Method::ZoomOut, &bad, None).is_err());
+    assert_eq!(
+        Options::default().reverse_search,
+        Some(pipeline::ReverseRule {
+            max_margin: 0.1,
+            min_disagreement: 0.08
+        })
+    );
 }
 
 #[test]

@@ -322,6 +322,8 @@ pub fn run(src: TriMesh, tgt: TriMesh, r: &Request) -> Result<Output> {
             pipeline::descriptor_disagreement(&pair.source, &pair.target, &run.vertex_map).ok(),
         "descriptor_guide": serde_json::to_value(&run.descriptor_guide)
             .map_err(|e| Error::new(Kind::Computation, e.to_string()))?,
+        "reverse_search": serde_json::to_value(&run.reverse_search)
+            .map_err(|e| Error::new(Kind::Computation, e.to_string()))?,
         "timings_s": {
             "eigen": tm.eigen,
             "descriptors": tm.descriptors,
