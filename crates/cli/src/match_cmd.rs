@@ -253,38 +253,14 @@ fn options(a: &Args) -> Result<Settings> {
                 let rule = match val {
                     serde_json::Value::Null => None,
                     v => {
-                        let d = pipeline::ReverseRule::default();
-                        let num = |k: &str, dflt: f64| -> Result<f64> {
-                            match v.get(k) {
-                                None => Ok(dflt),
-                                Some(x) => x.as_f64().with_context(|| {
-                                    format!(
-                                        "{}: `reverse_search.{k}` must be a number",
-                                        path.display()
-                                    )
-                                }),
-                            }
-                        };
-                        let Some(obj) = v.as_object() else {
-                            bail!(
-                                "{}: `reverse_search` must be null or an object with max_margin \
-                                 and min_disagreement",
-                                path.display()
-                            );
-                        };
-                        if let Some(other) = obj
-                            .keys()
-                            .find(|k| *k != "max_margin" && *k != "min_disagreement")
-                        {
-                            bail!(
-                                "{}: unknown setting `reverse_search.{other}`",
-                                path.display()
-                            );
-                        }
-                        let r = pipeline::ReverseRule {
-                            max_margin: num("max_margin", d.max_margin)?,
-                            min_disagreement: num("min_disagreement", d.min_disagreement)?,
-                        };
+                        let r: pipeline::ReverseRule = serde_json::from_value(v.clone())
+                            .with_context(|| {
+                                format!(
+                                    "{}: `reverse_search` must be null or an object with \
+                                     max_margin and min_disagreement",
+                                    path.display()
+                                )
+                            })?;
                         r.check().map_err(|e| {
                             anyhow::anyhow!("{}: `reverse_search`: {e}", path.display())
                         })?;

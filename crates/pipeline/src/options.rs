@@ -158,8 +158,11 @@ pub struct Options {
     pub reverse_search: Option<ReverseRule>,
 }
 
-/// When the adaptive reverse search runs ([`Options::reverse_search`]).
+/// When the adaptive reverse search runs ([`Options::reverse_search`]). As JSON (the CLI's
+/// `--config`, the Python `reverse_search`), an object whose missing fields keep their
+/// defaults and whose unknown fields are refused.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct ReverseRule {
     /// The search's margin ([`fmap::search::SearchReport::margin`]) below which it may run
     /// (default 0.1, the reverse search's own measured setting).

@@ -393,7 +393,7 @@ fn evaluate(
 #[pyo3(signature = (v1, f1, v2, f2, method, k=None, n_eigen=None, k_zoomout_start=None,
     zoomout_k_final=None, zoomout_step=None, spatial_zoomout_k=None, spatial_zoomout_step=None,
     spatial_zoomout_bijective=None, spatial_zoomout_descriptors=None,
-    spatial_zoomout_guide_max_disagreement=None, landmarks=None,
+    spatial_zoomout_guide_max_disagreement=None, reverse_search=None, landmarks=None,
     auto_landmarks=false,
     partial=false, spatial_options=None, on_bad_mesh="refuse", threads=1))]
 fn match_meshes<'py>(
@@ -413,6 +413,7 @@ fn match_meshes<'py>(
     spatial_zoomout_bijective: Option<bool>,
     spatial_zoomout_descriptors: Option<f64>,
     spatial_zoomout_guide_max_disagreement: Option<f64>,
+    reverse_search: Option<String>,
     landmarks: Option<PyReadonlyArray2<'py, i64>>,
     auto_landmarks: bool,
     partial: bool,
@@ -448,6 +449,7 @@ fn match_meshes<'py>(
         spatial_zoomout_bijective,
         spatial_zoomout_descriptors,
         spatial_zoomout_guide_max_disagreement,
+        reverse_search,
         landmarks,
         auto_landmarks,
         partial,

@@ -62,6 +62,9 @@ pub struct Request {
     /// The disagreement above which that weight is not used
     /// (`spatial_zoomout_guide_max_disagreement`; ≥ 0, `inf`: the weight on every pair).
     pub spatial_zoomout_guide_max_disagreement: Option<f64>,
+    /// The adaptive reverse search's rule as JSON (`reverse_search` of `--config`: `null`
+    /// for off, or an object with `max_margin` and `min_disagreement`); `None`: the default.
+    pub reverse_search: Option<String>,
     /// Landmark pairs (source vertex, target vertex), 0-based input ids (`--landmarks`).
     pub landmarks: Option<Vec<(i64, i64)>>,
     /// `--auto-landmarks`.
@@ -221,6 +224,19 @@ pub fn run(src: TriMesh, tgt: TriMesh, r: &Request) -> Result<Output> {
     if let Some(w) = r.spatial_zoomout_descriptors {
         popts.spatial_zoomout_descriptors = fmap::DescriptorGuide::check_weight(w)
             .map_err(|e| Error::input(format!("spatial_zoomout_descriptors: {e}")))?;
+    }
+    if let Some(text) = &r.reverse_search {
+        let rule: Option<pipeline::ReverseRule> = serde_json::from_str(text).map_err(|e| {
+            Error::input(format!(
+                "reverse_search must be False, True or a dict with max_margin and \
+                 min_disagreement: {e}"
+            ))
+        })?;
+        if let Some(rule) = &rule {
+            rule.check()
+                .map_err(|e| Error::input(format!("reverse_search: {e}")))?;
+        }
+        popts.reverse_search = rule;
     }
     if let Some(t) = r.spatial_zoomout_guide_max_disagreement {
         if t.is_nan() || t < 0.0 {

@@ -161,6 +161,35 @@ def test_repair_gives_the_cli_maps_on_the_input_ids(cli, pair):
     assert r.report["source_mesh"]["repaired"] is True
 
 
+def test_the_reverse_rule_is_the_cli_config_key(cli, pair):
+    """reverse_search: a dict is the --config object (here one that always runs the reverse
+    search: the same map and decision as the CLI's), False turns it off, a bad one is
+    refused."""
+    d, (v1, f1, v2, f2), _ = pair
+    rule = {"max_margin": 1e9, "min_disagreement": 0.0}
+    cfg = json.loads((d / "config.json").read_text())
+    cfg["reverse_search"] = rule
+    (d / "config_rev.json").write_text(json.dumps(cfg))
+    out = d / "cli-rev"
+    cli("--quiet", "match", d / "src.off", d / "tgt.off", "--out", out, "--config",
+        d / "config_rev.json", "--method", "zoomout")
+    theirs = json.loads((out / "report.json").read_text())
+    r = sm.match(v1, f1, v2, f2, method="zoomout", reverse_search=rule, **SMALL)
+    assert np.array_equal(r.vertex_map, np.loadtxt(out / "map.txt", dtype=np.int64))
+    assert r.report["reverse_search"] == theirs["reverse_search"]
+    assert r.report["reverse_search"]["ran"] is True
+    assert r.report["parameters"]["reverse_search"] == rule
+    off = sm.match(v1, f1, v2, f2, method="zoomout", reverse_search=False, **SMALL)
+    assert off.report["reverse_search"] is None
+    assert off.report["parameters"]["reverse_search"] is None
+    default = sm.match(v1, f1, v2, f2, method="zoomout", **SMALL)
+    assert default.report["parameters"]["reverse_search"] == {
+        "max_margin": 0.1, "min_disagreement": 0.08}
+    for bad in [{"max_margin": -1.0}, {"margin": 0.1}, 0.1]:
+        with pytest.raises(sm.InputError):
+            sm.match(v1, f1, v2, f2, method="zoomout", reverse_search=bad, **SMALL)
+
+
 def test_duplicates_that_cut_a_mesh_are_refused_as_by_the_cli(cli, pair):
     """A source given as a triangle soup (every face its own three vertices): the duplicate
     vertices cut it into pieces, so both front ends refuse it with the same words unless

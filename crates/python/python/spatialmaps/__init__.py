@@ -191,6 +191,7 @@ def match(v1: ArrayLike, f1: ArrayLike, v2: ArrayLike, f2: ArrayLike,
           spatial_zoomout_bijective: Optional[bool] = None,
           spatial_zoomout_descriptors: Optional[float] = None,
           spatial_zoomout_guide_max_disagreement: Optional[float] = None,
+          reverse_search: Union[bool, dict, None] = None,
           landmarks: Optional[ArrayLike] = None, auto_landmarks: bool = False,
           partial: bool = False, spatial_options: Optional[dict] = None,
           on_bad_mesh: str = "refuse", threads: int = 1) -> Result:
@@ -232,6 +233,14 @@ def match(v1: ArrayLike, f1: ArrayLike, v2: ArrayLike, f2: ArrayLike,
         guide helps pairs of one body in two poses and hurts pairs of different bodies, whose
         descriptors disagree); ``float("inf")``: on every pair. The ``--config`` key of the
         same name.
+    reverse_search : bool or dict, optional
+        The adaptive reverse search (default on, ``True``): when the initialization search is
+        uncertain (margin below ``max_margin``, default 0.1) and the descriptors disagree under
+        ZoomOut's map by more than ``min_disagreement`` (default 0.08: two different bodies),
+        the search runs again with its search from the target back to the source
+        (``report["reverse_search"]`` says whether it ran and changed the map). ``False``:
+        never; a dict sets ``max_margin`` and/or ``min_disagreement``. The ``--config`` key of
+        the same name.
     landmarks : array_like, optional
         ``(k, 2)`` pairs (source vertex, target vertex) used in every functional-map solve.
     auto_landmarks : bool
@@ -267,6 +276,14 @@ def match(v1: ArrayLike, f1: ArrayLike, v2: ArrayLike, f2: ArrayLike,
     ComputationError
         A stage of the pipeline failed.
     """
+    reverse_json = None
+    if reverse_search is False:
+        reverse_json = "null"
+    elif isinstance(reverse_search, dict):
+        reverse_json = json.dumps(reverse_search)
+    elif reverse_search is not None and reverse_search is not True:
+        raise InputError("reverse_search must be False, True or a dict with max_margin and "
+                         "min_disagreement")
     spatial_json = None
     if spatial_options is not None:
         if not isinstance(spatial_options, dict):
@@ -291,7 +308,7 @@ def match(v1: ArrayLike, f1: ArrayLike, v2: ArrayLike, f2: ArrayLike,
         spatial_zoomout_guide_max_disagreement=(
             None if spatial_zoomout_guide_max_disagreement is None
             else float(spatial_zoomout_guide_max_disagreement)),
-        landmarks=lm,
+        reverse_search=reverse_json, landmarks=lm,
         auto_landmarks=bool(auto_landmarks), partial=bool(partial),
         spatial_options=spatial_json, on_bad_mesh=str(on_bad_mesh), threads=int(threads))
     soft = None

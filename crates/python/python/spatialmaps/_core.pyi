@@ -45,6 +45,7 @@ def match_meshes(v1: F64, f1: I64, v2: F64, f2: I64, method: str, k: Optional[in
                  spatial_zoomout_bijective: Optional[bool] = None,
                  spatial_zoomout_descriptors: Optional[float] = None,
                  spatial_zoomout_guide_max_disagreement: Optional[float] = None,
+                 reverse_search: Optional[str] = None,
                  landmarks: Optional[I64] = None, auto_landmarks: bool = False,
                  partial: bool = False, spatial_options: Optional[str] = None,
                  on_bad_mesh: str = "refuse", threads: int = 1) -> dict[str, Any]:
