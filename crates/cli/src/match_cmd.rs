@@ -161,15 +161,28 @@ pub struct Args {
 /// bodies").
 const UNCERTAIN_MARGIN: f64 = 0.07;
 
-/// The warning printed (stderr, not with --quiet) when the search's winner (label `winner`) beat the best different candidate
-/// by less than [`UNCERTAIN_MARGIN`] (`margin`; `None`: every candidate reached the same map).
-fn uncertain_search(margin: Option<f64>, winner: &str) -> Option<String> {
+/// The warning printed (stderr, not with --quiet) when the search's winner (label `winner`)
+/// beat the best different candidate by less than [`UNCERTAIN_MARGIN`] (`margin`; `None`:
+/// every candidate reached the same map); `reversed`: the adaptive reverse search changed the
+/// winner (the margin is then the forward search's, `init_search.margin`).
+fn uncertain_search(margin: Option<f64>, winner: &str, reversed: bool) -> Option<String> {
     let m = margin?;
     (m < UNCERTAIN_MARGIN).then(|| {
+        let how = if reversed {
+            format!(
+                "the forward search's best two maps scored only {m:.3} apart, and the search \
+                 back from the target chose {winner} (reverse_search and init_search in \
+                 report.json)"
+            )
+        } else {
+            format!(
+                "a different map scores only {m:.3} worse than the winner ({winner}; \
+                 init_search in report.json)"
+            )
+        };
         format!(
-            "warning: the initialization is uncertain: a different map scores only {m:.3} worse \
-             than the winner ({winner}; init_search in report.json); the map may be globally \
-             wrong (limbs exchanged, a mirror): check it (--export), or give --landmarks"
+            "warning: the initialization is uncertain: {how}; the map may be globally wrong \
+             (limbs exchanged, a mirror): check it (--export), or give --landmarks"
         )
     })
 }
@@ -526,7 +539,11 @@ pub fn run(a: Args, quiet: bool) -> Result<()> {
     }
     if !quiet
         && let Some(r) = &run.init_search
-        && let Some(note) = uncertain_search(r.margin, &r.candidates[r.winner].label)
+        && let Some(note) = uncertain_search(
+            r.margin,
+            &r.candidates[r.winner].label,
+            run.reverse_search.as_ref().is_some_and(|c| c.changed),
+        )
     {
         eprintln!("{note}");
     }
@@ -654,20 +671,23 @@ mod tests {
 
     #[test]
     fn a_small_margin_is_reported_and_a_large_one_is_not() {
-        assert_eq!(uncertain_search(None, "descriptors"), None);
-        assert_eq!(
-            uncertain_search(Some(UNCERTAIN_MARGIN), "descriptors"),
-            None
-        );
-        assert_eq!(uncertain_search(Some(0.5), "descriptors"), None);
-        let note = uncertain_search(Some(0.007), "signs++-+--+").unwrap();
-        assert!(
-            note.contains("0.007") && note.contains("signs++-+--+"),
-            "{note}"
-        );
-        assert!(
-            note.starts_with("warning: ") && note.contains("--landmarks"),
-            "{note}"
-        );
+        for reversed in [false, true] {
+            assert_eq!(uncertain_search(None, "descriptors", reversed), None);
+            assert_eq!(
+                uncertain_search(Some(UNCERTAIN_MARGIN), "descriptors", reversed),
+                None
+            );
+            assert_eq!(uncertain_search(Some(0.5), "descriptors", reversed), None);
+            let note = uncertain_search(Some(0.007), "signs++-+--+", reversed).unwrap();
+            assert!(
+                note.contains("0.007") && note.contains("signs++-+--+"),
+                "{note}"
+            );
+            assert!(
+                note.starts_with("warning: ") && note.contains("--landmarks"),
+                "{note}"
+            );
+            assert_eq!(note.contains("reverse_search"), reversed, "{note}");
+        }
     }
 }

@@ -117,7 +117,8 @@ impl Sampling {
 /// the query cells, deterministic.
 ///
 /// # Errors
-/// [`FmapError::InvalidArgument`] for inconsistent sizes.
+/// [`FmapError::InvalidArgument`] for inconsistent sizes, or a query cell whose candidate
+/// cells hold no vertex (a hand-built [`Sampling`]).
 pub fn local_nearest(
     query: MatRef<'_, f64>,
     data: MatRef<'_, f64>,
@@ -148,24 +149,31 @@ pub fn local_nearest(
     let d = query.ncols();
     // the data rows prepared once (f32 copy, norms), each cell's candidates gathered from them
     let prepared = Prepared::new(data);
-    let per_cell: Vec<(Vec<u32>, Vec<u32>)> = (0..qs.len())
+    let per_cell: Vec<Result<(Vec<u32>, Vec<u32>)>> = (0..qs.len())
         .into_par_iter()
         .map(|s| {
             let rows = qs.cell(s);
+            if rows.is_empty() {
+                return Ok((Vec::new(), Vec::new()));
+            }
             let mut cand: Vec<u32> = ds.near[guess[s] as usize]
                 .iter()
                 .flat_map(|&t| ds.cell(t as usize).iter().copied())
                 .collect();
-            if rows.is_empty() || cand.is_empty() {
-                return (Vec::new(), Vec::new());
+            if cand.is_empty() {
+                return Err(FmapError::InvalidArgument(format!(
+                    "local_nearest: no data vertex in the cells around data sample {}",
+                    guess[s]
+                )));
             }
             cand.sort_unstable();
             let q = Mat::from_fn(rows.len(), d, |i, c| query[(rows[i] as usize, c)]);
-            (rows.to_vec(), prepared.nearest_among(q.as_ref(), &cand))
+            Ok((rows.to_vec(), prepared.nearest_among(q.as_ref(), &cand)))
         })
         .collect();
     let mut out = vec![0u32; query.nrows()];
-    for (rows, img) in per_cell {
+    for r in per_cell {
+        let (rows, img) = r?;
         for (v, j) in rows.into_iter().zip(img) {
             out[v as usize] = j;
         }

@@ -84,11 +84,12 @@ pub struct InputSummary {
 }
 
 impl MatchInput {
-    /// Checks `mesh` and repairs it for matching. Without `repair`, refused: meshes without
-    /// faces, degenerate or duplicate faces, unreferenced vertices, and duplicate vertices
-    /// that cut the mesh into pieces (other duplicates are matched as they are, e.g. the few
-    /// coincident vertices of FAUST_r); a mesh of several components keeps its largest either
-    /// way. With `repair`, all of these are removed (duplicates welded). O(f log f).
+    /// Checks `mesh` and repairs it for matching. Refused always: meshes without faces.
+    /// Without `repair`, refused too: degenerate or duplicate faces, unreferenced vertices,
+    /// and duplicate vertices that cut the mesh into pieces (other duplicates are matched as
+    /// they are, e.g. the few coincident vertices of FAUST_r). With `repair`, these are
+    /// removed (duplicates welded). A mesh of several components keeps its largest either
+    /// way. O(f log f).
     ///
     /// # Errors
     /// [`InputError`] naming what is wrong.

@@ -205,8 +205,11 @@ pub struct ReverseChoice {
     pub disagreement: Option<f64>,
     /// Whether the reverse search ran.
     pub ran: bool,
-    /// Whether it changed the search's choice (and so ZoomOut's map).
+    /// Whether it changed the search's winning candidate (ZoomOut then runs again from the
+    /// new one; its map usually differs).
     pub changed: bool,
+    /// Why the reverse search failed, when it did (the forward choice then stays).
+    pub error: Option<String>,
 }
 
 /// The spatial start's choice of its continuation's descriptor guide on one pair

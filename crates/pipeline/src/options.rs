@@ -154,7 +154,11 @@ pub struct Options {
     /// descriptors disagree"). Applies to the `zoomout` method and the spatial map's start
     /// alike, not when [`fmap::search::SearchOptions::reverse_margin`] already runs the
     /// reverse stage on every uncertain pair. `None`: never. Cost where it runs: the search
-    /// twice, the reverse search once and ZoomOut again when the choice changed.
+    /// twice, the reverse search once and ZoomOut again when the choice changed; and, as the
+    /// adaptive guide does, it makes the spatial start always continue the ZoomOut run
+    /// instead of running ZoomOut to the larger size at once (one point map more; on the
+    /// sub-sampled path the samples drawn twice). A reverse search that fails leaves the
+    /// forward choice ([`crate::ReverseChoice::error`]).
     pub reverse_search: Option<ReverseRule>,
 }
 
@@ -219,6 +223,17 @@ impl Default for Options {
 }
 
 impl Options {
+    /// Whether the adaptive reverse search ([`Options::reverse_search`]) may be decided on a
+    /// ZoomOut run: the rule set, the search on and its own reverse stage off.
+    pub(crate) fn reverse_rule_applies(&self) -> bool {
+        self.reverse_search.is_some()
+            && self
+                .fmap
+                .search
+                .as_ref()
+                .is_some_and(|s| s.reverse_margin <= 0.0)
+    }
+
     /// Whether the spatial start decides its descriptor guide pair by pair
     /// ([`Options::spatial_zoomout_guide_max_disagreement`] set, a valid positive weight).
     pub(crate) fn adaptive_guide(&self) -> bool {

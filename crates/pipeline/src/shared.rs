@@ -218,11 +218,14 @@ impl<'a> Shared<'a> {
 
     /// The adaptive reverse search ([`Options::reverse_search`]) on a ZoomOut run whose search
     /// reported `report` and whose map is `map`: the decision, and when the reverse search ran,
-    /// the search's new initial map, its report and its seconds. `None` decision when the rule
-    /// is off or the search ran its own reverse stage already.
+    /// the search's new initial map, its report (its `seconds` those of both searches) and
+    /// the seconds of the second search. `None` decision when the rule is off, the search is
+    /// off or it ran its own reverse stage already.
     ///
     /// # Errors
-    /// A failure of the search run again.
+    /// [`PipelineError::Fmap`] for an invalid rule ([`crate::ReverseRule::check`]). A failure
+    /// of the search run again is not one: the forward choice stays and
+    /// [`crate::ReverseChoice::error`] says why.
     #[allow(clippy::type_complexity)]
     fn reverse_rule(
         &mut self,
@@ -233,21 +236,24 @@ impl<'a> Shared<'a> {
         Option<crate::ReverseChoice>,
         Option<(FunctionalMap, fmap::search::SearchReport, f64)>,
     )> {
-        let (Some(rule), Some(so)) = (self.opts.reverse_search, self.opts.fmap.search.as_ref())
-        else {
+        let Some(rule) = self.opts.reverse_search else {
+            return Ok((None, None));
+        };
+        rule.check()
+            .map_err(|e| PipelineError::from(FmapError::InvalidArgument(e)))?;
+        let Some(so) = self.opts.fmap.search.as_ref() else {
             return Ok((None, None));
         };
         if report.reverse.is_some() || so.reverse_margin > 0.0 {
             return Ok((None, None));
         }
-        rule.check()
-            .map_err(|e| PipelineError::from(FmapError::InvalidArgument(e)))?;
         let mut choice = crate::ReverseChoice {
             rule,
             margin: report.margin,
             disagreement: None,
             ran: false,
             changed: false,
+            error: None,
         };
         if !report.margin.is_some_and(|m| m < rule.max_margin) {
             return Ok((Some(choice), None));
@@ -264,20 +270,30 @@ impl<'a> Shared<'a> {
             so.reverse_margin = rule.max_margin;
         }
         let t = Instant::now();
-        let (initial, _, new_report) = fmap::initial_fmap_searched(
+        let rerun = fmap::initial_fmap_searched(
             self.src,
             self.tgt,
             InitialSolve::ZoomOutStart,
             matches,
             &opts,
-        )?;
+        );
         let secs = t.elapsed().as_secs_f64();
         self.computed += secs;
+        // a reverse search that fails (e.g. a reverse-only setting of the user's that the
+        // forward search never read) leaves the forward choice, with the reason
+        let (initial, new_report) = match rerun {
+            Ok((initial, _, Some(r))) => (initial, r),
+            Ok((_, _, None)) => return Ok((Some(choice), None)),
+            Err(e) => {
+                choice.error = Some(e.to_string());
+                return Ok((Some(choice), None));
+            }
+        };
         choice.ran = true;
-        choice.changed = new_report
-            .as_ref()
-            .is_some_and(|r| r.winner != report.winner);
-        let new_report = new_report.unwrap_or_else(|| report.clone());
+        choice.changed = new_report.winner != report.winner;
+        // the report's seconds: both searches
+        let mut new_report = new_report;
+        new_report.seconds += report.seconds;
         Ok((Some(choice), Some((initial, new_report, secs))))
     }
 
@@ -310,11 +326,11 @@ impl<'a> Shared<'a> {
         // (fmap::DescriptorGuide): ZoomOut to k at once would scale it otherwise than the
         // k_final run continued, so the start is always the continued run then
         // the same when the guide is decided from the k_final run's map
-        // and when the adaptive reverse search decides from the k_final run's map
+        // and when the adaptive reverse search may decide from the k_final run's map
         let same_step = step == self.opts.fmap.zoomout.step
             && self.opts.fmap.zoomout.descriptor_guide.is_none()
             && !self.opts.adaptive_guide()
-            && self.opts.reverse_search.is_none();
+            && !self.opts.reverse_rule_applies();
         let start = if m == fmap::Method::ZoomOut
             && !have_zoomout
             && !self.zoomout_wanted

@@ -578,6 +578,13 @@ fn the_reverse_rule_runs_the_reverse_search_exactly_where_it_says() {
     let r = run_method(&p.source, &p.target, Method::ZoomOut, &both, None).unwrap();
     assert_eq!(r.reverse_search, None);
     assert_eq!(r.vertex_map, reversed.vertex_map);
+    // a reverse search that fails (here on a weight only it reads) leaves the forward choice
+    let mut fails = fires.clone();
+    fails.fmap.search.as_mut().unwrap().w_cycle = -1.0;
+    let r = run_method(&p.source, &p.target, Method::ZoomOut, &fails, None).unwrap();
+    let c = r.reverse_search.expect("the rule was checked");
+    assert!(!c.ran && !c.changed && c.error.is_some(), "{c:?}");
+    assert_eq!(r.vertex_map, zo.vertex_map);
     // a rule that is not a pair of finite numbers ≥ 0 is refused
     let bad = rule(f64::NAN, 0.0);
     assert!(run_method(&p.source, &p.target, Method::ZoomOut, &bad, None).is_err());

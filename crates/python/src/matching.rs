@@ -190,12 +190,35 @@ pub struct Output {
     pub region: Option<Vec<bool>>,
 }
 
+/// The request's `reverse_search` read and checked (`None`: not given, the default rule).
+///
+/// # Errors
+/// [`Kind::Input`] for JSON that is not `null` or a rule object, or a rule with a bad number.
+fn reverse_rule(r: &Request) -> Result<Option<Option<pipeline::ReverseRule>>> {
+    let Some(text) = &r.reverse_search else {
+        return Ok(None);
+    };
+    let rule: Option<pipeline::ReverseRule> = serde_json::from_str(text).map_err(|e| {
+        Error::input(format!(
+            "reverse_search must be False, True or a dict with max_margin and \
+             min_disagreement: {e}"
+        ))
+    })?;
+    if let Some(rule) = &rule {
+        rule.check()
+            .map_err(|e| Error::input(format!("reverse_search: {e}")))?;
+    }
+    Ok(Some(rule))
+}
+
 /// Runs the match.
 ///
 /// # Errors
 /// [`Kind::Input`] for refused meshes, bad landmarks and options; the pipeline's failures as
 /// [`Kind::Computation`].
 pub fn run(src: TriMesh, tgt: TriMesh, r: &Request) -> Result<Output> {
+    // checked for parts too, which do not use it (as the CLI's --config)
+    let _ = reverse_rule(r)?;
     if r.partial {
         return crate::partial::run(src, tgt, r);
     }
@@ -225,17 +248,7 @@ pub fn run(src: TriMesh, tgt: TriMesh, r: &Request) -> Result<Output> {
         popts.spatial_zoomout_descriptors = fmap::DescriptorGuide::check_weight(w)
             .map_err(|e| Error::input(format!("spatial_zoomout_descriptors: {e}")))?;
     }
-    if let Some(text) = &r.reverse_search {
-        let rule: Option<pipeline::ReverseRule> = serde_json::from_str(text).map_err(|e| {
-            Error::input(format!(
-                "reverse_search must be False, True or a dict with max_margin and \
-                 min_disagreement: {e}"
-            ))
-        })?;
-        if let Some(rule) = &rule {
-            rule.check()
-                .map_err(|e| Error::input(format!("reverse_search: {e}")))?;
-        }
+    if let Some(rule) = reverse_rule(r)? {
         popts.reverse_search = rule;
     }
     if let Some(t) = r.spatial_zoomout_guide_max_disagreement {

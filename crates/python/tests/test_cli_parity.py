@@ -188,6 +188,9 @@ def test_the_reverse_rule_is_the_cli_config_key(cli, pair):
     for bad in [{"max_margin": -1.0}, {"margin": 0.1}, 0.1]:
         with pytest.raises(sm.InputError):
             sm.match(v1, f1, v2, f2, method="zoomout", reverse_search=bad, **SMALL)
+    # checked for parts too, as the CLI checks its --config with --partial
+    with pytest.raises(sm.InputError, match="reverse_search"):
+        sm.match(v1, f1, v2, f2, partial=True, reverse_search={"max_margin": -1.0}, **SMALL)
 
 
 def test_duplicates_that_cut_a_mesh_are_refused_as_by_the_cli(cli, pair):
