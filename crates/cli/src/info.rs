@@ -95,9 +95,7 @@ pub fn hints(raw: &RawMesh, r: &MeshReport) -> Vec<String> {
     if !r.is_usable() {
         return out;
     }
-    let removable =
-        r.degenerate_faces.count + r.duplicate_faces.count + r.unreferenced_vertices.count;
-    if removable > 0 {
+    if r.removable_count() > 0 {
         out.push(
             "`spatialmaps match` refuses degenerate or duplicate faces and unreferenced \
              vertices; `--on-bad-mesh repair` removes them, with the map still on this file's \

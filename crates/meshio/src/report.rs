@@ -138,6 +138,12 @@ impl MeshReport {
             || self.min_angle_degrees < 1.0
     }
 
+    /// Degenerate and duplicate faces plus unreferenced vertices: what matching refuses
+    /// unless asked to repair, and what [`RepairOptions::default`] removes. O(1).
+    pub fn removable_count(&self) -> usize {
+        self.degenerate_faces.count + self.duplicate_faces.count + self.unreferenced_vertices.count
+    }
+
     /// Whether the mesh is a clean manifold: no errors, no degenerate or duplicate faces, no
     /// unreferenced or duplicate vertices, consistently oriented (boundary and several components allowed).
     pub fn is_clean(&self) -> bool {
@@ -387,9 +393,7 @@ impl RepairOptions {
     /// when the user asked for repairs (`weld`). `None` when `report` (of that mesh) finds
     /// nothing this would change, so the mesh can be matched as it is. O(1).
     pub fn for_matching(report: &MeshReport, weld: bool) -> Option<RepairOptions> {
-        let blocking = report.degenerate_faces.count
-            + report.duplicate_faces.count
-            + report.unreferenced_vertices.count;
+        let blocking = report.removable_count();
         let welds = weld && report.duplicate_vertices.count > 0;
         (blocking > 0 || welds || report.components > 1).then_some(RepairOptions {
             weld_duplicate_vertices: weld,

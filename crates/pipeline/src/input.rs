@@ -98,7 +98,7 @@ impl MatchInput {
             return Err(InputError::NoFaces);
         }
         let report = MeshReport::of(&mesh);
-        if !repair && blocking(&report) > 0 {
+        if !repair && report.removable_count() > 0 {
             return Err(InputError::Problems(report.problems()));
         }
         if !repair && report.duplicate_vertices.count > 0 && report.components > 1 {
@@ -154,7 +154,7 @@ impl MatchInput {
     /// Whether the repair removed problems (degenerate, duplicate faces, unreferenced or
     /// welded vertices), not only other components.
     pub fn removed_problems(&self) -> bool {
-        self.repaired && (blocking(&self.report) > 0 || self.welded)
+        self.repaired && (self.report.removable_count() > 0 || self.welded)
     }
 
     /// For every input vertex, the matched vertex that stands for it
@@ -187,11 +187,6 @@ impl MatchInput {
             laplacian_reason: shape.laplacian_reason.clone(),
         }
     }
-}
-
-/// Degenerate and duplicate faces and unreferenced vertices: what is refused without a repair.
-fn blocking(r: &MeshReport) -> usize {
-    r.degenerate_faces.count + r.duplicate_faces.count + r.unreferenced_vertices.count
 }
 
 /// Maps computed on a matched (possibly repaired) pair, read on the input ids: every input

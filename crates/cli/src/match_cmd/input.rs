@@ -47,10 +47,7 @@ pub(crate) fn load(path: &Path, on_bad: OnBadMesh, quiet: bool) -> Result<Input>
         return Ok(input);
     }
     let problems = input.report.problems();
-    let r = &input.report;
-    let blocking =
-        r.degenerate_faces.count + r.duplicate_faces.count + r.unreferenced_vertices.count;
-    if !problems.is_empty() && blocking == 0 {
+    if !problems.is_empty() && input.report.removable_count() == 0 {
         eprintln!(
             "note: {}: {} (matching anyway)",
             path.display(),
