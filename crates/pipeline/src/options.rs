@@ -231,7 +231,10 @@ impl Options {
                 .fmap
                 .search
                 .as_ref()
-                .is_some_and(|s| s.reverse_margin <= 0.0)
+                // the search's own test: its reverse stage is on when the margin is > 0
+                .is_some_and(|s| {
+                    s.reverse_margin.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater)
+                })
     }
 
     /// Whether the spatial start decides its descriptor guide pair by pair

@@ -241,10 +241,7 @@ impl<'a> Shared<'a> {
         };
         rule.check()
             .map_err(|e| PipelineError::from(FmapError::InvalidArgument(e)))?;
-        let Some(so) = self.opts.fmap.search.as_ref() else {
-            return Ok((None, None));
-        };
-        if report.reverse.is_some() || so.reverse_margin > 0.0 {
+        if !self.opts.reverse_rule_applies() || report.reverse.is_some() {
             return Ok((None, None));
         }
         let mut choice = crate::ReverseChoice {
