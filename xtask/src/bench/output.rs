@@ -65,10 +65,7 @@ pub(super) fn write_outputs(out: &Path, meta: &Meta, results: &[PairResult]) -> 
     let thresholds: Vec<f64> = (0..=50).map(|i| i as f64 * 0.005).collect();
     let mut curves = Vec::new();
     for m in &meta.methods {
-        let ok: Vec<&MethodResult> = results
-            .iter()
-            .filter_map(|p| p.methods.get(m).and_then(|r| r.as_ref().ok()))
-            .collect();
+        let ok = ok_results(results, m);
         if ok.is_empty() {
             continue;
         }
@@ -87,6 +84,14 @@ pub(super) fn write_outputs(out: &Path, meta: &Meta, results: &[PairResult]) -> 
         eval::svg::curves(&title, &refs).as_bytes(),
     )?;
     Ok(())
+}
+
+/// The successful results of method `m`, pair by pair.
+fn ok_results<'a>(results: &'a [PairResult], m: &str) -> Vec<&'a MethodResult> {
+    results
+        .iter()
+        .filter_map(|p| p.methods.get(m).and_then(|r| r.as_ref().ok()))
+        .collect()
 }
 
 fn sym_note(results: &[PairResult]) -> &'static str {
@@ -109,10 +114,7 @@ fn summary_markdown(meta: &Meta, results: &[PairResult]) -> String {
     );
     s.push_str("| method | pairs ok | direct mean | sym-allowed mean | median (avg) | coverage | seconds / pair |\n|---|---|---|---|---|---|---|\n");
     for m in &meta.methods {
-        let ok: Vec<&MethodResult> = results
-            .iter()
-            .filter_map(|p| p.methods.get(m).and_then(|r| r.as_ref().ok()))
-            .collect();
+        let ok = ok_results(results, m);
         if ok.is_empty() {
             s.push_str(&format!(
                 "| {m} | 0 / {} | – | – | – | – | – |\n",
@@ -205,9 +207,8 @@ fn symmetric_section(meta: &Meta, results: &[PairResult]) -> String {
     }
     s.push_str("\n| method | symmetric truth picked | sym mean where picked | direct mean there |\n|---|---|---|---|\n");
     for m in &meta.methods {
-        let ok: Vec<&MethodResult> = results
-            .iter()
-            .filter_map(|p| p.methods.get(m).and_then(|r| r.as_ref().ok()))
+        let ok: Vec<&MethodResult> = ok_results(results, m)
+            .into_iter()
             .filter(|r| r.sym_mean.is_some())
             .collect();
         let picked: Vec<&&MethodResult> = ok.iter().filter(|r| r.picked == "symmetric").collect();
